@@ -1,0 +1,1 @@
+"""compensator_node: see node.py for the ROS node and the core modules beside it."""

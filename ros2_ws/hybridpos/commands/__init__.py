@@ -1,0 +1,1 @@
+"""One module per `hybridpos` subcommand; each defines `register(subparsers)` (see hybridpos.cli)."""

@@ -1,0 +1,122 @@
+"""The interface contract of DESIGN.md §2–§4 as data: topics, types, QoS, joint names, frame, stamps.
+
+This module is ROS-free (the batch engine and the cores import it); `hybridpos.rosio` turns the specs
+into rclpy objects. No topic string literal appears anywhere else in the code.
+
+Stamps are integers in nanoseconds: t_k = k · control_period_ns. A sensor message stamped t_k describes
+(t_k−1, t_k]; a command published in cycle k covers [t_k, t_k+1].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+CONTRACT_VERSION = 1
+FRAME_ID = "machine"
+AXES: tuple[str, str, str] = ("x", "y", "z")
+SCANNER_JOINTS: tuple[str, str, str] = ("scan_x", "scan_y", "scan_z")
+GRAVITY_M_S2 = 9.81
+NS_PER_S = 1_000_000_000
+
+SIM = "sim_node"
+TRAJECTORY = "trajectory_node"
+COMPENSATOR = "compensator_node"
+SCANNER = "scanner_node"
+NODES: tuple[str, ...] = (SIM, TRAJECTORY, COMPENSATOR, SCANNER)
+
+
+@dataclass(frozen=True)
+class QosSpec:
+    """Reliability, history depth and durability of one topic (DESIGN §4)."""
+
+    reliable: bool = True
+    depth: int = 100
+    transient_local: bool = False
+
+
+DEFAULT_QOS = QosSpec()
+LATCHED_QOS = QosSpec(reliable=True, depth=1, transient_local=True)
+
+
+@dataclass(frozen=True)
+class Topic:
+    """One contract topic: name, ROS type, QoS, publishing node and the nodes that must receive it.
+
+    `per_cycle` topics carry exactly one message per control cycle, stamped t_k, and are checked for
+    contiguity by every consumer.
+    """
+
+    name: str
+    type_name: str  # "pkg/msg/Type"
+    publisher: str
+    consumers: tuple[str, ...]
+    per_cycle: bool = True
+    qos: QosSpec = DEFAULT_QOS
+
+
+CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", SIM, (TRAJECTORY,))
+LINEAR_SCALE = Topic("/machine/linear_scale", "sensor_msgs/msg/JointState", SIM, (COMPENSATOR,))
+ACCELEROMETER = Topic("/machine/accelerometer", "sensor_msgs/msg/Imu", SIM, (COMPENSATOR,))
+DRIVE_CURRENT = Topic("/machine/drive_current", "sensor_msgs/msg/JointState", SIM, (COMPENSATOR,))
+TCP_TRUE = Topic("/machine/tcp_true", "sensor_msgs/msg/PointCloud2", SIM, (SCANNER,))
+PATH = Topic("/trajectory/path", "nav_msgs/msg/Path", TRAJECTORY, (), per_cycle=False, qos=LATCHED_QOS)
+SETPOINT = Topic("/trajectory/setpoint", "trajectory_msgs/msg/JointTrajectory", TRAJECTORY, (COMPENSATOR, SCANNER))
+STATUS = Topic("/trajectory/status", "diagnostic_msgs/msg/DiagnosticArray", TRAJECTORY, (), per_cycle=False)
+MACHINE_COMMAND = Topic("/machine/command", "trajectory_msgs/msg/JointTrajectory", COMPENSATOR, (SIM,))
+SCANNER_COMMAND = Topic("/scanner/command", "trajectory_msgs/msg/JointTrajectory", COMPENSATOR, (SCANNER,))
+SCANNER_STATE = Topic("/scanner/state", "geometry_msgs/msg/Vector3Stamped", SCANNER, ())
+TCP_ACTUAL = Topic("/tcp/actual", "sensor_msgs/msg/PointCloud2", SCANNER, ())
+TCP_ERROR = Topic("/tcp/error", "geometry_msgs/msg/Vector3Stamped", SCANNER, ())
+DIAGNOSTICS = Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "all", (), per_cycle=False)
+
+TOPICS: tuple[Topic, ...] = (
+    CLOCK, LINEAR_SCALE, ACCELEROMETER, DRIVE_CURRENT, TCP_TRUE, PATH, SETPOINT, STATUS,
+    MACHINE_COMMAND, SCANNER_COMMAND, SCANNER_STATE, TCP_ACTUAL, TCP_ERROR, DIAGNOSTICS,
+)
+TOPICS_BY_NAME: dict[str, Topic] = {t.name: t for t in TOPICS}
+SENSOR_TOPICS: tuple[Topic, ...] = (LINEAR_SCALE, ACCELEROMETER, DRIVE_CURRENT)
+PER_CYCLE_TOPICS: tuple[Topic, ...] = tuple(t for t in TOPICS if t.per_cycle)
+
+
+def topics_published_by(node: str) -> tuple[Topic, ...]:
+    """The contract topics that `node` publishes (its own diagnostics included)."""
+    return tuple(t for t in TOPICS if t.publisher in (node, "all"))
+
+
+def replay_name(topic: Topic) -> str:
+    """Where a re-run node's output goes during replay (DESIGN §8): /replay/<topic>."""
+    return "/replay" + topic.name
+
+
+# --- stamp arithmetic (integer nanoseconds) -----------------------------------------------------
+
+
+def seconds_to_ns(t_s: float) -> int:
+    """Round a time in seconds to integer nanoseconds."""
+    return int(round(t_s * NS_PER_S))
+
+
+def ns_to_seconds(t_ns: int) -> float:
+    return t_ns / NS_PER_S
+
+
+def stamp_ns(k: int, control_period_ns: int) -> int:
+    """t_k = k · T in nanoseconds."""
+    return k * control_period_ns
+
+
+def cycle_of(t_ns: int, control_period_ns: int) -> int:
+    """The cycle index k of stamp t_k; raises ValueError when t_ns is not on the control grid."""
+    k, rest = divmod(t_ns, control_period_ns)
+    if rest:
+        raise ValueError(f"stamp {t_ns} ns is not a multiple of the control period {control_period_ns} ns")
+    return k
+
+
+def split_stamp(t_ns: int) -> tuple[int, int]:
+    """(sec, nanosec) of builtin_interfaces/Time for a non-negative stamp."""
+    return divmod(t_ns, NS_PER_S)
+
+
+def join_stamp(sec: int, nanosec: int) -> int:
+    return sec * NS_PER_S + nanosec

@@ -1,0 +1,1 @@
+"""scanner_node: see node.py for the ROS node and the core modules beside it."""
