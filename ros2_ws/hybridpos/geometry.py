@@ -41,13 +41,21 @@ class Line:
         return np.zeros(np.shape(s) + (3,))
 
     def distance_xy(self, xy: np.ndarray) -> np.ndarray:
+        return self.nearest_xy(xy)[0]
+
+    def nearest_xy(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """XY distance d and arc length s of the nearest point in the XY plane, for points xy (..., 2).
+
+        s = L·clip(((q − a)·(b − a)) / |b − a|², 0, 1) with a, b the XY ends; s = 0 on a vertical line.
+        """
+        xy = np.asarray(xy, dtype=float)
         a, b = self.start[:2], self.end[:2]
         ab = b - a
         denom = float(ab @ ab)
         if denom == 0.0:
-            return np.linalg.norm(xy - a, axis=-1)
+            return np.linalg.norm(xy - a, axis=-1), np.zeros(xy.shape[:-1])
         u = np.clip((xy - a) @ ab / denom, 0.0, 1.0)
-        return np.linalg.norm(xy - (a + np.multiply.outer(u, ab)), axis=-1)
+        return np.linalg.norm(xy - (a + np.multiply.outer(u, ab)), axis=-1), u * self.length
 
 
 @dataclass(frozen=True)
@@ -115,19 +123,47 @@ class Arc:
         return out
 
     def distance_xy(self, xy: np.ndarray) -> np.ndarray:
-        if self.plane != 17:  # the XY projection is not a circle: measure against a fine polyline
-            s = np.linspace(0.0, self.length, max(2, int(self.length / 1e-6) + 1))
-            pts = self.point(s)
-            return np.min([Line(a, b).distance_xy(xy) for a, b in zip(pts[:-1], pts[1:])], axis=0)
+        return self.nearest_xy(xy)[0]
+
+    def nearest_xy(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """XY distance d and arc length s of the nearest point in the XY plane, for points xy (..., 2).
+
+        G17: with the angle φ of q − c, u = ((φ − φ0)·sign(sweep) mod 2π) / |sweep|; for u <= 1 the
+        nearest point is radial (d = | |q − c| − R |, s = u·L), otherwise it is the nearer end.
+        G18/G19 (the XY projection is not a circle): nearest of a grid, refined by Newton steps on
+        f(s) = |q(s) − q|².
+        """
+        xy = np.asarray(xy, dtype=float)
+        if self.plane != 17:
+            return self._nearest_xy_refined(xy)
         rel = xy - self.center[:2]
         r = np.linalg.norm(rel, axis=-1)
         phi = np.arctan2(rel[..., 1], rel[..., 0])
-        # fraction of the sweep at which the point's angle lies; inside [0, 1] the radial distance counts
         u = np.mod((phi - self.start_angle_rad) * np.sign(self.sweep_rad), 2 * np.pi) / abs(self.sweep_rad)
-        radial = np.abs(r - self.radius_m)
         ends = self.point(np.array([0.0, self.length]))[:, :2]
-        to_ends = np.minimum(np.linalg.norm(xy - ends[0], axis=-1), np.linalg.norm(xy - ends[1], axis=-1))
-        return np.where(u <= 1.0, radial, to_ends)
+        d_start = np.linalg.norm(xy - ends[0], axis=-1)
+        d_end = np.linalg.norm(xy - ends[1], axis=-1)
+        inside = u <= 1.0
+        d = np.where(inside, np.abs(r - self.radius_m), np.minimum(d_start, d_end))
+        s = np.where(inside, u * self.length, np.where(d_start <= d_end, 0.0, self.length))
+        return d, s
+
+    def _nearest_xy_refined(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        flat = xy.reshape(-1, 2)
+        n_grid = 65
+        grid = np.linspace(0.0, self.length, n_grid)
+        pts = self.point(grid)[:, :2]
+        j = np.argmin(np.linalg.norm(flat[:, None, :] - pts[None, :, :], axis=-1), axis=1)
+        lo, hi = grid[np.maximum(j - 1, 0)], grid[np.minimum(j + 1, n_grid - 1)]
+        s = grid[j]
+        for _ in range(8):  # Newton on f'(s) = 2 (q(s) − q)·q'(s) = 0, f'' = 2 (|q'|² + (q(s) − q)·q'')
+            e = self.point(s)[:, :2] - flat
+            t, k = self.tangent(s)[:, :2], self.curvature(s)[:, :2]
+            f1 = np.einsum("ij,ij->i", e, t)
+            f2 = np.einsum("ij,ij->i", t, t) + np.einsum("ij,ij->i", e, k)
+            s = np.clip(np.where(f2 > 0, s - f1 / np.where(f2 > 0, f2, 1.0), s), lo, hi)
+        d = np.linalg.norm(self.point(s)[:, :2] - flat, axis=-1)
+        return d.reshape(xy.shape[:-1]), s.reshape(xy.shape[:-1])
 
 
 Segment = Line | Arc

@@ -8,7 +8,7 @@ With τ ∈ [0, T] and Δp = p1 − p0:
     p(τ) = p0 + v0 τ + a0 τ²/2 + c3 τ³ + c4 τ⁴ + c5 τ⁵
     c3 = (20 Δp − (8 v1 + 12 v0) T − (3 a0 − a1) T²) / (2 T³)
     c4 = (−30 Δp + (14 v1 + 16 v0) T + (3 a0 − 2 a1) T²) / (2 T⁴)
-    c5 = (12 Δp − 6 (v1 + v0) T − (a1 − a0) T²) / (2 T⁵)
+    c5 = (12 Δp − 6 (v1 + v0) T + (a1 − a0) T²) / (2 T⁵)
 """
 
 from __future__ import annotations
@@ -58,7 +58,7 @@ class PvaSegment:
         dp = p1 - p0
         c3 = (20 * dp - (8 * v1 + 12 * v0) * T - (3 * a0 - a1) * T**2) / (2 * T**3)
         c4 = (-30 * dp + (14 * v1 + 16 * v0) * T + (3 * a0 - 2 * a1) * T**2) / (2 * T**4)
-        c5 = (12 * dp - 6 * (v1 + v0) * T - (a1 - a0) * T**2) / (2 * T**5)
+        c5 = (12 * dp - 6 * (v1 + v0) * T + (a1 - a0) * T**2) / (2 * T**5)
         return np.array([p0, v0, a0 / 2, c3, c4, c5])
 
     def sample(self, tau_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -1,0 +1,84 @@
+"""Compensation strategies (DESIGN §5): one small interface, one class each (ROS-free).
+
+A strategy is called once per cycle k with the trajectory setpoint for [t_k, t_k+1] and the sensor frame
+stamped t_k, and returns the axis command and the scanner command for [t_k, t_k+1], both two-point PVA.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from compensator_node.lowpass import LowPass
+from hybridpos.config import MachineConfig
+from hybridpos.errors import BadInputError
+from hybridpos.pva import PvaSegment
+
+
+@dataclass(frozen=True, slots=True)
+class SensorFrame:
+    """The sensor topics stamped t_k (DESIGN §4), per axis x, y, z."""
+
+    stamp_ns: int
+    scale_position_m: np.ndarray
+    scale_velocity_m_s: np.ndarray
+    specific_force_m_s2: np.ndarray
+    drive_current_a: np.ndarray
+
+
+@dataclass(frozen=True)
+class StrategySettings:
+    """The compensator's parameters; the same names as the node's ROS parameters."""
+
+    strategy: str = "none"
+    filter_order: int = 1
+    cutoff_frequency_hz: float = 3.0
+
+
+class Strategy(Protocol):
+    name: str
+
+    def step(self, setpoint: PvaSegment, sensors: SensorFrame) -> tuple[PvaSegment, PvaSegment]:
+        """(axis command, scanner command) for [t_k, t_k+1]."""
+        ...
+
+
+class NoCompensation:
+    """`none`: the axes get the path, the scanner stays at zero."""
+
+    name = "none"
+
+    def step(self, setpoint: PvaSegment, sensors: SensorFrame) -> tuple[PvaSegment, PvaSegment]:
+        return setpoint, PvaSegment.hold(setpoint.t0_ns, setpoint.duration_s, np.zeros(3))
+
+
+class FrequencySplit:
+    """`frequency_split`: causal per-axis low-pass of the path to the axes, path − filtered to the scanner.
+
+    The filter integrates the path's quintic Hermite exactly over each period (compensator_node.lowpass), so axis command + scanner command = path at both ends of every period.
+    """
+
+    name = "frequency_split"
+
+    def __init__(self, settings: StrategySettings, start_position_m: np.ndarray) -> None:
+        self._filter = LowPass(settings.filter_order, settings.cutoff_frequency_hz, start_position_m)
+
+    def step(self, setpoint: PvaSegment, sensors: SensorFrame) -> tuple[PvaSegment, PvaSegment]:
+        axes = self._filter.step(setpoint)
+        return axes, setpoint - axes
+
+
+STRATEGIES = ("none", "frequency_split")
+
+
+def make_strategy(settings: StrategySettings, config: MachineConfig,
+                  start_position_m: np.ndarray | None = None) -> Strategy:
+    """The strategy named in `settings`; refuses unknown names with the list of known ones."""
+    start = np.zeros(3) if start_position_m is None else np.asarray(start_position_m, dtype=float)
+    if settings.strategy == "none":
+        return NoCompensation()
+    if settings.strategy == "frequency_split":
+        return FrequencySplit(settings, start)
+    raise BadInputError(f"unknown strategy '{settings.strategy}' (known: {', '.join(STRATEGIES)})")

@@ -1,0 +1,66 @@
+"""`hybridpos run PROGRAM --strategy S`: one run through the ROS graph (default) or the batch engine."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from compensator_node.strategies import STRATEGIES, StrategySettings
+from hybridpos.config import DEFAULT_CONFIG, load_config, load_scenario
+from hybridpos.errors import BadInputError
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("run", help="run a G-code program through the graph and score it",
+                       description="Run PROGRAM through the four-node ROS graph (or the in-process batch engine), "
+                                   "record every topic to MCAP and print the score table.")
+    p.add_argument("program", type=Path, help="G-code file (e.g. ros2_ws/programs/mousehole.ngc)")
+    p.add_argument("--strategy", choices=STRATEGIES, default="none", help="compensation strategy (default: none)")
+    p.add_argument("--filter-order", type=int, choices=(1, 2), default=StrategySettings.filter_order,
+                   help="frequency_split low-pass order (default: 1)")
+    p.add_argument("--cutoff-frequency-hz", type=float, default=StrategySettings.cutoff_frequency_hz,
+                   help="frequency_split cut-off in Hz (default: 3.0)")
+    p.add_argument("--engine", choices=("ros", "batch"), default="ros", help="ros: node processes (default); "
+                   "batch: the same cores in one process")
+    bag = p.add_mutually_exclusive_group()
+    bag.add_argument("--bag", type=Path, help="MCAP output (default: bags/<program>_<strategy>_<time>.mcap)")
+    bag.add_argument("--no-bag", action="store_true", help="do not record")
+    p.add_argument("--scenario", type=Path, help="YAML of configuration overrides (same keys as the config)")
+    p.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="machine configuration YAML")
+    p.add_argument("--mode", choices=("lockstep", "realtime"), help="override timing.mode (ROS engine)")
+    p.add_argument("--json", action="store_true", help="print the score as JSON")
+    p.set_defaults(func=handle)
+
+
+def handle(args: argparse.Namespace) -> int:
+    from hybridpos.report import print_score
+    from hybridpos.scoring import score_recording
+
+    if not args.program.is_file():
+        raise BadInputError(f"{args.program}: no such program file (see ros2_ws/programs/ or `hybridpos program`)")
+    config = load_scenario(args.scenario, args.config) if args.scenario else load_config(args.config)
+    settings = StrategySettings(args.strategy, args.filter_order, args.cutoff_frequency_hz)
+    bag = None if args.no_bag else (args.bag or Path("bags") / (
+        f"{args.program.stem}_{args.strategy}_{time.strftime('%Y%m%d-%H%M%S')}.mcap"))
+    if args.engine == "batch":
+        from hybridpos import engine
+
+        if bag is not None:
+            raise BadInputError("--engine batch writes no bag yet: add --no-bag")
+        result = engine.run(args.program, settings, config)
+        print(f"batch engine: {result.cycles} cycles in {result.wall_time_s:.2f} s "
+              f"({result.realtime_factor:.1f}x real time)")
+        print_score(score_recording(result.recording), as_json=args.json)
+        return 0
+    from hybridpos.bagio import load_recording
+    from hybridpos.rosengine import run_ros
+
+    run = run_ros(args.program, settings, config, bag_path=bag, mode=args.mode)
+    print(f"ROS graph: {run.cycles} cycles ({run.simulated_time_s:.3f} s simulated) in "
+          f"{run.launch.wall_time_s:.2f} s wall, including start-up")
+    if bag is None:
+        return 0
+    print(f"bag: {bag}")
+    print_score(score_recording(load_recording(bag)), as_json=args.json, bag_path=bag)
+    return 0

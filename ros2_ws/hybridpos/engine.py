@@ -1,0 +1,119 @@
+"""The in-process batch engine: the nodes' cores composed in one process, in the lockstep's cycle order.
+
+Cycle k, exactly as in the ROS graph (DESIGN §3):
+  1. plant output stamped t_k (sensors and tcp_true over (t_k−1, t_k]);
+  2. setpoint for [t_k, t_k+1] from the planned path;
+  3. strategy: axis and scanner commands for [t_k, t_k+1];
+  4. scanner over (t_k−1, t_k] under the scanner command of cycle k−1;
+  5. plant integrates [t_k, t_k+1] under the axis command of cycle k.
+Same cores and the same float operations as the nodes, so both engines give the same numbers.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from compensator_node.strategies import SensorFrame, StrategySettings, make_strategy
+from hybridpos import contract
+from hybridpos.config import MachineConfig
+from hybridpos.pva import Pva, PvaSegment
+from hybridpos.recording import FineSeries, PvaSeries, Recording, VectorSeries
+from scanner_node.scanner import Scanner
+from sim_node.plant import Plant
+from trajectory_node.gcode import Program, load_program
+from trajectory_node.planner import PlannedPath, plan_path
+
+
+@dataclass(frozen=True)
+class Result:
+    recording: Recording
+    wall_time_s: float
+    cycles: int
+    simulated_time_s: float
+
+    @property
+    def realtime_factor(self) -> float:
+        return self.simulated_time_s / self.wall_time_s
+
+
+def last_cycle(path: PlannedPath, config: MachineConfig) -> int:
+    """Index of the run's last cycle: program end plus `settle_time_s`, rounded up to the control grid."""
+    t = config.timing
+    return math.ceil(round((path.duration_s + t.settle_time_s) / t.control_period_s, 9))
+
+
+def setpoint_segment(path: PlannedPath, k: int, period_ns: int, period_s: float) -> PvaSegment:
+    """The two-point setpoint for [t_k, t_k+1], as trajectory_node publishes it."""
+    t0_ns = contract.stamp_ns(k, period_ns)
+    p, v, a = path.sample(np.array([t0_ns, t0_ns + period_ns]) / contract.NS_PER_S)
+    return PvaSegment(t0_ns, period_s, Pva(p[0], v[0], a[0]), Pva(p[1], v[1], a[1]))
+
+
+class _PvaLog:
+    def __init__(self, n: int, width: int) -> None:
+        self.stamps = np.zeros(n, dtype=np.int64)
+        self.cols = [np.zeros((n, width)) for _ in range(6)]
+
+    def put(self, k: int, seg: PvaSegment) -> None:
+        self.stamps[k] = seg.t0_ns
+        for col, v in zip(self.cols, (seg.start.p, seg.start.v, seg.start.a, seg.end.p, seg.end.v, seg.end.a)):
+            col[k] = v
+
+    def series(self) -> PvaSeries:
+        return PvaSeries(self.stamps, *self.cols)
+
+
+def run(program: Program | str | Path, settings: StrategySettings, config: MachineConfig) -> Result:
+    """Run `program` under `settings` on the plant of `config`; the Recording holds every signal."""
+    if not isinstance(program, Program):
+        program = load_program(program, travel=config.travel)
+    path = plan_path(program, config.path_limits)
+    period_ns, period_s = config.timing.control_period_ns, config.timing.control_period_s
+    n = last_cycle(path, config) + 1
+    started = time.perf_counter()
+    plant, scanner = Plant(config), Scanner(config)
+    strategy = make_strategy(settings, config)
+    logs = {name: _PvaLog(n, 3) for name in ("setpoint", "machine", "scanner")}
+    vectors = {name: np.zeros((n, 3)) for name in ("pos", "vel", "acc", "cur", "state", "error")}
+    fine_true, fine_actual, fine_t = [], [], []
+    out = plant.initial_output()
+    previous_scan: PvaSegment | None = None
+    for k in range(n):
+        t_ns = contract.stamp_ns(k, period_ns)
+        frame = SensorFrame(t_ns, out.scale_position_m, out.scale_velocity_m_s, out.specific_force_m_s2,
+                            out.drive_current_a)
+        setpoint = setpoint_segment(path, k, period_ns, period_s)
+        axes, scan = strategy.step(setpoint, frame)
+        scanned = scanner.step(previous_scan, out.tcp_time_s, out.tcp_true_m)
+        for name, seg in (("setpoint", setpoint), ("machine", axes), ("scanner", scan)):
+            logs[name].put(k, seg)
+        for name, v in (("pos", out.scale_position_m), ("vel", out.scale_velocity_m_s),
+                        ("acc", out.specific_force_m_s2), ("cur", out.drive_current_a), ("state", scanned.state_m),
+                        ("error", scanned.tcp_actual_m[-1] - setpoint.start.p)):
+            vectors[name][k] = v
+        fine_t.append(t_ns + np.round(out.tcp_time_s * contract.NS_PER_S).astype(np.int64))
+        fine_true.append(out.tcp_true_m)
+        fine_actual.append(scanned.tcp_actual_m)
+        previous_scan = scan
+        if k < n - 1:
+            out = plant.step(axes)
+    wall = time.perf_counter() - started
+    stamps = logs["setpoint"].stamps
+    times = np.concatenate(fine_t)
+    recording = Recording(
+        config_yaml=config.to_yaml(), program_name=program.name, program_text=program.text,
+        metadata={"engine": "batch", "strategy": settings.strategy, "filter_order": str(settings.filter_order),
+                  "cutoff_frequency_hz": repr(settings.cutoff_frequency_hz),
+                  "contract_version": str(contract.CONTRACT_VERSION)},
+        control_period_ns=period_ns, setpoint=logs["setpoint"].series(), machine_command=logs["machine"].series(),
+        scanner_command=logs["scanner"].series(), scale_position=VectorSeries(stamps, vectors["pos"]),
+        scale_velocity=VectorSeries(stamps, vectors["vel"]), specific_force=VectorSeries(stamps, vectors["acc"]),
+        drive_current=VectorSeries(stamps, vectors["cur"]), tcp_true=FineSeries(times, np.concatenate(fine_true)),
+        tcp_actual=FineSeries(times, np.concatenate(fine_actual)), scanner_state=VectorSeries(stamps, vectors["state"]),
+        tcp_error=VectorSeries(stamps, vectors["error"]))
+    return Result(recording, wall, n, (n - 1) * period_s)

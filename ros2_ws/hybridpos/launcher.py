@@ -1,0 +1,200 @@
+"""The ROS engine's launcher: the four nodes and the recorder as separate OS processes (DESIGN §7).
+
+Each child runs its console script in a private ROS_DOMAIN_ID with localhost-only discovery, its output
+in a log file. The run ends when the recorder has seen the last stamp on every per-cycle topic (it then
+closes the bag and exits 0). If any child exits first, or on Ctrl-C, the launcher notices within 0.5 s,
+stops the nodes (SIGINT, then SIGTERM, then SIGKILL), then the recorder, so everything is down and the bag
+is closed within 5 s, and reports the child with the last lines of its log.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import fcntl
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO
+
+from hybridpos import contract
+from hybridpos.errors import HybridposError, RunFailed
+
+POLL_PERIOD_S = 0.05
+STOP_GRACE_S = (1.5, 1.0)  # after SIGINT, after SIGTERM; then SIGKILL
+LOG_TAIL_LINES = 12
+DOMAIN_RANGE = range(101, 232)  # ROS_DOMAIN_ID values for private runs (valid up to 232 on Linux)
+_PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent() -> None:
+    """In the child: get SIGTERM if the launcher dies, so no node outlives it."""
+    ctypes.CDLL("libc.so.6", use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
+class DomainLease:
+    """A ROS_DOMAIN_ID no other hybridpos run on this machine holds (a lock file per id)."""
+
+    def __init__(self) -> None:
+        self._file: IO[str] | None = None
+        self.domain_id = -1
+        for domain_id in DOMAIN_RANGE:
+            f = open(Path(tempfile.gettempdir()) / f"hybridpos-domain-{domain_id}.lock", "w")
+            try:
+                fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                f.close()
+                continue
+            self._file, self.domain_id = f, domain_id
+            return
+        raise RunFailed("no free ROS_DOMAIN_ID for a private run (all lock files in use)")
+
+    def release(self) -> None:
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+
+def private_environment(domain_id: int) -> dict[str, str]:
+    env = dict(os.environ)
+    env.update(ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
+    env.pop("ROS_LOCALHOST_ONLY", None)
+    return env
+
+
+def console_script(name: str) -> str:
+    """The path of one of our console scripts, next to the running interpreter first."""
+    beside = Path(sys.executable).parent / name
+    found = str(beside) if beside.exists() else shutil.which(name)
+    if not found:
+        raise RunFailed(f"console script '{name}' not found; install hybridpos (make demo does it)")
+    return found
+
+
+def ros_args(params: dict[str, object]) -> list[str]:
+    args = ["--ros-args"]
+    for key, value in params.items():
+        text = str(value).lower() if isinstance(value, bool) else str(value)
+        args += ["-p", f"{key}:={text}"]
+    return args
+
+
+@dataclass
+class Child:
+    name: str
+    argv: list[str]
+    log_path: Path
+    process: subprocess.Popen | None = None
+    _log: IO[bytes] | None = field(default=None, repr=False)
+
+    def start(self, env: dict[str, str]) -> None:
+        self._log = open(self.log_path, "wb")
+        self.process = subprocess.Popen(self.argv, env=env, stdout=self._log, stderr=subprocess.STDOUT,
+                                        stdin=subprocess.DEVNULL, start_new_session=True,
+                                        preexec_fn=_die_with_parent)
+
+    def poll(self) -> int | None:
+        return None if self.process is None else self.process.poll()
+
+    def tail(self, lines: int = LOG_TAIL_LINES) -> str:
+        try:
+            text = self.log_path.read_text(errors="replace").strip().splitlines()
+        except OSError:
+            return ""
+        return "\n".join(f"    {line}" for line in text[-lines:])
+
+    def close(self) -> None:
+        if self._log is not None:
+            self._log.close()
+            self._log = None
+
+
+def stop(children: Sequence[Child]) -> None:
+    """SIGINT, wait, SIGTERM, wait, SIGKILL: every child is gone when this returns."""
+    running = [c for c in children if c.poll() is None]
+    for sig, grace in ((signal.SIGINT, STOP_GRACE_S[0]), (signal.SIGTERM, STOP_GRACE_S[1]), (signal.SIGKILL, 1.0)):
+        for c in running:
+            try:
+                c.process.send_signal(sig)
+            except ProcessLookupError:
+                pass
+        deadline = time.monotonic() + grace
+        while running and time.monotonic() < deadline:
+            running = [c for c in running if c.poll() is None]
+            time.sleep(0.01)
+        if not running:
+            break
+    for c in children:
+        c.close()
+
+
+@dataclass(frozen=True)
+class LaunchResult:
+    wall_time_s: float  # from the nodes' start to the recorder's end
+    log_dir: Path
+    cpu_s: dict[str, float]  # user + system CPU seconds per child
+
+
+class Graph:
+    """The four nodes and the recorder for one run; `run()` blocks until the end or a failure."""
+
+    def __init__(self, node_params: dict[str, dict[str, object]], recorder_args: list[str], log_dir: Path) -> None:
+        self.log_dir = log_dir
+        log_dir.mkdir(parents=True, exist_ok=True)
+        self.recorder = Child("recorder", [console_script("hybridpos_recorder"), *recorder_args],
+                              log_dir / "recorder.log")
+        self.nodes = [Child(name, [console_script(name), *ros_args(node_params.get(name, {}))],
+                            log_dir / f"{name}.log") for name in contract.NODES]
+
+    def run(self, timeout_s: float) -> LaunchResult:
+        lease = DomainLease()
+        env = private_environment(lease.domain_id)
+        started = time.monotonic()
+        try:
+            self.recorder.start(env)
+            for node in self.nodes:
+                node.start(env)
+            cpu: dict[str, float] = {}
+            while True:
+                cpu.update(_children_cpu(self.nodes + [self.recorder]))
+                if self.recorder.poll() is not None:
+                    if self.recorder.poll() == 0:
+                        cpu.update(_children_cpu(self.nodes))
+                        return LaunchResult(time.monotonic() - started, self.log_dir, cpu)
+                    raise self._failure(self.recorder)
+                for node in self.nodes:
+                    if node.poll() is not None:
+                        raise self._failure(node)
+                if time.monotonic() - started > timeout_s:
+                    raise RunFailed(f"the run did not finish within {timeout_s:.0f} s (logs in {self.log_dir})")
+                time.sleep(POLL_PERIOD_S)
+        except KeyboardInterrupt:
+            raise RunFailed(f"interrupted; every process stopped, the bag closed (logs in {self.log_dir})") from None
+        finally:
+            stop(self.nodes)
+            stop([self.recorder])
+            lease.release()
+
+    def _failure(self, child: Child) -> HybridposError:
+        code = child.poll()
+        return RunFailed(f"{child.name} exited with code {code} before the run ended; every process was "
+                         f"stopped and the bag closed. Last lines of {child.log_path}:\n{child.tail()}")
+
+
+def _children_cpu(children: Sequence[Child]) -> dict[str, float]:
+    """CPU seconds (user + system) of each running child, from /proc; exited children are left out."""
+    ticks = os.sysconf("SC_CLK_TCK")
+    cpu = {}
+    for c in children:
+        try:
+            fields = Path(f"/proc/{c.process.pid}/stat").read_text().rsplit(")", 1)[1].split()
+            cpu[c.name] = (int(fields[11]) + int(fields[12])) / ticks
+        except (OSError, IndexError, AttributeError):
+            continue
+    return cpu

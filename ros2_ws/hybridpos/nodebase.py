@@ -1,0 +1,204 @@
+"""What every hybridpos node shares: common parameters, contract publishers that hold messages until their
+consumers are matched, stamped subscriptions, the lockstep watchdog, diagnostics and the `main()` shape.
+
+Start-up (DESIGN §3): a contract publisher queues what it is given until it is matched with every contract
+consumer of its topic (plus `extra_subscribers`, e.g. the recorder), so nothing published before discovery
+completes is lost; sim_node's first cycle therefore goes out only when every subscriber is matched.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from collections.abc import Callable
+from typing import Any
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+from hybridpos import contract
+from hybridpos.config import DEFAULT_CONFIG, MachineConfig, load_config
+from hybridpos.contract import Topic
+from hybridpos.errors import BadInputError, HybridposError, LockstepError
+from hybridpos.lockstep import Watchdog
+from hybridpos.rosio import qos_profile, to_time, topic_class
+
+WATCHDOG_PERIOD_S = 0.05
+DIAGNOSTICS_PERIOD_S = 0.1
+
+
+class ContractPublisher:
+    """A publisher on a contract topic that holds messages until `required` subscribers are matched."""
+
+    def __init__(self, node: Node, topic: Topic, name: str, required: int) -> None:
+        self.topic = topic
+        self._pub = node.create_publisher(topic_class(topic), name, qos_profile(topic.qos))
+        self._required = required
+        self._matched = required == 0
+        self._held: list[Any] = []
+
+    @property
+    def matched(self) -> bool:
+        if not self._matched and self._pub.get_subscription_count() >= self._required:
+            self._matched = True
+        return self._matched
+
+    def publish(self, msg: Any) -> None:
+        if self._held or not self.matched:
+            self._held.append(msg)
+            self.flush()
+        else:
+            self._pub.publish(msg)
+
+    def flush(self) -> bool:
+        """Send held messages once matched; True when nothing is held."""
+        if self._held and self.matched:
+            for msg in self._held:
+                self._pub.publish(msg)
+            self._held.clear()
+        return not self._held
+
+
+class ContractNode(Node):
+    """Base of the four nodes: parameters `config_file`, `stop_time_s`, `extra_subscribers`, `remap_outputs`."""
+
+    def __init__(self, name: str) -> None:
+        super().__init__(name)
+        self._publishers: list[ContractPublisher] = []
+        self._checks: dict[str, Callable[[Any], str | None]] = {}
+        config_file = self.declare(
+            "config_file", str(DEFAULT_CONFIG), "resolved machine configuration YAML (hybridpos.config)")
+        self.config: MachineConfig = load_config(config_file)
+        self.period_ns = self.config.timing.control_period_ns
+        self.period_s = self.config.timing.control_period_s
+        stop_time_s = self.declare("stop_time_s", 0.0, "last stamp of the run in s; 0 runs until stopped",
+                                   lo=0.0, hi=1e6)
+        self.last_cycle: int | None = round(stop_time_s / self.period_s) if stop_time_s > 0 else None
+        self._extra = self.declare("extra_subscribers", 0, "subscribers beyond the contract's own to wait "
+                                   "for before publishing (1 when the recorder runs)", lo=0, hi=16)
+        self._remap = self.declare("remap_outputs", False, "publish outputs under /replay/... (replay)")
+        self.watchdog = Watchdog(self.config.timing.lockstep_timeout_s)
+        self._startup_deadline_s = time.monotonic() + self.config.timing.startup_timeout_s
+        self._diag_pub = self.contract_publisher(contract.DIAGNOSTICS)
+        self._last_diag_s = 0.0
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.create_timer(WATCHDOG_PERIOD_S, self._on_watchdog)
+
+    # --- parameters ---------------------------------------------------------------------------------
+
+    def declare(self, name: str, default: Any, description: str, *, lo: float | None = None,
+                hi: float | None = None, choices: tuple[str, ...] = ()) -> Any:
+        """Declare a parameter with description and range (or choices) and return its validated value."""
+        descriptor = ParameterDescriptor(description=description + (f" (one of: {', '.join(choices)})"
+                                                                     if choices else ""))
+        if lo is not None and isinstance(default, float):
+            descriptor.floating_point_range = [FloatingPointRange(from_value=lo, to_value=hi, step=0.0)]
+        elif lo is not None and isinstance(default, int):
+            descriptor.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
+        self._checks[name] = lambda v: (None if not choices or v in choices
+                                        else f"'{v}' is not one of {', '.join(choices)}")
+        value = self.declare_parameter(name, default, descriptor).value
+        problem = self._checks[name](value)
+        if problem:
+            raise BadInputError(f"{self.get_name()}: parameter {name}: {problem}")
+        return value
+
+    def _on_set_parameters(self, params: list[Any]) -> SetParametersResult:
+        for p in params:
+            problem = self._checks.get(p.name, lambda v: None)(p.value)
+            if problem:
+                return SetParametersResult(successful=False, reason=f"{p.name}: {problem}")
+        return SetParametersResult(successful=True)
+
+    # --- topics -------------------------------------------------------------------------------------
+
+    def contract_publisher(self, topic: Topic) -> ContractPublisher:
+        name = contract.replay_name(topic) if self._remap and topic.per_cycle else topic.name
+        required = len(topic.consumers) + self._extra if topic.per_cycle else 0
+        pub = ContractPublisher(self, topic, name, 0 if self._remap else required)
+        self._publishers.append(pub)
+        return pub
+
+    def subscribe(self, topic: Topic, callback: Callable[[Any], None]) -> None:
+        self.create_subscription(topic_class(topic), topic.name, callback, qos_profile(topic.qos))
+
+    def finished(self, k: int) -> bool:
+        """True once cycle k lies beyond the run's last cycle."""
+        return self.last_cycle is not None and k > self.last_cycle
+
+    @property
+    def outputs_matched(self) -> bool:
+        return all(p.matched for p in self._publishers if p.topic.per_cycle)
+
+    # --- lockstep and diagnostics -------------------------------------------------------------------
+
+    def waiting_for(self) -> tuple[list[str], int]:
+        """(topics missing, stamp awaited) for the watchdog; subclasses override."""
+        return [], 0
+
+    def _on_watchdog(self) -> None:
+        now = time.monotonic()
+        for pub in self._publishers:
+            pub.flush()
+        if not self.outputs_matched:
+            self.watchdog.pause()  # start-up has its own deadline; lockstep waiting starts once matched
+        if not self.outputs_matched and now > self._startup_deadline_s:
+            unmatched = [p.topic.name for p in self._publishers if p.topic.per_cycle and not p.matched]
+            raise LockstepError(f"{self.get_name()}: start-up timeout: no subscriber matched on "
+                                f"{', '.join(unmatched)} within {self.config.timing.startup_timeout_s:g} s "
+                                "(startup_timeout_s); is every node running in the same ROS_DOMAIN_ID?")
+        topics, stamp = self.waiting_for()
+        self.watchdog.check(now, topics, stamp)
+
+    def diagnose(self, stamp_ns: int, level: int, name: str, message: str, values: dict[str, str] | None = None,
+                 *, force: bool = False) -> None:
+        """Publish one DiagnosticStatus (rate-limited to ~10 Hz of wall time unless `force`)."""
+        now = time.monotonic()
+        if not force and now - self._last_diag_s < DIAGNOSTICS_PERIOD_S:
+            return
+        self._last_diag_s = now
+        msg = DiagnosticArray()
+        msg.header.stamp = to_time(stamp_ns)
+        msg.status = [DiagnosticStatus(level=bytes([level]), name=f"{self.get_name()}: {name}", message=message,
+                                       hardware_id=self.get_name(),
+                                       values=[KeyValue(key=k, value=v) for k, v in (values or {}).items()])]
+        self._diag_pub.publish(msg)
+
+    def fail(self, stamp_ns: int, error: HybridposError) -> None:
+        """Report an error on /diagnostics and end the node (exit code from the error)."""
+        self.diagnose(stamp_ns, 2, "error", str(error), force=True)
+        raise error
+
+
+def _executor() -> Any:
+    if os.environ.get("HYBRIDPOS_EXECUTOR", "events") == "default":
+        return SingleThreadedExecutor()
+    from rclpy.experimental import EventsExecutor
+
+    return EventsExecutor()
+
+
+def run_node(node_class: type[ContractNode], args: list[str] | None = None) -> None:
+    """The ROS 2 demos' main(): init, spin, clean shutdown; hybridpos errors exit with their code."""
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = node_class()
+        executor = _executor()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except HybridposError as exc:
+        print(f"{node.get_name() if node else node_class.__name__}: error: {exc}", file=sys.stderr, flush=True)
+        code = exc.exit_code
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    sys.exit(code)

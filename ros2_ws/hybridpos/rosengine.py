@@ -1,0 +1,66 @@
+"""The ROS engine: one run of a program through the full node graph, recorded to MCAP.
+
+The program is parsed and planned here first (bad input fails before any process starts, exit 2) to
+know the run's last cycle; every node gets the resolved configuration file and that stop time.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+from compensator_node.strategies import StrategySettings
+from hybridpos import contract
+from hybridpos.config import MachineConfig
+from hybridpos.engine import last_cycle
+from hybridpos.launcher import Graph, LaunchResult
+from trajectory_node.gcode import load_program
+from trajectory_node.planner import plan_path
+
+RUN_TIMEOUT_MARGIN_S = 120.0
+
+
+@dataclass(frozen=True)
+class RosRun:
+    bag_path: Path | None
+    cycles: int
+    simulated_time_s: float
+    launch: LaunchResult
+
+
+def run_ros(program_path: str | Path, settings: StrategySettings, config: MachineConfig, *,
+            bag_path: Path | None, mode: str | None = None) -> RosRun:
+    """Run the graph to the program's end plus the settle time; the bag (if any) is closed on return."""
+    program_path = Path(program_path)
+    program = load_program(program_path, travel=config.travel)
+    path = plan_path(program, config.path_limits)
+    k_last = last_cycle(path, config)
+    stop_time_s = k_last * config.timing.control_period_s
+    run_dir = Path(tempfile.mkdtemp(prefix="hybridpos-run-"))
+    config_file = run_dir / "config.yaml"
+    config_file.write_text(config.to_yaml())
+    common = {"config_file": str(config_file), "stop_time_s": stop_time_s, "extra_subscribers": 1}
+    params: dict[str, dict[str, object]] = {
+        contract.SIM: {**common, **({"mode": mode} if mode else {})},
+        contract.TRAJECTORY: {**common, "program_file": str(program_path.resolve())},
+        contract.COMPENSATOR: {**common, "strategy": settings.strategy, "filter_order": settings.filter_order,
+                               "cutoff_frequency_hz": float(settings.cutoff_frequency_hz)},
+        contract.SCANNER: common,
+    }
+    metadata = {"engine": "ros", "strategy": settings.strategy, "filter_order": str(settings.filter_order),
+                "cutoff_frequency_hz": repr(float(settings.cutoff_frequency_hz)),
+                "contract_version": str(contract.CONTRACT_VERSION), "program": program.name,
+                "config_hash": config.config_hash()}
+    recorder = ["--end-stamp-ns", str(contract.stamp_ns(k_last, config.timing.control_period_ns))]
+    if bag_path is None:
+        recorder.append("--no-write")
+    else:
+        bag_path.parent.mkdir(parents=True, exist_ok=True)
+        recorder += ["--out", str(bag_path), "--attach", f"program={program_path.resolve()}",
+                     "--attach", f"config={config_file}"]
+    for key, value in metadata.items():
+        recorder += ["--metadata", f"{key}={value}"]
+    timeout_s = RUN_TIMEOUT_MARGIN_S + config.timing.startup_timeout_s + 100.0 * stop_time_s
+    launch = Graph(params, recorder, run_dir / "logs").run(timeout_s)
+    return RosRun(bag_path, k_last + 1, stop_time_s, launch)

@@ -1,0 +1,86 @@
+"""scanner_node: realises the scanner command within its field and publishes the TCP at every fine time.
+
+Cycle k: with /machine/tcp_true and /trajectory/setpoint stamped t_k and /scanner/command stamped t_k−1
+(covering (t_k−1, t_k]; none at k = 0), it publishes /scanner/state, /tcp/actual and /tcp/error stamped t_k.
+Saturation (time at the field limit) goes to /diagnostics.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from geometry_msgs.msg import Vector3Stamped
+
+from hybridpos import contract
+from hybridpos.lockstep import StampQueue
+from hybridpos.nodebase import ContractNode, run_node
+from hybridpos.rosio import fine_to_msg, from_time, msg_to_fine, msg_to_pva, to_time
+from scanner_node.scanner import Scanner
+
+
+def _vector(stamp_ns: int, v: np.ndarray) -> Vector3Stamped:
+    msg = Vector3Stamped()
+    msg.header.stamp = to_time(stamp_ns)
+    msg.header.frame_id = contract.FRAME_ID
+    msg.vector.x, msg.vector.y, msg.vector.z = (float(c) for c in v)
+    return msg
+
+
+class ScannerNode(ContractNode):
+    def __init__(self) -> None:
+        super().__init__(contract.SCANNER)
+        self.scanner = Scanner(self.config)
+        self._state = self.contract_publisher(contract.SCANNER_STATE)
+        self._actual = self.contract_publisher(contract.TCP_ACTUAL)
+        self._error = self.contract_publisher(contract.TCP_ERROR)
+        inputs = (contract.TCP_TRUE, contract.SETPOINT, contract.SCANNER_COMMAND)
+        self._queues = {t.name: StampQueue(t.name, self.period_ns) for t in inputs}
+        self.k = 0
+        self.saturated_s = 0.0
+        for topic in inputs:
+            self.subscribe(topic, lambda msg, name=topic.name: self._on_input(name, msg))
+
+    def _needed(self, k: int) -> list[tuple[StampQueue, int]]:
+        t_ns = contract.stamp_ns(k, self.period_ns)
+        needed = [(self._queues[contract.TCP_TRUE.name], t_ns), (self._queues[contract.SETPOINT.name], t_ns)]
+        if k > 0:
+            needed.append((self._queues[contract.SCANNER_COMMAND.name], t_ns - self.period_ns))
+        return needed
+
+    def _on_input(self, name: str, msg: object) -> None:
+        self._queues[name].put(from_time(msg.header.stamp), msg)
+        self.watchdog.progress(time.monotonic())
+        while not self.finished(self.k) and all(q.has(t) for q, t in self._needed(self.k)):
+            self._cycle(self.k)
+            self.k += 1
+
+    def _cycle(self, k: int) -> None:
+        t_ns = contract.stamp_ns(k, self.period_ns)
+        q = self._queues
+        tcp_time_s, tcp_true_m = msg_to_fine(q[contract.TCP_TRUE.name].pop(t_ns))
+        setpoint = msg_to_pva(q[contract.SETPOINT.name].pop(t_ns))
+        command = msg_to_pva(q[contract.SCANNER_COMMAND.name].pop(t_ns - self.period_ns)) if k > 0 else None
+        out = self.scanner.step(command, tcp_time_s, tcp_true_m)
+        self._state.publish(_vector(t_ns, out.state_m))
+        self._actual.publish(fine_to_msg(t_ns, tcp_time_s, out.tcp_actual_m))
+        self._error.publish(_vector(t_ns, out.tcp_actual_m[-1] - setpoint.start.p))
+        self.saturated_s += out.saturated_time_s
+        if out.saturated_time_s > 0:
+            self.diagnose(t_ns, 1, "saturation", "scanner command beyond the field",
+                          {"saturated_time_s": f"{self.saturated_s:.6f}",
+                           "commanded_peak_m": " ".join(f"{v:.6f}" for v in out.commanded_peak_m)})
+
+    def waiting_for(self) -> tuple[list[str], int]:
+        if self.finished(self.k):
+            return [], 0
+        needed = self._needed(self.k)
+        return [q.topic_name for q, t in needed if not q.has(t)], needed[0][1]
+
+
+def main(args: list[str] | None = None) -> None:
+    run_node(ScannerNode, args)
+
+
+if __name__ == "__main__":
+    main()

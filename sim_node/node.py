@@ -1,0 +1,114 @@
+"""sim_node: owns simulation time; publishes /clock and the sensor topics, integrates on /machine/command.
+
+Lockstep cycle k (DESIGN §3): publish /clock and every sensor topic stamped t_k, wait for /machine/command
+stamped t_k, integrate the plant to t_k+1, repeat. `realtime` mode paces itself to the wall clock and uses
+the latest command instead of waiting.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState
+
+from hybridpos import contract
+from hybridpos.errors import HybridposError
+from hybridpos.lockstep import StampQueue
+from hybridpos.nodebase import ContractNode, run_node
+from hybridpos.pva import PvaSegment
+from hybridpos.rosio import fine_to_msg, msg_to_pva, to_time
+from sim_node.plant import Plant, PlantOutput
+
+
+class SimNode(ContractNode):
+    def __init__(self) -> None:
+        super().__init__(contract.SIM)
+        timing = self.config.timing
+        self.mode = self.declare("mode", timing.mode, "lockstep waits for every command; realtime paces "
+                                 "to the wall clock", choices=("lockstep", "realtime"))
+        self.plant = Plant(self.config)
+        self.k = 0
+        self._pub = {t.name: self.contract_publisher(t) for t in contract.topics_published_by(contract.SIM)
+                     if t is not contract.DIAGNOSTICS}
+        self._commands: StampQueue[PvaSegment] = StampQueue(contract.MACHINE_COMMAND.name, self.period_ns)
+        self._latest: PvaSegment | None = None
+        self.subscribe(contract.MACHINE_COMMAND, self._on_command)
+        self._publish_cycle(self.plant.initial_output())
+        if self.mode == "realtime":
+            self._t0_wall = time.monotonic()
+            self.create_timer(self.period_s, self._on_realtime_tick)
+
+    def _publish_cycle(self, out: PlantOutput) -> None:
+        stamp_ns = contract.stamp_ns(self.k, self.period_ns)
+        stamp = to_time(stamp_ns)
+        if self.k % self.config.timing.clock_every_cycles == 0 or self.k == self.last_cycle:
+            self._pub[contract.CLOCK.name].publish(Clock(clock=stamp))
+        scale = JointState(name=list(contract.AXES), position=out.scale_position_m.tolist(),
+                           velocity=out.scale_velocity_m_s.tolist())
+        scale.header.stamp = stamp
+        scale.header.frame_id = contract.FRAME_ID
+        self._pub[contract.LINEAR_SCALE.name].publish(scale)
+        imu = Imu()
+        imu.header = scale.header
+        imu.orientation_covariance[0] = -1.0
+        imu.linear_acceleration.x, imu.linear_acceleration.y, imu.linear_acceleration.z = (
+            float(v) for v in out.specific_force_m_s2)
+        self._pub[contract.ACCELEROMETER.name].publish(imu)
+        current = JointState(name=list(contract.AXES), effort=out.drive_current_a.tolist())
+        current.header = scale.header
+        self._pub[contract.DRIVE_CURRENT.name].publish(current)
+        self._pub[contract.TCP_TRUE.name].publish(fine_to_msg(stamp_ns, out.tcp_time_s, out.tcp_true_m))
+        self.watchdog.progress(time.monotonic())
+        if self.k == self.last_cycle:
+            self.watchdog.pause()
+            self.diagnose(stamp_ns, 0, "run", "last cycle published", force=True)
+
+    def _advance(self, command: PvaSegment) -> None:
+        stamp_ns = contract.stamp_ns(self.k, self.period_ns)
+        try:
+            out = self.plant.step(command)
+        except HybridposError as exc:
+            self.fail(stamp_ns, exc)
+        self.k += 1
+        self._publish_cycle(out)
+
+    def _on_command(self, msg: object) -> None:
+        command = msg_to_pva(msg)
+        if not np.all(np.isfinite([command.start.p, command.end.p])):
+            self.fail(command.t0_ns, HybridposError(
+                f"non-finite value on {contract.MACHINE_COMMAND.name} stamped {command.t0_ns} ns: "
+                f"{command.start.p.tolist()} -> {command.end.p.tolist()}; axes stopped"))
+        if self.mode == "realtime":
+            self._latest = command
+            return
+        self._commands.put(command.t0_ns, command)
+        while self.k != self.last_cycle and self._commands.has(contract.stamp_ns(self.k, self.period_ns)):
+            self._advance(self._commands.pop(contract.stamp_ns(self.k, self.period_ns)))
+
+    def _on_realtime_tick(self) -> None:
+        due = int((time.monotonic() - self._t0_wall) / self.period_s)
+        while self.k < due and self.k != self.last_cycle:
+            t0 = contract.stamp_ns(self.k, self.period_ns)
+            latest = self._latest
+            if latest is None:
+                command = PvaSegment.hold(t0, self.period_s, np.zeros(3))  # the machine starts at the origin
+            elif latest.t0_ns == t0:
+                command = latest
+            else:  # the compensator is late: hold the end of its latest command
+                command = PvaSegment(t0, self.period_s, latest.end, latest.end)
+            self._advance(command)
+
+    def waiting_for(self) -> tuple[list[str], int]:
+        if self.mode == "realtime" or self.k == self.last_cycle:
+            return [], 0
+        return [contract.MACHINE_COMMAND.name], contract.stamp_ns(self.k, self.period_ns)
+
+
+def main(args: list[str] | None = None) -> None:
+    run_node(SimNode, args)
+
+
+if __name__ == "__main__":
+    main()

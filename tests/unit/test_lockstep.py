@@ -1,0 +1,41 @@
+"""Exact-stamp matching, contiguity and timeouts (DESIGN §3)."""
+
+import pytest
+
+from hybridpos.errors import LockstepError
+from hybridpos.lockstep import StampQueue, Watchdog, missing
+
+P = 1_000_000
+
+
+def test_queue_matches_by_exact_stamp() -> None:
+    q: StampQueue[str] = StampQueue("/a", P)
+    q.put(0, "m0")
+    q.put(P, "m1")
+    assert q.has(P) and not q.has(2 * P)
+    assert q.pop(0) == "m0"
+    assert missing([q], 2 * P) == ["/a"]
+
+
+def test_gap_is_an_error_naming_topic_and_stamps() -> None:
+    q: StampQueue[str] = StampQueue("/machine/command", P)
+    q.put(0, "m0")
+    with pytest.raises(LockstepError, match=r"gap on /machine/command: got stamp 2000000 ns .* expected 1000000"):
+        q.put(2 * P, "m2")
+
+
+def test_duplicate_is_an_error() -> None:
+    q: StampQueue[str] = StampQueue("/a", P)
+    q.put(0, "m0")
+    with pytest.raises(LockstepError, match="duplicate or out-of-order on /a"):
+        q.put(0, "again")
+
+
+def test_watchdog_fires_only_after_the_timeout_while_waiting() -> None:
+    w = Watchdog(timeout_s=2.0)
+    w.check(100.0, ["/a"], 0)  # never progressed: start-up is not its business
+    w.progress(10.0)
+    w.check(11.9, ["/a"], 5 * P)
+    w.check(20.0, [], 5 * P)  # nothing awaited
+    with pytest.raises(LockstepError, match=r"no message stamped 5000000 ns \(0.005000 s\) on /a within 2 s"):
+        w.check(12.1, ["/a"], 5 * P)

@@ -1,0 +1,93 @@
+"""trajectory_node: streams the planned program as two-point PVA setpoints, running ahead of the clock.
+
+On /clock stamped t_c it publishes /trajectory/setpoint for every cycle up to t_c + `lead_cycles`·T (the path
+is known ahead, so the setpoint never sits on the lockstep's critical path), /trajectory/status whenever the
+program line, move, laser state or completion changes, and /trajectory/path once (latched) for viewing.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
+
+from hybridpos import contract
+from hybridpos.config import PROGRAM_DIR
+from hybridpos.lockstep import StampQueue
+from hybridpos.nodebase import ContractNode, run_node
+from hybridpos.pva import Pva, PvaSegment
+from hybridpos.rosio import from_time, pva_to_msg, to_time
+from trajectory_node.gcode import load_program
+from trajectory_node.planner import PathStatus, plan_path
+
+PATH_SPACING_M = 1e-3
+
+
+class TrajectoryNode(ContractNode):
+    def __init__(self) -> None:
+        super().__init__(contract.TRAJECTORY)
+        program_file = self.declare("program_file", str(PROGRAM_DIR / "mousehole.ngc"), "G-code program to run")
+        self.lead_cycles = self.declare("lead_cycles", 5, "setpoints published ahead of /clock", lo=1, hi=90)
+        self.program = load_program(program_file, travel=self.config.travel)
+        self.path = plan_path(self.program, self.config.path_limits)
+        self._setpoint = self.contract_publisher(contract.SETPOINT)
+        self._status = self.contract_publisher(contract.STATUS)
+        self._path_pub = self.contract_publisher(contract.PATH)
+        self._clock: StampQueue[None] = StampQueue(
+            contract.CLOCK.name, self.period_ns * self.config.timing.clock_every_cycles)
+        self.next_k = 0
+        self._last_status: PathStatus | None = None
+        self.subscribe(contract.CLOCK, self._on_clock)
+        self._publish_path()
+
+    def _publish_path(self) -> None:
+        msg = Path()
+        msg.header.frame_id = contract.FRAME_ID
+        for p in self.path.path_points(PATH_SPACING_M):
+            pose = PoseStamped()
+            pose.header.frame_id = contract.FRAME_ID
+            pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (float(v) for v in p)
+            pose.pose.orientation.w = 1.0
+            msg.poses.append(pose)
+        self._path_pub.publish(msg)
+
+    def _on_clock(self, msg: object) -> None:
+        stamp_ns = from_time(msg.clock)
+        k = contract.cycle_of(stamp_ns, self.period_ns)
+        if k % self.config.timing.clock_every_cycles == 0:  # the run's last clock may lie off that grid
+            self._clock.put(stamp_ns, None)  # contiguity check
+            self._clock.pop(stamp_ns)
+        horizon = k + self.lead_cycles if self.last_cycle is None else min(k + self.lead_cycles, self.last_cycle)
+        while self.next_k <= horizon:
+            self._publish_setpoint(self.next_k)
+            self.next_k += 1
+
+    def _publish_setpoint(self, k: int) -> None:
+        t0_ns = contract.stamp_ns(k, self.period_ns)
+        t = np.array([t0_ns, t0_ns + self.period_ns]) / contract.NS_PER_S
+        p, v, a = self.path.sample(t)
+        segment = PvaSegment(t0_ns, self.period_s, Pva(p[0], v[0], a[0]), Pva(p[1], v[1], a[1]))
+        self._setpoint.publish(pva_to_msg(segment, contract.AXES))
+        status = self.path.status_at(float(t[0]))
+        if status != self._last_status:
+            self._last_status = status
+            self._publish_status(t0_ns, status)
+
+    def _publish_status(self, stamp_ns: int, status: PathStatus) -> None:
+        msg = DiagnosticArray()
+        msg.header.stamp = to_time(stamp_ns)
+        values = {"program": self.program.name, "line": str(status.line), "segment_index": str(status.move_index),
+                  "laser_on": str(status.laser_on).lower(), "done": str(status.done).lower()}
+        msg.status = [DiagnosticStatus(level=bytes([0]), name="trajectory_node: status", hardware_id=self.get_name(),
+                                       message="done" if status.done else f"line {status.line}",
+                                       values=[KeyValue(key=k, value=v) for k, v in values.items()])]
+        self._status.publish(msg)
+
+
+def main(args: list[str] | None = None) -> None:
+    run_node(TrajectoryNode, args)
+
+
+if __name__ == "__main__":
+    main()
