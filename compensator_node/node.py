@@ -7,6 +7,8 @@ the only node on the lockstep's critical path besides sim_node. It never reads /
 
 from __future__ import annotations
 
+from typing import Any
+
 import time
 
 import numpy as np
@@ -25,8 +27,8 @@ def _frame(stamp_ns: int, scale: object, imu: object, current: object) -> Sensor
 
 
 class CompensatorNode(ContractNode):
-    def __init__(self) -> None:
-        super().__init__(contract.COMPENSATOR)
+    def __init__(self, **node_options: Any) -> None:
+        super().__init__(contract.COMPENSATOR, **node_options)
         defaults = StrategySettings()
         self.settings = StrategySettings(
             strategy=self.declare("strategy", defaults.strategy, "compensation strategy", choices=STRATEGIES),

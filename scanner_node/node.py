@@ -7,6 +7,8 @@ Saturation (time at the field limit) goes to /diagnostics.
 
 from __future__ import annotations
 
+from typing import Any
+
 import time
 
 import numpy as np
@@ -28,8 +30,8 @@ def _vector(stamp_ns: int, v: np.ndarray) -> Vector3Stamped:
 
 
 class ScannerNode(ContractNode):
-    def __init__(self) -> None:
-        super().__init__(contract.SCANNER)
+    def __init__(self, **node_options: Any) -> None:
+        super().__init__(contract.SCANNER, **node_options)
         self.scanner = Scanner(self.config)
         self._state = self.contract_publisher(contract.SCANNER_STATE)
         self._actual = self.contract_publisher(contract.TCP_ACTUAL)

@@ -7,6 +7,8 @@ the latest command instead of waiting.
 
 from __future__ import annotations
 
+from typing import Any
+
 import time
 
 import numpy as np
@@ -23,8 +25,8 @@ from sim_node.plant import Plant, PlantOutput
 
 
 class SimNode(ContractNode):
-    def __init__(self) -> None:
-        super().__init__(contract.SIM)
+    def __init__(self, **node_options: Any) -> None:
+        super().__init__(contract.SIM, **node_options)
         timing = self.config.timing
         self.mode = self.declare("mode", timing.mode, "lockstep waits for every command; realtime paces "
                                  "to the wall clock", choices=("lockstep", "realtime"))

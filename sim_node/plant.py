@@ -1,9 +1,11 @@
-"""The plant core: MuJoCo model of the gantry, stepped one control cycle at a time (ROS-free).
+"""The plant core: the reference gantry in MuJoCo, stepped one control cycle at a time (ROS-free).
 
-Foundation version: three rigid slide joints (x bridge, y slide, z slide) driven by a PD drive with
-acceleration feed-forward (and gravity compensation on z) that interpolates the two-point PVA command at
-every physics step (DESIGN §3). Sensors: linear scale (joint position, quantised, noisy), accelerometer
-(specific force at the scanner head), drive current (force / K_M, limited), tcp_true at every physics step.
+`step(command)` integrates [t_k, t_k+1] under the two-point PVA axis command: every physics step the
+cascade drives (sim_node.drives) follow the quintic-Hermite sample of the command, the Stribeck drop of
+the friction is applied (sim_node.friction; Coulomb and viscous parts are MuJoCo joint friction and
+damping), and MuJoCo steps. Once per control cycle the bridge modes are set for the Y position
+(c(a) = c0/Q(a), m(a) = m0/Q(a), sim_node.mjcf). The output holds the sensors at t_k+1 (sim_node.sensors)
+and tcp_true at every physics step of (t_k, t_k+1].
 """
 
 from __future__ import annotations
@@ -14,8 +16,18 @@ import mujoco
 import numpy as np
 
 from hybridpos.config import MachineConfig
-from hybridpos.contract import GRAVITY_M_S2
-from hybridpos.pva import PvaSegment
+from hybridpos.errors import RunFailed
+from hybridpos.pva import Pva, PvaSegment
+from sim_node.drives import CascadeDrives
+from sim_node.friction import StribeckDrop
+from sim_node.mjcf import GantryModel
+from sim_node.sensors import SensorModel
+
+_TRAVEL_TOLERANCE_M = 1e-9
+
+
+class PlantFault(RunFailed):
+    """A command the plant cannot execute (NaN/inf, out of travel) or a diverged state: controlled stop."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -30,32 +42,24 @@ class PlantOutput:
     tcp_true_m: np.ndarray  # (n, 3) focal point without scanner deflection
 
 
-def _mjcf(config: MachineConfig) -> str:
-    x, y, z = config.plant.axes()
-    dt = config.timing.physics_period_s
-    (x0, x1), (y0, y1), (z0, z1) = config.travel.bounds()
-    return f"""
-<mujoco model="hybridpos_rigid_gantry">
-  <option timestep="{dt}" gravity="0 0 -{GRAVITY_M_S2}" integrator="Euler"/>
-  <worldbody>
-    <body name="bridge">
-      <joint name="x" type="slide" axis="1 0 0" range="{x0} {x1}"/>
-      <inertial pos="0 0 0" mass="{x.moving_mass_kg - y.moving_mass_kg - z.moving_mass_kg}" diaginertia="1 1 1"/>
-      <body name="y_slide">
-        <joint name="y" type="slide" axis="0 1 0" range="{y0} {y1}"/>
-        <inertial pos="0 0 0" mass="{y.moving_mass_kg - z.moving_mass_kg}" diaginertia="1 1 1"/>
-        <body name="z_slide">
-          <joint name="z" type="slide" axis="0 0 1" range="{z0} {z1}"/>
-          <inertial pos="0 0 0" mass="{z.moving_mass_kg}" diaginertia="1 1 1"/>
-          <site name="tcp" pos="0 0 0"/>
-        </body>
-      </body>
-    </body>
-  </worldbody>
-  <actuator>
-    <motor joint="x"/><motor joint="y"/><motor joint="z"/>
-  </actuator>
-</mujoco>"""
+def _interpolation_matrix(tau_s: np.ndarray, period_s: float) -> np.ndarray:
+    """M (3n, 6) with [p; v; a](τ) = M [p0; v0; a0; p1; v1; a1]: the quintic Hermite of PvaSegment, as a matrix.
+
+    Columns come from `PvaSegment.coefficients` on unit end conditions (the interpolation is linear in them),
+    so one matrix product replaces the per-cycle polynomial evaluation.
+    """
+    basis = np.eye(6)
+    columns = [
+        PvaSegment(0, period_s, Pva(e[0:1], e[1:2], e[2:3]), Pva(e[3:4], e[4:5], e[5:6])).coefficients()[:, 0]
+        for e in basis
+    ]
+    h = np.array(columns).T  # (6 coefficients, 6 end conditions)
+    k = np.arange(6)
+    t = tau_s[:, None]
+    vander_p = t**k
+    vander_v = k * t ** np.maximum(k - 1, 0) * (k > 0)
+    vander_a = k * (k - 1) * t ** np.maximum(k - 2, 0) * (k > 1)
+    return np.vstack([vander_p, vander_v, vander_a]) @ h
 
 
 class Plant:
@@ -63,57 +67,103 @@ class Plant:
 
     def __init__(self, config: MachineConfig) -> None:
         self.config = config
-        self.model = mujoco.MjModel.from_xml_string(_mjcf(config))
-        self.data = mujoco.MjData(self.model)
-        axes = config.plant.axes()
-        self._mass = np.array([a.moving_mass_kg for a in axes])
-        self._kp = np.array([a.position_stiffness_n_m for a in axes])
-        self._kd = np.array([a.velocity_damping_n_s_m for a in axes])
-        self._km = np.array([a.motor_constant_n_a for a in axes])
-        self._i_max = np.array([a.current_limit_a for a in axes])
-        self._gravity = np.array([0.0, 0.0, GRAVITY_M_S2 * axes[2].moving_mass_kg])
-        self._steps = config.timing.physics_steps_per_cycle
-        self._dt = config.timing.physics_period_s
-        self._site = self.model.site("tcp").id
-        sensors = config.sensors
-        self._rng = np.random.default_rng(sensors.seed)
-        self._noise = sensors.noise_enabled
-        self._force = self._gravity.copy()
-        self.data.ctrl[:] = self._force
+        timing = config.timing
+        self._steps, self._dt = timing.physics_steps_per_cycle, timing.physics_period_s
+        self.gantry = GantryModel(config.plant, self._dt)
+        self.model, self.data = self.gantry.model, self.gantry.data
+        self.drives = CascadeDrives(config.plant.drives, config.plant.axis_masses_kg(), self._dt)
+        self._drop = StribeckDrop(config.plant.friction.axes())
+        self.sensors = SensorModel(config.sensors, timing.control_period_s, self._dt)
+        self._interpolation = _interpolation_matrix(
+            self._dt * np.arange(self._steps), timing.control_period_s
+        )
+        self._fine_time = self._dt * (np.arange(1, self._steps + 1) - self._steps)
+        self._bounds = np.array(config.travel.bounds())
         mujoco.mj_forward(self.model, self.data)
 
-    def _measure(self, tcp_time_s: np.ndarray, tcp_true_m: np.ndarray) -> PlantOutput:
-        s = self.config.sensors
-        pos = self.data.qpos.copy()
-        vel = self.data.qvel.copy()
-        acc = self.data.qacc.copy() + np.array([0.0, 0.0, GRAVITY_M_S2])
-        current = np.clip(self._force / self._km, -self._i_max, self._i_max)
-        if self._noise:
-            pos = pos + self._rng.normal(0.0, s.scale_noise_std_m, 3)
-            acc = acc + self._rng.normal(0.0, s.accelerometer_noise_std_m_s2, 3)
-            current = current + self._rng.normal(0.0, s.current_noise_std_a, 3)
-        if s.scale_resolution_m > 0:
-            pos = np.round(pos / s.scale_resolution_m) * s.scale_resolution_m
-        return PlantOutput(pos, vel, acc, current, tcp_time_s, tcp_true_m)
+    def set_noise(self, enabled: bool) -> None:
+        """Switch the sensor noise on or off (the seeded stream goes on where it was)."""
+        self.sensors.noise_enabled = enabled
+
+    def set_bridge_position(self, y_m: float) -> float:
+        """Set the bridge modes for Y slide position y (done every cycle by `step`); returns Q(a)."""
+        return self.gantry.set_bridge_position(y_m)
+
+    def _output(self, tcp_true_m: np.ndarray, specific_force_m_s2: np.ndarray) -> PlantOutput:
+        g, data = self.gantry, self.data
+        pos, vel, acc, cur = self.sensors.measure(
+            data.qpos[g.drive_qpos], data.qvel[g.drive_dof], specific_force_m_s2, self.drives.current_a
+        )
+        return PlantOutput(pos, vel, acc, cur, self._fine_time, tcp_true_m)
 
     def initial_output(self) -> PlantOutput:
         """Sensors at t_0: the machine has been at rest at its start position."""
         n = self._steps
-        tcp = np.repeat(self.data.site_xpos[self._site][None, :], n, axis=0)
-        return self._measure(-self._dt * np.arange(n - 1, -1, -1), tcp)
+        tcp = np.repeat(self.data.site_xpos[self.gantry.tcp_site][None, :], n, axis=0)
+        return self._output(tcp, np.repeat(self.data.sensordata[None, :3], n, axis=0))
+
+    def sample(self, command: PvaSegment) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """p, v, a of the command's quintic at the start of every physics step, each (n, 3); checked."""
+        ends = np.array(
+            [command.start.p, command.start.v, command.start.a, command.end.p, command.end.v, command.end.a],
+            dtype=float,
+        )
+        if not np.isfinite(ends).all():
+            row, axis = np.argwhere(~np.isfinite(ends))[0]
+            name = ("start", "end")[row // 3] + " " + ("position", "velocity", "acceleration")[row % 3]
+            raise PlantFault(
+                f"axis command stamped {command.t0_ns} ns: {'xyz'[axis]} {name} is "
+                f"{ends[row, axis]} (not finite); controlled stop"
+            )
+        if command.duration_s != self.config.timing.control_period_s:
+            raise PlantFault(
+                f"axis command stamped {command.t0_ns} ns lasts {command.duration_s} s, not the "
+                f"control period {self.config.timing.control_period_s} s; controlled stop"
+            )
+        n = self._steps
+        pva = self._interpolation @ ends
+        p_m = pva[:n]
+        self._check_travel(command, p_m)
+        return p_m, pva[n : 2 * n], pva[2 * n :]
+
+    def _check_travel(self, command: PvaSegment, p_m: np.ndarray) -> None:
+        low, high = self._bounds[:, 0] - _TRAVEL_TOLERANCE_M, self._bounds[:, 1] + _TRAVEL_TOLERANCE_M
+        if (p_m.min(axis=0) < low).any() or (p_m.max(axis=0) > high).any():
+            outside = (p_m < low) | (p_m > high)
+            i, axis = np.argwhere(outside)[0]
+            lo, hi = self._bounds[axis]
+            raise PlantFault(
+                f"axis command stamped {command.t0_ns} ns: {'xyz'[axis]} position "
+                f"{p_m[i, axis]:.6g} m is outside the travel [{lo:g}, {hi:g}] m; controlled stop"
+            )
 
     def step(self, command: PvaSegment) -> PlantOutput:
         """Integrate [t_k, t_k+1] under the axis command for that period; sensors at t_k+1."""
-        n, dt = self._steps, self._dt
-        tau = dt * np.arange(n)  # each physics step uses the command at its start
-        p_cmd, v_cmd, a_cmd = command.sample(tau)
-        tcp = np.empty((n, 3))
-        data, model = self.data, self.model
+        p_cmd, v_cmd, a_cmd = self.sample(command)
+        g, model, data, drives, drop = self.gantry, self.model, self.data, self.drives, self._drop
+        iq, iv = g.drive_qpos, g.drive_dof
+        g.set_bridge_position(float(data.qpos[iq[1]]))
+        drives.prepare(p_cmd, v_cmd, a_cmd)
+        n = self._steps
+        tcp, acc = np.empty((n, 3)), np.empty((n, 3))
+        qpos, qvel, ctrl, applied = data.qpos, data.qvel, data.ctrl, data.qfrc_applied
+        site_xpos, sensordata, site = data.site_xpos, data.sensordata, g.tcp_site
+        ix, iy, iz = iq.tolist()
+        jx, jy, jz = iv.tolist()
         for i in range(n):
-            force = (self._mass * a_cmd[i] + self._kp * (p_cmd[i] - data.qpos) + self._kd * (v_cmd[i] - data.qvel)
-                     + self._gravity)
-            self._force = np.clip(force, -self._i_max * self._km, self._i_max * self._km)
-            data.ctrl[:] = self._force
+            q, qd = qpos.tolist(), qvel.tolist()
+            v = [qd[jx], qd[jy], qd[jz]]
+            ctrl[:] = drives.update(i, [q[ix], q[iy], q[iz]], v)
+            applied[jx], applied[jy], applied[jz] = drop.forces_n(v)
             mujoco.mj_step(model, data)
-            tcp[i] = data.site_xpos[self._site]
-        return self._measure(dt * (np.arange(1, n + 1) - n), tcp)
+            # after mj_step, kinematics and sensors describe the state before the step, t_k + i dt
+            acc[i] = sensordata[:3]
+            if i:
+                tcp[i - 1] = site_xpos[site]
+        mujoco.mj_kinematics(model, data)
+        tcp[n - 1] = site_xpos[site]
+        if not np.isfinite(data.qpos).all():
+            raise PlantFault(
+                f"plant state diverged in the period starting {command.t0_ns} ns; controlled stop"
+            )
+        return self._output(tcp, acc)

@@ -7,7 +7,8 @@ program line, move, laser state or completion changes, and /trajectory/path once
 
 from __future__ import annotations
 
-import numpy as np
+from typing import Any
+
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
@@ -16,17 +17,17 @@ from hybridpos import contract
 from hybridpos.config import PROGRAM_DIR
 from hybridpos.lockstep import StampQueue
 from hybridpos.nodebase import ContractNode, run_node
-from hybridpos.pva import Pva, PvaSegment
 from hybridpos.rosio import from_time, pva_to_msg, to_time
 from trajectory_node.gcode import load_program
 from trajectory_node.planner import PathStatus, plan_path
+from trajectory_node.stream import setpoint_segment
 
 PATH_SPACING_M = 1e-3
 
 
 class TrajectoryNode(ContractNode):
-    def __init__(self) -> None:
-        super().__init__(contract.TRAJECTORY)
+    def __init__(self, **node_options: Any) -> None:
+        super().__init__(contract.TRAJECTORY, **node_options)
         program_file = self.declare("program_file", str(PROGRAM_DIR / "mousehole.ngc"), "G-code program to run")
         self.lead_cycles = self.declare("lead_cycles", 5, "setpoints published ahead of /clock", lo=1, hi=90)
         self.program = load_program(program_file, travel=self.config.travel)
@@ -64,15 +65,12 @@ class TrajectoryNode(ContractNode):
             self.next_k += 1
 
     def _publish_setpoint(self, k: int) -> None:
-        t0_ns = contract.stamp_ns(k, self.period_ns)
-        t = np.array([t0_ns, t0_ns + self.period_ns]) / contract.NS_PER_S
-        p, v, a = self.path.sample(t)
-        segment = PvaSegment(t0_ns, self.period_s, Pva(p[0], v[0], a[0]), Pva(p[1], v[1], a[1]))
+        segment = setpoint_segment(self.path, k, self.period_ns)
         self._setpoint.publish(pva_to_msg(segment, contract.AXES))
-        status = self.path.status_at(float(t[0]))
+        status = self.path.status_at(contract.ns_to_seconds(segment.t0_ns))
         if status != self._last_status:
             self._last_status = status
-            self._publish_status(t0_ns, status)
+            self._publish_status(segment.t0_ns, status)
 
     def _publish_status(self, stamp_ns: int, status: PathStatus) -> None:
         msg = DiagnosticArray()

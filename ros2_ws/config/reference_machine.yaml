@@ -25,35 +25,96 @@ path_limits:                   # of the hybrid system's TCP path, not of one axi
   rapid_velocity_m_s: 0.5
   rapid_acceleration_m_s2: 5.0
   rapid_jerk_m_s3: 200.0
+  centripetal_acceleration_m_s2: 100.0  # v²/r on arcs: r = 2 mm at 21 m/min needs 61, r = 18 mm at 50 m/min 39
 
 scanner:
   field_half_width_m: [0.020, 0.020, 0.005]   # x, y, z (DESIGN §6)
   mode: ideal                                 # massless, infinitely fast, field-limited (the paper)
 
-plant:                         # foundation: rigid axes with PD drives and feed-forward
-  x:
-    moving_mass_kg: 600.0
-    position_stiffness_n_m: 2.1e7     # ≈ 30 Hz closed loop on the moving mass
-    velocity_damping_n_s_m: 1.6e5
-    motor_constant_n_a: 200.0
-    current_limit_a: 250.0
-  y:
-    moving_mass_kg: 150.0
-    position_stiffness_n_m: 5.3e6
-    velocity_damping_n_s_m: 4.0e4
-    motor_constant_n_a: 100.0
-    current_limit_a: 150.0
-  z:
-    moving_mass_kg: 60.0
-    position_stiffness_n_m: 2.1e6
-    velocity_damping_n_s_m: 1.6e4
-    motor_constant_n_a: 60.0
-    current_limit_a: 60.0
+plant:                         # the reference laser gantry (DESIGN §6); seed §2.2 for the model structure
+  structure: flexible          # flexible | rigid (compliance welded: drive tests, baseline)
+  z_slide_model: condensed     # condensed | three_body (verification: 3 bodies, rotational springs)
+  max_mode_step: 0.5           # ω_max · physics_period_s allowed for the stiffest element (≈ 12 steps/period)
+  bridge:                      # lightweight welded-aluminium/CFRP bridge with both X carriages and forcers
+    mass_kg: 600.0             # m_B
+    span_m: 2.4                # L between the X guides (wider than the ±1.0 m Y travel)
+    q_min: 0.3                 # Q(a) clamp near the supports (m_B − m_x/Q_min > 0); reached at |y| > 0.81 m
+    horizontal:                # first horizontal (x) bending mode at the centre, bridge alone (FE)
+      frequency_hz: 23.318       # calibrated by `hybridpos calibrate` (uncompensated mousehole 2.5 mm)
+      modal_mass_kg: 150.0     # m_0x (half the beam mass, simply supported first mode)
+      damping_n_s_m: 2500.0    # ≈ 4 % of critical in the coupled mode at the centre, constant (seed §2.2)
+    vertical:                  # first vertical (z) bending mode at the centre
+      frequency_hz: 34.977       # kept at 1.5 × horizontal by calibration
+      modal_mass_kg: 110.0     # m_0z < m_0x (the x-mode body carries the z-mode body)
+      damping_n_s_m: 2500.0
+  y_slide:
+    mass_kg: 80.0              # carriage with 4 guide carriages for Z, Z motor forcer
+  z_slide:                     # ram with the scanner head (e.g. SCANLAB intelliSCAN 30 class, ≈ 10 kg) at its end
+    mass_kg: 50.0
+    length_m: 0.9
+    width_m: 0.2
+    focal_distance_m: 0.3      # scanner head to focal point (F-theta/focusing optics working distance)
+    joint_stiffness_n_m_rad: 5.0e9     # c_φ (seed §2.2, Fig. 4)
+    joint_damping_n_m_s_rad: 2.0e3
+  guides:                      # effective stiffness at the carriage, e.g. Bosch Rexroth / THK profile rails
+    gantry_y:                  # c_gy: 4 × size-45 carriages laterally, with the gantry's rocking compliance
+      stiffness_n_m: 6.0e8
+      damping_n_s_m: 4.0e4     # ≈ 3 % of critical on the X moving mass
+    gantry_z:                  # c_gz: 4 × size-45 carriages, preload class C2 (≈ 400 N/µm each)
+      stiffness_n_m: 1.5e9
+      damping_n_s_m: 6.0e4
+    y_slide_x:                 # c_yx: 4 × size-35 carriages, tilt of the carriage pair included
+      stiffness_n_m: 4.0e8
+      damping_n_s_m: 1.4e4
+    y_slide_z:                 # c_yz
+      stiffness_n_m: 5.0e8
+      damping_n_s_m: 1.5e4
+    z_slide_x:                 # c_zx: ram on 4 × size-25 carriages, effective at the ram (tilt dominates)
+      stiffness_n_m: 2.0e8
+      damping_n_s_m: 4.7e3
+    z_slide_y:                 # c_zy
+      stiffness_n_m: 2.0e8
+      damping_n_s_m: 4.7e3
+  drives:                      # direct drives (linear motors) with cascade control, e.g. Siemens SINAMICS S120
+    x:                         # 2 × Siemens 1FN3 linear motors (gantry drive), ≈ 2 × 27.5 kN peak
+      position_gain_1_s: 50.0          # K_v (3 m/min/mm)
+      velocity_gain_n_s_m: 1.8e5       # K_vp ≈ 40 Hz velocity loop on the 730 kg X mass
+      integral_time_s: 0.015           # T_n
+      current_bandwidth_hz: 1500.0     # closed current loop (16 kHz PWM drives: 1–2 kHz)
+      motor_constant_n_a: 250.0        # K_M (two forcers)
+      current_limit_a: 220.0           # 55 kN: r = 2 mm at 21 m/min needs 730 kg · 61 m/s² + friction ≈ 45 kN
+      velocity_feedforward: 1.0
+      acceleration_feedforward: 1.0
+    y:                         # 1 × Siemens 1FN3 linear motor, ≈ 11 kN peak
+      position_gain_1_s: 50.0
+      velocity_gain_n_s_m: 4.9e4       # ≈ 60 Hz on the 130 kg Y mass
+      integral_time_s: 0.012
+      current_bandwidth_hz: 1500.0
+      motor_constant_n_a: 120.0
+      current_limit_a: 90.0            # 10.8 kN ≥ 130 kg · 61 m/s² + friction ≈ 8.5 kN
+      velocity_feedforward: 1.0
+      acceleration_feedforward: 1.0
+    z:                         # small linear motor with pneumatic counterbalance
+      position_gain_1_s: 50.0
+      velocity_gain_n_s_m: 1.9e4       # ≈ 60 Hz on the 50 kg ram
+      integral_time_s: 0.012
+      current_bandwidth_hz: 1500.0
+      motor_constant_n_a: 80.0
+      current_limit_a: 40.0
+      velocity_feedforward: 1.0
+      acceleration_feedforward: 1.0
+  friction:                    # Eq. (4) with Table 2 (identified on a gantry axis), used on every axis
+    x: {static_n: 650.0, kinetic_n: 360.2932, stribeck_velocity_m_s: 0.1637, form_factor: 1.0555, viscous_n_s_m: 608.2003}
+    y: {static_n: 650.0, kinetic_n: 360.2932, stribeck_velocity_m_s: 0.1637, form_factor: 1.0555, viscous_n_s_m: 608.2003}
+    z: {static_n: 650.0, kinetic_n: 360.2932, stribeck_velocity_m_s: 0.1637, form_factor: 1.0555, viscous_n_s_m: 608.2003}
 
 sensors:
   noise_enabled: true
   seed: 12345
-  scale_resolution_m: 1.0e-8          # 10 nm, e.g. Heidenhain LC 415 with a 20 µm grating, interpolated
-  scale_noise_std_m: 5.0e-9
-  accelerometer_noise_std_m_s2: 0.01  # ≈ 300 µg/√Hz over 1 kHz is ≈ 0.01 m/s² rms
-  current_noise_std_a: 0.05
+  scale_resolution_m: 1.0e-8          # 10 nm: Heidenhain LC 415 (20 µm grating, interpolated)
+  scale_noise_std_m: 5.0e-9           # interpolation noise of the exposed/sealed scale, ≈ 5 nm rms
+  accelerometer_noise_density_m_s2_rthz: 2.2e-4   # 22.5 µg/√Hz: Analog Devices ADXL355 (3-axis MEMS)
+  accelerometer_bandwidth_hz: 1000.0  # ADXL355 at 4 kHz ODR, digital low-pass ≈ ODR/4
+  accelerometer_bias_m_s2: [0.02, -0.015, 0.01]   # residual zero-g offset after calibration (±25 mg spec)
+  current_noise_std_a: 0.05           # drive current measurement noise
+  current_resolution_a: 0.0269        # 14-bit ADC over ±220 A (SINAMICS-class power unit)

@@ -81,6 +81,7 @@ class PathLimits:
     rapid_velocity_m_s: float = _num(1e-3, 10.0, "m/s")
     rapid_acceleration_m_s2: float = _num(0.1, 1000.0, "m/s^2")
     rapid_jerk_m_s3: float = _num(1.0, 1e6, "m/s^3")
+    centripetal_acceleration_m_s2: float = _num(0.1, 1e4, "m/s^2")  # v²/r on arcs; above it F is reduced
 
 
 @dataclass(frozen=True)
@@ -90,18 +91,120 @@ class Scanner:
 
 
 @dataclass(frozen=True)
-class AxisDrive:
-    """One axis of the rigid foundation plant: moving mass and a PD drive with feed-forward."""
+class Guide:
+    """One guide compliance: a spring-damper normal to the guiding direction (the paper's c_gy, c_yx, ...)."""
 
-    moving_mass_kg: float = _num(1.0, 1e5, "kg")
-    position_stiffness_n_m: float = _num(0.0, 1e10, "N/m")
-    velocity_damping_n_s_m: float = _num(0.0, 1e8, "N s/m")
-    motor_constant_n_a: float = _num(1e-3, 1e4, "N/A")
-    current_limit_a: float = _num(1e-3, 1e5, "A")
+    stiffness_n_m: float = _num(1e4, 1e11, "N/m")
+    damping_n_s_m: float = _num(0.0, 1e7, "N s/m")
 
 
 @dataclass(frozen=True)
-class Plant:
+class Guides:
+    """Guide compliances: first letter the body (g gantry, y Y slide, z Z slide), second the direction."""
+
+    gantry_y: Guide
+    gantry_z: Guide
+    y_slide_x: Guide
+    y_slide_z: Guide
+    z_slide_x: Guide
+    z_slide_y: Guide
+
+
+@dataclass(frozen=True)
+class BendingMode:
+    """A first bending mode of the bridge at the centre (FE): c0 = m0 (2π f0)², damping constant."""
+
+    frequency_hz: float = _num(0.5, 1000.0, "Hz")
+    modal_mass_kg: float = _num(0.1, 1e5, "kg")
+    damping_n_s_m: float = _num(0.0, 1e7, "N s/m")
+
+    @property
+    def stiffness_n_m(self) -> float:
+        return self.modal_mass_kg * (2.0 * math.pi * self.frequency_hz) ** 2
+
+
+@dataclass(frozen=True)
+class Bridge:
+    """The bridge (gantry) on the X guides, with its first horizontal (x) and vertical (z) bending modes.
+
+    Q(a) = 16 (a/L)² (1 − a/L)², clamped to [q_min, 1], a = y + L/2 the Y slide's position from a support;
+    c(a) = c0/Q(a), m(a) = m0/Q(a). Bodies: main m1 = m_B − m_x(a), x-mode body m_x(a) − m_z(a), z-mode
+    body m_z(a) (the Y slide's base), so the x mode carries m_x(a) and the z mode m_z(a) and Σ = m_B.
+    """
+
+    mass_kg: float = _num(1.0, 1e5, "kg")
+    span_m: float = _num(0.1, 50.0, "m")
+    q_min: float = _num(0.01, 1.0)
+    horizontal: BendingMode = None  # type: ignore[assignment]
+    vertical: BendingMode = None  # type: ignore[assignment]
+
+    def q(self, y_m: float) -> float:
+        """Q(a) at Y slide position y (a = y + L/2), clamped to [q_min, 1]."""
+        u = min(max(y_m / self.span_m + 0.5, 0.0), 1.0)
+        return min(max(16.0 * u * u * (1.0 - u) ** 2, self.q_min), 1.0)
+
+
+@dataclass(frozen=True)
+class Slide:
+    """A rigid slide (the Y slide: carriage, Z guides and Z motor)."""
+
+    mass_kg: float = _num(0.1, 1e5, "kg")
+
+
+@dataclass(frozen=True)
+class ZSlide:
+    """The Z slide (ram) with the scanner head at its lower end and the focal point below it.
+
+    Verification model: 3 equal rigid bodies (length/3 each) joined by rotational springs about x and y.
+    """
+
+    mass_kg: float = _num(0.1, 1e5, "kg")
+    length_m: float = _num(0.05, 5.0, "m")
+    width_m: float = _num(0.01, 2.0, "m")
+    focal_distance_m: float = _num(0.0, 2.0, "m")
+    joint_stiffness_n_m_rad: float = _num(1e3, 1e12, "N m/rad")
+    joint_damping_n_m_s_rad: float = _num(0.0, 1e8, "N m s/rad")
+
+    def segment_inertia_kg_m2(self) -> float:
+        """Inertia of one third about its centre (axis normal to the ram): m/3 ((l/3)² + w²)/12."""
+        m, l, w = self.mass_kg / 3.0, self.length_m / 3.0, self.width_m
+        return m * (l * l + w * w) / 12.0
+
+
+@dataclass(frozen=True)
+class Friction:
+    """Stribeck guide friction, the paper's Eq. (4).
+
+    F = sign(v) (F_k + (F_S − F_k) e^(−(|v|/v_St)^δ) + σ|v|)
+    """
+
+    static_n: float = _num(0.0, 1e5, "N")
+    kinetic_n: float = _num(0.0, 1e5, "N")
+    stribeck_velocity_m_s: float = _num(1e-4, 10.0, "m/s")
+    form_factor: float = _num(0.1, 10.0)
+    viscous_n_s_m: float = _num(0.0, 1e6, "N s/m")
+
+
+@dataclass(frozen=True)
+class AxisDrive:
+    """Cascade drive of one axis: position P, velocity PI, current loop (first order), K_M, current limit.
+
+    i_ref = clip((K_vp (k_vff v* + K_v (p* − p) − v) + I + k_aff m a*) / K_M, ±I_max), İ = K_vp/T_n (…),
+    di/dt = 2π f_i (i_ref − i), F = K_M i; m is the axis' rigid moving mass.
+    """
+
+    position_gain_1_s: float = _num(0.0, 1e4, "1/s")
+    velocity_gain_n_s_m: float = _num(0.0, 1e8, "N s/m")
+    integral_time_s: float = _num(1e-4, 100.0, "s")
+    current_bandwidth_hz: float = _num(10.0, 1e5, "Hz")
+    motor_constant_n_a: float = _num(1e-3, 1e4, "N/A")
+    current_limit_a: float = _num(1e-3, 1e5, "A")
+    velocity_feedforward: float = _num(0.0, 1.0)
+    acceleration_feedforward: float = _num(0.0, 1.0)
+
+
+@dataclass(frozen=True)
+class Drives:
     x: AxisDrive
     y: AxisDrive
     z: AxisDrive
@@ -111,13 +214,84 @@ class Plant:
 
 
 @dataclass(frozen=True)
+class AxisFriction:
+    x: Friction
+    y: Friction
+    z: Friction
+
+    def axes(self) -> tuple[Friction, Friction, Friction]:
+        return (self.x, self.y, self.z)
+
+
+@dataclass(frozen=True)
+class Plant:
+    """The reference machine (DESIGN §6): compliant gantry, Y-dependent bridge modes, cascade drives."""
+
+    structure: str = _choice("flexible", "rigid")
+    z_slide_model: str = _choice("condensed", "three_body")
+    max_mode_step: float = _num(0.05, 2.0, "rad")
+    bridge: Bridge = None  # type: ignore[assignment]
+    y_slide: Slide = None  # type: ignore[assignment]
+    z_slide: ZSlide = None  # type: ignore[assignment]
+    guides: Guides = None  # type: ignore[assignment]
+    drives: Drives = None  # type: ignore[assignment]
+    friction: AxisFriction = None  # type: ignore[assignment]
+
+    def axis_masses_kg(self) -> tuple[float, float, float]:
+        """Rigid moving mass of each axis (the drives' feed-forward mass): X all, Y both slides, Z the ram."""
+        ms = self.y_slide.mass_kg + self.z_slide.mass_kg
+        return (self.bridge.mass_kg + ms, ms, self.z_slide.mass_kg)
+
+    def stiffness_bounds(self, q: float) -> list[tuple[str, float]]:
+        """(what, ω bound in rad/s) for every body and drive loop at bending factor Q = q.
+
+        Gershgorin on M⁻¹K in absolute coordinates: each mode's ω² <= max over bodies of 2 Σ k / m (springs
+        at the body along one axis), with the drives free (locking them cannot raise the highest mode). The
+        Z slide's thirds add 2·2 c_φ / I per hinge pair; a drive's velocity loop adds K_vp / m (explicit).
+        """
+        b, g, zs = self.bridge, self.guides, self.z_slide
+        my, mz = self.y_slide.mass_kg, zs.mass_kg
+        mxq, mzq = b.horizontal.modal_mass_kg / q, b.vertical.modal_mass_kg / q
+        cxq, czq = b.horizontal.stiffness_n_m / q, b.vertical.stiffness_n_m / q
+        m1 = b.mass_kg - mxq
+        gy, gz = g.gantry_y.stiffness_n_m, g.gantry_z.stiffness_n_m
+        yx, yz = g.y_slide_x.stiffness_n_m, g.y_slide_z.stiffness_n_m
+        zx, zy = g.z_slide_x.stiffness_n_m, g.z_slide_y.stiffness_n_m
+        out: list[tuple[str, float]] = []
+        if self.structure == "flexible":
+            nodes = [("bridge main body along x (bridge.horizontal)", cxq, m1),
+                     ("bridge x-mode body (bridge.horizontal, guides.y_slide_x)", cxq + yx, mxq),
+                     ("Y slide along x (guides.y_slide_x, guides.z_slide_x)", yx + zx, my),
+                     ("Z slide along x (guides.z_slide_x)", zx, mz),
+                     ("bridge along y (guides.gantry_y)", gy, b.mass_kg),
+                     ("Y slide along y (guides.z_slide_y)", zy, my),
+                     ("Z slide along y (guides.z_slide_y)", zy, mz),
+                     ("bridge along z (guides.gantry_z, bridge.vertical)", gz + czq, b.mass_kg - mzq),
+                     ("bridge z-mode body (bridge.vertical, guides.y_slide_z)", czq + yz, mzq),
+                     ("Y slide along z (guides.y_slide_z)", yz, my)]
+            out += [(name, math.sqrt(2.0 * k / m)) for name, k, m in nodes]
+            if self.z_slide_model == "three_body":
+                out.append(("Z slide thirds (z_slide.joint_stiffness_n_m_rad)",
+                            math.sqrt(4.0 * zs.joint_stiffness_n_m_rad / zs.segment_inertia_kg_m2())))
+        drive_masses = (m1, my, mz) if self.structure == "flexible" else self.axis_masses_kg()
+        for name, d, m in zip("xyz", self.drives.axes(), drive_masses):
+            out.append((f"drives.{name}.velocity_gain_n_s_m", d.velocity_gain_n_s_m / m))
+        return out
+
+
+@dataclass(frozen=True)
 class Sensors:
+    """Linear scales, accelerometer at the scanner head, drive current (seeded noise, switchable)."""
+
     noise_enabled: bool
     seed: int = _num(0, 2**31 - 1)
     scale_resolution_m: float = _num(0.0, 1e-3, "m")
     scale_noise_std_m: float = _num(0.0, 1e-3, "m")
-    accelerometer_noise_std_m_s2: float = _num(0.0, 10.0, "m/s^2")
+    accelerometer_noise_density_m_s2_rthz: float = _num(0.0, 1.0, "m/s^2/sqrt(Hz)")
+    accelerometer_bandwidth_hz: float = _num(1.0, 1e5, "Hz")
+    accelerometer_bias_m_s2: tuple[float, float, float] = _num(-10.0, 10.0, "m/s^2")
     current_noise_std_a: float = _num(0.0, 100.0, "A")
+    current_resolution_a: float = _num(0.0, 10.0, "A")
 
 
 @dataclass(frozen=True)
@@ -307,3 +481,37 @@ def _check_consistency(config: MachineConfig, source: str) -> None:
         if not lo < 0.0 < hi:
             raise ConfigError(f"{source}: 'travel.{axis}_m' = [{lo}, {hi}] must contain the origin (0) "
                               "with lower < upper")
+    half_span = config.plant.bridge.span_m / 2.0
+    if not -half_span < config.travel.y_m[0] and config.travel.y_m[1] < half_span:
+        raise ConfigError(f"{source}: 'travel.y_m' = {list(config.travel.y_m)} must lie inside the bridge "
+                          f"span (-{half_span:g}, {half_span:g}) m of 'plant.bridge.span_m'")
+    _check_plant(config.plant, t.physics_period_s, source)
+
+
+def _check_plant(plant: Plant, physics_period_s: float, source: str) -> None:
+    """Masses positive at every Y position and a physics period short enough for the stiffest element."""
+    b = plant.bridge
+    mx, mz = b.horizontal.modal_mass_kg, b.vertical.modal_mass_kg
+    if plant.structure == "flexible":
+        if not mz < mx:
+            raise ConfigError(f"{source}: 'plant.bridge.vertical.modal_mass_kg' = {mz:g} must be below "
+                              f"'plant.bridge.horizontal.modal_mass_kg' = {mx:g} "
+                              "(x-mode body m_x(a) − m_z(a) > 0)")
+        if not mx / b.q_min < b.mass_kg:
+            raise ConfigError(f"{source}: 'plant.bridge.q_min' = {b.q_min:g} makes the bridge main body "
+                              f"m_B − m_x/Q = {b.mass_kg - mx / b.q_min:g} kg <= 0 near the supports; "
+                              f"allowed: q_min > m_x/m_B = {mx / b.mass_kg:.4g} "
+                              "(or a larger 'plant.bridge.mass_kg')")
+    for axis, fr in zip("xyz", plant.friction.axes()):
+        if fr.kinetic_n > fr.static_n:
+            raise ConfigError(f"{source}: 'plant.friction.{axis}.kinetic_n' = {fr.kinetic_n:g} must not "
+                              f"exceed 'static_n' = {fr.static_n:g}")
+    limit = plant.max_mode_step
+    for q in (b.q_min, 1.0):
+        for name, omega in plant.stiffness_bounds(q):
+            if omega * physics_period_s > limit:
+                raise ConfigError(
+                    f"{source}: 'timing.physics_period_s' = {physics_period_s:g} is too long for the {name} "
+                    f"(ω ≈ {omega:.4g} rad/s, {omega / (2 * math.pi):.4g} Hz at Q = {q:g}); allowed: "
+                    f"physics_period_s <= {limit / omega:.3g} s "
+                    f"(plant.max_mode_step = {limit:g} rad per step)")

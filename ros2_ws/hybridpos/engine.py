@@ -21,12 +21,13 @@ import numpy as np
 from compensator_node.strategies import SensorFrame, StrategySettings, make_strategy
 from hybridpos import contract
 from hybridpos.config import MachineConfig
-from hybridpos.pva import Pva, PvaSegment
+from hybridpos.pva import PvaSegment
 from hybridpos.recording import FineSeries, PvaSeries, Recording, VectorSeries
 from scanner_node.scanner import Scanner
 from sim_node.plant import Plant
 from trajectory_node.gcode import Program, load_program
 from trajectory_node.planner import PlannedPath, plan_path
+from trajectory_node.stream import setpoint_segment
 
 
 @dataclass(frozen=True)
@@ -45,13 +46,6 @@ def last_cycle(path: PlannedPath, config: MachineConfig) -> int:
     """Index of the run's last cycle: program end plus `settle_time_s`, rounded up to the control grid."""
     t = config.timing
     return math.ceil(round((path.duration_s + t.settle_time_s) / t.control_period_s, 9))
-
-
-def setpoint_segment(path: PlannedPath, k: int, period_ns: int, period_s: float) -> PvaSegment:
-    """The two-point setpoint for [t_k, t_k+1], as trajectory_node publishes it."""
-    t0_ns = contract.stamp_ns(k, period_ns)
-    p, v, a = path.sample(np.array([t0_ns, t0_ns + period_ns]) / contract.NS_PER_S)
-    return PvaSegment(t0_ns, period_s, Pva(p[0], v[0], a[0]), Pva(p[1], v[1], a[1]))
 
 
 class _PvaLog:
@@ -87,7 +81,7 @@ def run(program: Program | str | Path, settings: StrategySettings, config: Machi
         t_ns = contract.stamp_ns(k, period_ns)
         frame = SensorFrame(t_ns, out.scale_position_m, out.scale_velocity_m_s, out.specific_force_m_s2,
                             out.drive_current_a)
-        setpoint = setpoint_segment(path, k, period_ns, period_s)
+        setpoint = setpoint_segment(path, k, period_ns)
         axes, scan = strategy.step(setpoint, frame)
         scanned = scanner.step(previous_scan, out.tcp_time_s, out.tcp_true_m)
         for name, seg in (("setpoint", setpoint), ("machine", axes), ("scanner", scan)):

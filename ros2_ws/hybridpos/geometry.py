@@ -52,10 +52,11 @@ class Line:
         a, b = self.start[:2], self.end[:2]
         ab = b - a
         denom = float(ab @ ab)
+        rel = xy - a
         if denom == 0.0:
-            return np.linalg.norm(xy - a, axis=-1), np.zeros(xy.shape[:-1])
-        u = np.clip((xy - a) @ ab / denom, 0.0, 1.0)
-        return np.linalg.norm(xy - (a + np.multiply.outer(u, ab)), axis=-1), u * self.length
+            return np.hypot(rel[..., 0], rel[..., 1]), np.zeros(xy.shape[:-1])
+        u = np.clip(rel @ ab / denom, 0.0, 1.0)
+        return np.hypot(rel[..., 0] - u * ab[0], rel[..., 1] - u * ab[1]), u * self.length
 
 
 @dataclass(frozen=True)
@@ -136,13 +137,12 @@ class Arc:
         xy = np.asarray(xy, dtype=float)
         if self.plane != 17:
             return self._nearest_xy_refined(xy)
-        rel = xy - self.center[:2]
-        r = np.linalg.norm(rel, axis=-1)
-        phi = np.arctan2(rel[..., 1], rel[..., 0])
+        x, y = xy[..., 0] - self.center[0], xy[..., 1] - self.center[1]
+        r = np.hypot(x, y)
+        phi = np.arctan2(y, x)
         u = np.mod((phi - self.start_angle_rad) * np.sign(self.sweep_rad), 2 * np.pi) / abs(self.sweep_rad)
-        ends = self.point(np.array([0.0, self.length]))[:, :2]
-        d_start = np.linalg.norm(xy - ends[0], axis=-1)
-        d_end = np.linalg.norm(xy - ends[1], axis=-1)
+        (x0, y0), (x1, y1) = self.point(np.array([0.0, self.length]))[:, :2] - self.center[:2]
+        d_start, d_end = np.hypot(x - x0, y - y0), np.hypot(x - x1, y - y1)
         inside = u <= 1.0
         d = np.where(inside, np.abs(r - self.radius_m), np.minimum(d_start, d_end))
         s = np.where(inside, u * self.length, np.where(d_start <= d_end, 0.0, self.length))

@@ -66,9 +66,9 @@ class ContractPublisher:
 class ContractNode(Node):
     """Base of the four nodes: parameters `config_file`, `stop_time_s`, `extra_subscribers`, `remap_outputs`."""
 
-    def __init__(self, name: str) -> None:
-        super().__init__(name)
-        self._publishers: list[ContractPublisher] = []
+    def __init__(self, name: str, **node_options: Any) -> None:
+        super().__init__(name, **node_options)
+        self._contract_pubs: list[ContractPublisher] = []
         self._checks: dict[str, Callable[[Any], str | None]] = {}
         config_file = self.declare(
             "config_file", str(DEFAULT_CONFIG), "resolved machine configuration YAML (hybridpos.config)")
@@ -120,7 +120,7 @@ class ContractNode(Node):
         name = contract.replay_name(topic) if self._remap and topic.per_cycle else topic.name
         required = len(topic.consumers) + self._extra if topic.per_cycle else 0
         pub = ContractPublisher(self, topic, name, 0 if self._remap else required)
-        self._publishers.append(pub)
+        self._contract_pubs.append(pub)
         return pub
 
     def subscribe(self, topic: Topic, callback: Callable[[Any], None]) -> None:
@@ -132,7 +132,7 @@ class ContractNode(Node):
 
     @property
     def outputs_matched(self) -> bool:
-        return all(p.matched for p in self._publishers if p.topic.per_cycle)
+        return all(p.matched for p in self._contract_pubs if p.topic.per_cycle)
 
     # --- lockstep and diagnostics -------------------------------------------------------------------
 
@@ -142,12 +142,12 @@ class ContractNode(Node):
 
     def _on_watchdog(self) -> None:
         now = time.monotonic()
-        for pub in self._publishers:
+        for pub in self._contract_pubs:
             pub.flush()
         if not self.outputs_matched:
             self.watchdog.pause()  # start-up has its own deadline; lockstep waiting starts once matched
         if not self.outputs_matched and now > self._startup_deadline_s:
-            unmatched = [p.topic.name for p in self._publishers if p.topic.per_cycle and not p.matched]
+            unmatched = [p.topic.name for p in self._contract_pubs if p.topic.per_cycle and not p.matched]
             raise LockstepError(f"{self.get_name()}: start-up timeout: no subscriber matched on "
                                 f"{', '.join(unmatched)} within {self.config.timing.startup_timeout_s:g} s "
                                 "(startup_timeout_s); is every node running in the same ROS_DOMAIN_ID?")
@@ -175,7 +175,10 @@ class ContractNode(Node):
 
 
 def _executor() -> Any:
-    if os.environ.get("HYBRIDPOS_EXECUTOR", "events") == "default":
+    """rclpy's SingleThreadedExecutor; HYBRIDPOS_EXECUTOR=events selects the experimental EventsExecutor,
+    which in rclpy 7.1 swallows exceptions raised in timer callbacks and ignores SIGINT/SIGTERM (measured:
+    a start-up timeout never ended the process), so it is not the default."""
+    if os.environ.get("HYBRIDPOS_EXECUTOR", "default") != "events":
         return SingleThreadedExecutor()
     from rclpy.experimental import EventsExecutor
 

@@ -1,0 +1,60 @@
+"""Speed of the compensator's per-axis estimator step (`hybridpos bench compensator`).
+
+The estimator is the two-mass drive (compensator_node.synthetic) augmented with the force and bias states
+(6 states, 2 measurements, 1 input), in the fast steady-state form and in filterpy's full form; and the
+whole `kalman_acc` strategy step (3 axes, the same model standing in for the identified ones, scanner PVA
+included). Each figure is the best of 5 repeats of the mean time per call.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import numpy as np
+from hybridpos.config import load_config
+from hybridpos.pva import Pva, PvaSegment
+
+from compensator_node.kalman import FullEstimator, NoiseModel, SteadyStateEstimator, augment
+from compensator_node.kalman_strategy import KalmanAcc
+from compensator_node.statespace import StateSpaceModel
+from compensator_node.strategies import SensorFrame
+from compensator_node.synthetic import two_mass_drive
+
+
+def _best_mean_us(call: Callable[[], object], calls: int, repeats: int = 5) -> float:
+    best = np.inf
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for _ in range(calls):
+            call()
+        best = min(best, (time.perf_counter() - start) / calls)
+    return best * 1e6
+
+
+def bench_compensator(calls: int = 20000) -> dict[str, float]:
+    """µs per call: steady-state step, its hold step, and filterpy's update + predict (same system)."""
+    plant = two_mass_drive()
+    noise = NoiseModel((1e-8, 1e-2), 1e-6, 1.0, 1e-4)
+    system = augment(plant.model, ("lin", "acc"), "tcp", plant.disturbance_b, noise, plant.disturbance_d, "acc")
+    fast, full = SteadyStateEstimator(system), FullEstimator(system)
+    y, u = np.array([1e-6, 0.01]), np.array([1e-4])
+    return {
+        "state_dim": float(system.dim),
+        "steady_state_step_us": _best_mean_us(lambda: fast.step(y, u), calls),
+        "steady_state_hold_us": _best_mean_us(lambda: fast.hold(u), calls),
+        "filterpy_step_us": _best_mean_us(lambda: full.step(y, u), max(1, calls // 10)),
+        "kalman_acc_strategy_3_axes_us": _strategy_step_us(plant.model, max(1, calls // 4)),
+    }
+
+
+def _strategy_step_us(base: StateSpaceModel, calls: int) -> float:
+    config = load_config()
+    meta = {"output_means": [0.0, 0.0, 0.0], "input_mean": [0.0, 0.0]}
+    model = StateSpaceModel(base.A, np.hstack([base.B, base.B]), base.C, np.zeros((3, 2)),
+                            config.timing.control_period_s, ("a_cmd", "v_cmd"), ("lin", "acc", "err"), meta)
+    strategy = KalmanAcc(config, {axis: model for axis in range(3)})
+    rest = Pva.rest(np.zeros(3))
+    setpoint = PvaSegment(0, config.timing.control_period_s, rest, rest)
+    frame = SensorFrame(0, np.zeros(3), np.zeros(3), np.array([0.0, 0.0, 9.81]), np.zeros(3))
+    return _best_mean_us(lambda: strategy.step(setpoint, frame), calls)

@@ -1,0 +1,249 @@
+"""Identification pipeline: drive a plant with excitation commands, fit friction and one model per axis.
+
+Per axis (the other axes rest; y at `at_y_m`), on one plant instance (`Plant(config)`, `initial_output()`,
+`step(PvaSegment) -> PlantOutput`):
+ 1. friction (signal `current` only): constant-velocity runs at ± v_i; F(v_i) = K_M (ī(+v_i) − ī(−v_i)) / 2
+    (the mean currents over the second half of each hold; gravity and offsets cancel), fitted with
+    compensator_node.stribeck_fit;
+ 2. an identification run (smoothed steps at PRBS times, +v0) and a validation run (equal dwell times, −v0);
+    step heights for a peak commanded acceleration a_max = `current_fraction` · (K_M I_max − F_S) / m, m the
+    drives' feed-forward mass, so the current stays below 50 % of its limit;
+ 3. signals per cycle k (command segment k covers [t_k, t_k+1]; sensors stamped t_k):
+      u_k = (a*(t_k+1), v*(t_k+1))                          commanded acceleration and velocity, end of
+                                                            segment k
+      y_lin = scale − p*(t_k);  y_acc = specific force − a*(t_k) (− g on z);
+      y_cur = current − F_fit(v_scale)/K_M;  y_err = tcp_true(t_k) − p*(t_k)
+    (PVA in error coordinates: the loop is translation invariant, so position enters through the outputs'
+    reference; velocity is an input because the error has a part ∝ v* (a lag; the drives sampling the
+    command at the start of each physics step is one candidate, not verified): on the x axis of the reference
+    plant a* alone validates at 87 % on y_err, (a*, v*) at 99.5 %, (a*, F_fit(v*)) at 88 %, so it is not the
+    friction slope), means removed;
+ 4. PO-MOESP (compensator_node.subspace) with `block_rows`; every order up to `max_order` is realised and
+    simulated on the validation run; the smallest order within `order_tolerance_percent` of the best mean fit
+    is kept, then refined by PEM (compensator_node.pem) and kept if validation improves;
+ 5. NRMSE fit % per output on the validation run (and on the identification run) go to the metadata.
+Disturbance model for the Kalman filter (kalman_strategy): a quasi-static force, d metres of displacement of
+carriage and TCP together (columns on y_lin and y_err), and a bias on the second output.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+from hybridpos.config import MachineConfig
+from hybridpos.contract import AXES, GRAVITY_M_S2
+from hybridpos.pva import PvaSegment
+
+from compensator_node.excitation import AxisProfile, axis_excitation, constant_velocity_run, step_height_for
+from compensator_node.pem import pem_refine
+from compensator_node.statespace import StateSpaceModel
+from compensator_node.stribeck_fit import StribeckParams, fit_stribeck, stribeck_force_n
+from compensator_node.subspace import Moesp, nrmse_fit_percent
+
+SIGNALS = ("acc", "current")
+OUTPUT_NAMES = {"acc": ("lin", "acc", "err"), "current": ("lin", "cur", "err")}
+INPUT_NAMES = ("a_cmd", "v_cmd")
+
+
+@dataclass(frozen=True)
+class IdentificationSettings:
+    block_rows: int = 40
+    max_order: int = 12
+    order_tolerance_percent: float = 0.5
+    excitation_s: float = 5.0
+    validation_s: float = 3.0
+    rise_s: float = 0.006  # smoothed-step duration: excites up to ≈ 1/rise_s
+    dwell_s: tuple[float, float] = (0.02, 0.15)
+    current_fraction: float = 0.4  # peak current / limit < 0.5
+    travel_margin_m: float = 0.02
+    friction_speeds: int = 8
+    friction_hold_s: float = 0.25
+    friction_acceleration_m_s2: float = 4.0
+    seed: int = 1
+
+
+@dataclass(frozen=True)
+class AxisRecord:
+    """Per cycle of one run: inputs u (N, 2) and outputs y (N, 3) before mean removal."""
+
+    u: np.ndarray
+    y: np.ndarray
+
+
+@dataclass(frozen=True)
+class AxisIdentification:
+    model: StateSpaceModel
+    stribeck: StribeckParams | None
+    fit_percent: dict[str, float]  # validation run, per output
+
+
+class PlantProtocol(Protocol):
+    """What the pipeline needs from sim_node.plant.Plant (outputs as sim_node.plant.PlantOutput)."""
+
+    def initial_output(self) -> Any: ...
+
+    def step(self, command: PvaSegment) -> Any: ...
+
+
+class _Driver:
+    """Steps one plant through command segments, keeping t_k contiguous and the last command's end."""
+
+    def __init__(self, plant: PlantProtocol, period_s: float) -> None:
+        self.plant, self.period_s = plant, period_s
+        self.k = 0
+        self.last = plant.initial_output()
+        self.position_m = np.array(self.last.scale_position_m, dtype=float).round(6)
+
+    def run(self, profile: AxisProfile, axis: int) -> list[tuple[PvaSegment, Any]]:
+        """(segment k, sensors at t_k) for every cycle of the profile; the plant ends at its end."""
+        out = []
+        for i in range(profile.cycles):
+            seg = profile.segment(i, axis, self.position_m)
+            seg = PvaSegment(round(self.k * self.period_s * 1e9), seg.duration_s, seg.start, seg.end)
+            out.append((seg, self.last))
+            self.last = self.plant.step(seg)
+            self.k += 1
+        self.position_m[axis] = profile.p_m[-1]
+        return out
+
+    def move(self, axis: int, target_m: float, speed_m_s: float = 0.5) -> None:
+        """A smooth point-to-point move of one axis (rest to rest)."""
+        distance = target_m - self.position_m[axis]
+        if abs(distance) < 1e-9:
+            return
+        duration = max(abs(distance) / speed_m_s, 0.3)
+        t = np.arange(round(duration / self.period_s) + 1) * self.period_s / duration
+        s = np.clip(t, 0.0, 1.0)
+        p = self.position_m[axis] + distance * s**3 * (10 - 15 * s + 6 * s * s)
+        v = distance / duration * 30 * s * s * (1 - s) ** 2
+        a = distance / duration**2 * 60 * s * (1 - s) * (1 - 2 * s)
+        settle = np.full(round(0.1 / self.period_s), 1.0)
+        profile = AxisProfile(self.period_s, np.concatenate([p, p[-1] * settle]),
+                              np.concatenate([v, 0 * settle]), np.concatenate([a, 0 * settle]), slice(0, 0))
+        self.run(profile, axis)
+
+
+def _signals(rows: list[tuple[PvaSegment, Any]], axis: int, signal: str, stribeck: StribeckParams | None,
+             motor_constant_n_a: float) -> AxisRecord:
+    seg_p = np.array([s.start.p[axis] for s, _ in rows])
+    seg_a = np.array([s.start.a[axis] for s, _ in rows])
+    u = np.array([(s.end.a[axis], s.end.v[axis]) for s, _ in rows])
+    scale = np.array([o.scale_position_m[axis] for _, o in rows])
+    err = np.array([o.tcp_true_m[-1, axis] for _, o in rows]) - seg_p
+    if signal == "acc":
+        second = np.array([o.specific_force_m_s2[axis] for _, o in rows]) - seg_a
+        second -= GRAVITY_M_S2 if AXES[axis] == "z" else 0.0
+    else:
+        assert stribeck is not None
+        velocity = np.array([o.scale_velocity_m_s[axis] for _, o in rows])
+        second = (np.array([o.drive_current_a[axis] for _, o in rows])
+                  - stribeck_force_n(velocity, stribeck) / motor_constant_n_a)
+    return AxisRecord(u, np.column_stack([scale - seg_p, second, err]))
+
+
+def _excitation_speed(usable_m: float, duration_s: float, ramp_s: float) -> float:
+    return min(0.25, 0.8 * usable_m / (duration_s + 2 * ramp_s + 1.0))
+
+
+def identify_axis(plant: PlantProtocol, config: MachineConfig, axis: int, signal: str,
+                  settings: IdentificationSettings = IdentificationSettings(), at_y_m: float | None = None,
+                  progress: Callable[[str], None] = lambda message: None) -> AxisIdentification:
+    """Identify the model of one axis for `signal` ('acc' or 'current'); see the module doc."""
+    if signal not in SIGNALS:
+        raise ValueError(f"signal {signal!r} is not one of {SIGNALS}")
+    T = config.timing.control_period_s
+    drive = config.plant.drives.axes()[axis]
+    mass_kg = config.plant.axis_masses_kg()[axis]
+    friction_cap_n = max(f.static_n for f in config.plant.friction.axes())
+    low, high = config.travel.bounds()[axis]
+    low, high = low + settings.travel_margin_m, high - settings.travel_margin_m
+    driver = _Driver(plant, T)
+    if at_y_m is not None and axis != 1:
+        driver.move(1, at_y_m)
+    stribeck = None
+    if signal == "current":
+        progress(f"axis {AXES[axis]}: constant-velocity runs for the friction curve")
+        stribeck = _friction_runs(driver, axis, low, high, drive.motor_constant_n_a, friction_cap_n, settings)
+    a_max = settings.current_fraction * (drive.motor_constant_n_a * drive.current_limit_a - friction_cap_n) / mass_kg
+    runs = {}
+    for name, duration, seed, sign in (("identification", settings.excitation_s, settings.seed, 1.0),
+                                       ("validation", settings.validation_s, None, -1.0)):
+        ramp = 0.3
+        centre = at_y_m if (axis == 1 and at_y_m is not None) else 0.5 * (low + high)
+        half = min(high - centre, centre - low)
+        v0 = _excitation_speed(2 * half, duration, ramp)
+        step = min(step_height_for(a_max, settings.rise_s), 0.5 * v0 * settings.rise_s / 1.875)
+        start = centre - sign * (0.5 * v0 * (duration + ramp + 1.0))
+        driver.move(axis, start)
+        progress(f"axis {AXES[axis]}: {name} run, v0 = {sign * v0:.3f} m/s, steps {step * 1e3:.3f} mm")
+        profile = axis_excitation(T, start, sign * v0, sign * step, settings.rise_s, ramp, 0.3, duration,
+                                  settings.dwell_s, seed)
+        rows = driver.run(profile, axis)
+        runs[name] = _signals(rows[profile.excitation], axis, signal, stribeck, drive.motor_constant_n_a)
+    model, fits = _fit_model(runs["identification"], runs["validation"], T, signal, settings, progress)
+    driver.move(axis, 0.0)
+    meta = {"axis": AXES[axis], "signal": signal, "plant_config_hash": config.config_hash(),
+            "at_y_m": at_y_m, "fit_percent": fits,
+            "output_means": runs["identification"].y.mean(axis=0).tolist(),
+            "input_mean": runs["identification"].u.mean(axis=0).tolist(),
+            "peak_command_acceleration_m_s2": float(a_max)}
+    if stribeck is not None:
+        meta.update(stribeck=stribeck.as_dict(), motor_constant_n_a=drive.motor_constant_n_a)
+    return AxisIdentification(model.with_metadata(**meta), stribeck, fits["validation"])
+
+
+def _friction_runs(driver: _Driver, axis: int, low: float, high: float, motor_constant_n_a: float,
+                   friction_cap_n: float, settings: IdentificationSettings) -> StribeckParams:
+    T, a = driver.period_s, settings.friction_acceleration_m_s2
+    usable = 0.8 * (high - low)
+    hold = settings.friction_hold_s
+    # v·hold + v²·1.875/a <= usable: the largest speed that fits the travel
+    v_max = min(1.0, (-hold + np.sqrt(hold * hold + 4 * 1.875 / a * usable)) / (2 * 1.875 / a))
+    speeds = np.geomspace(0.003, v_max, settings.friction_speeds)
+    forces = []
+    driver.move(axis, low)
+    for v in speeds:
+        currents = []
+        for sign in (1.0, -1.0):  # out and back: each pair ends where it started
+            profile = constant_velocity_run(T, driver.position_m[axis], sign * v, a, hold, 0.05)
+            rows = driver.run(profile, axis)
+            hold_rows = rows[profile.excitation]
+            late = hold_rows[len(hold_rows) // 2:]
+            currents.append(np.mean([o.drive_current_a[axis] for _, o in late]))
+        forces.append(motor_constant_n_a * (currents[0] - currents[1]) / 2)
+    return fit_stribeck(speeds, np.array(forces), max_force_n=4 * friction_cap_n, max_speed_m_s=2 * v_max,
+                        seed=settings.seed)
+
+
+def _fit_model(ident: AxisRecord, valid: AxisRecord, period_s: float, signal: str,
+               settings: IdentificationSettings, progress: Callable[[str], None],
+               ) -> tuple[StateSpaceModel, dict[str, dict[str, float]]]:
+    names = OUTPUT_NAMES[signal]
+    u_i, y_i = ident.u - ident.u.mean(axis=0), ident.y - ident.y.mean(axis=0)
+    u_v, y_v = valid.u - valid.u.mean(axis=0), valid.y - valid.y.mean(axis=0)
+    moesp = Moesp(u_i, y_i, settings.block_rows)
+    burn = settings.block_rows
+
+    def validation_fit(model: StateSpaceModel) -> float:
+        if np.max(np.abs(np.linalg.eigvals(model.A))) >= 1.0:
+            return -np.inf
+        return float(np.mean(nrmse_fit_percent(y_v[burn:], model.simulate(u_v)[burn:])))
+
+    candidates = {n: moesp.model(n, period_s, INPUT_NAMES, names) for n in range(1, settings.max_order + 1)}
+    scores = {n: validation_fit(m) for n, m in candidates.items()}
+    best = max(scores.values())
+    order = min(n for n, s in scores.items() if s >= best - settings.order_tolerance_percent)
+    model = candidates[order]
+    progress(f"  MOESP order {order} (singular-value suggestion {moesp.suggested_order(settings.max_order)}), "
+             f"validation fit {scores[order]:.2f} %")
+    refined = pem_refine(model, u_i, y_i, burn_in=burn)
+    if validation_fit(refined) > scores[order]:
+        model = refined
+    progress(f"  after PEM: validation fit {validation_fit(model):.2f} %")
+    fits = {"identification": dict(zip(names, nrmse_fit_percent(y_i[burn:], model.simulate(u_i)[burn:]).tolist())),
+            "validation": dict(zip(names, nrmse_fit_percent(y_v[burn:], model.simulate(u_v)[burn:]).tolist()))}
+    meta = {"order": order, "singular_values": moesp.singular_values[:2 * settings.max_order].tolist()}
+    return model.with_metadata(**meta), fits

@@ -1,0 +1,171 @@
+"""`kalman_acc` and `kalman_current` (DESIGN §5): the axes get the path, the scanner gets −(TCP error estimate).
+
+One steady-state Kalman estimator per axis (compensator_node.kalman) on the identified model of
+compensator_node.identify (inputs u_k = (a*, v*)(t_k+1); outputs in error coordinates, means removed):
+  measurements y_lin = scale − p*(t_k) and either y_acc = specific force − a*(t_k) (− g on z) or
+  y_cur = current − F_fit(v_scale)/K_M (the fitted Stribeck current), each minus its identified mean;
+  disturbances: a quasi-static force as d metres moving carriage and TCP together (columns on y_lin, y_err),
+  and a bias β on the second measurement;
+  noise: R from the configured sensor noise (scale: σ² + q²/12; accelerometer: density² / (2T);
+  current: σ² + q²/12), Q from `KalmanTuning` (input-like model noise, force and bias increments per cycle),
+  tuned by hand on the batch engine (noise on) over the mousehole and the corners: see `KalmanTuning`.
+Each cycle gives ê_k|k, ê_k+1|k, ê_k+2|k (+ the identified mean of y_err); the scanner's two-point PVA is
+−ê at t_k and t_k+1 with velocities and accelerations from central differences of (ê_k−1, …, ê_k+2).
+A non-finite measurement skips the update (the prediction is held) for at most `max_hold_cycles` cycles;
+then `SensorFault` names the topic and stamp. The strategy never sees tcp_true.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from hybridpos import contract
+from hybridpos.config import MachineConfig
+from hybridpos.errors import RunFailed
+from hybridpos.pva import Pva, PvaSegment
+
+from compensator_node.kalman import NoiseModel, SteadyStateEstimator, augment
+from compensator_node.statespace import StateSpaceModel, default_model_dir, load_model, model_stem
+from compensator_node.strategies import SensorFrame
+from compensator_node.stribeck_fit import StribeckParams, stribeck_force_n
+
+
+class SensorFault(RunFailed):
+    """A sensor gave non-finite values for longer than the estimator may hold its prediction."""
+
+
+@dataclass(frozen=True)
+class KalmanTuning:
+    """Process noise per cycle (the Q of the method in the module doc).
+
+    kalman_acc, batch engine, reference plant, max contour error mousehole / corners r2 r5 r10 r20 at 21 m/min /
+    r18 at 50 m/min: (σ_u, q_d, q_β) = (5e-4, 2e-7, 1e-4) gave 11.9 / 6.7 6.5 5.9 6.3 / 11.1 µm; σ_u = 2e-4:
+    12.8 / 13.6 … / 18.3 µm; (2e-3, 2e-7, 1e-4): mousehole 49 µm; (1e-3, 5e-8, 1e-4): mousehole 51 µm.
+    kalman_current, mousehole / corner r2 / r18 at 50 m/min with q_β (current) = 0.005 A: 64.8 / 109 / 113 µm;
+    0.05 A: 118 / 214 / 218 µm; 0.001 A: 83 / 139 / 133 µm (at rest in stiction the current says little).
+    """
+
+    input_std_m_s2: float = 0.0005  # model error, as noise on the commanded acceleration
+    force_step_std_m: float = 2e-7  # increments of the quasi-static force displacement d
+    acc_bias_step_std_m_s2: float = 1e-4
+    current_bias_step_std_a: float = 0.005
+
+
+def measurement_std(config: MachineConfig, signal: str) -> tuple[float, float]:
+    """(scale, second measurement) noise standard deviations per sample from the sensor configuration."""
+    s, T = config.sensors, config.timing.control_period_s
+    scale = np.hypot(s.scale_noise_std_m, s.scale_resolution_m / np.sqrt(12)) if s.noise_enabled else 0.0
+    if signal == "acc":
+        second = s.accelerometer_noise_density_m_s2_rthz / np.sqrt(2 * T) if s.noise_enabled else 0.0
+    else:
+        second = np.hypot(s.current_noise_std_a, s.current_resolution_a / np.sqrt(12)) if s.noise_enabled else 0.0
+    # a floor keeps R positive definite with noise switched off
+    return max(float(scale), 1e-9), max(float(second), 1e-4 if signal == "acc" else 1e-3)
+
+
+class _AxisFilter:
+    def __init__(self, model: StateSpaceModel, signal: str, config: MachineConfig, tuning: KalmanTuning) -> None:
+        names = model.output_names
+        d_cols = np.zeros(len(names))
+        d_cols[[model.output_index("lin"), model.output_index("err")]] = 1.0
+        bias_step = tuning.acc_bias_step_std_m_s2 if signal == "acc" else tuning.current_bias_step_std_a
+        noise = NoiseModel(measurement_std(config, signal), tuning.input_std_m_s2, tuning.force_step_std_m,
+                           bias_step)
+        system = augment(model, names[:2], "err", np.zeros(model.order), noise, d_cols, names[1])
+        self.estimator = SteadyStateEstimator(system)
+        means = np.asarray(model.metadata["output_means"], dtype=float)
+        self.meas_mean, self.err_mean = means[:2], float(means[2])
+        self.u_mean = np.asarray(model.metadata["input_mean"], dtype=float)
+        self.started = False
+        self.previous: float | None = None
+
+    def start(self, y: np.ndarray) -> None:
+        """Initialise d and β so that the first measurement is explained at rest (model state 0)."""
+        z = self.estimator.state
+        z[-2:] = y - self.meas_mean
+        self.estimator.set_state(z)
+        self.started = True
+
+
+class KalmanEstimation:
+    """Shared body of `kalman_acc` and `kalman_current`; `models` maps axis index → model."""
+
+    name = ""
+    signal = ""
+
+    def __init__(self, config: MachineConfig, models: dict[int, StateSpaceModel], max_hold_cycles: int = 5,
+                 tuning: KalmanTuning = KalmanTuning()) -> None:
+        self.config, self.period_s = config, config.timing.control_period_s
+        self._axes = sorted(models)
+        self._filters = {a: _AxisFilter(models[a], self.signal, config, tuning) for a in self._axes}
+        self._stribeck = {a: (StribeckParams(**models[a].metadata["stribeck"]),
+                              float(models[a].metadata["motor_constant_n_a"]))
+                          for a in self._axes if self.signal == "current"}
+        self.max_hold_cycles = max_hold_cycles
+        self.held_cycles = 0
+        self.status = "ok"
+
+    def _second(self, axis: int, setpoint: PvaSegment, sensors: SensorFrame) -> tuple[float, str]:
+        if self.signal == "acc":
+            g = contract.GRAVITY_M_S2 if axis == 2 else 0.0
+            return float(sensors.specific_force_m_s2[axis] - setpoint.start.a[axis] - g), contract.ACCELEROMETER.name
+        params, km = self._stribeck[axis]
+        if not np.isfinite(sensors.scale_velocity_m_s[axis]):
+            return np.nan, contract.LINEAR_SCALE.name
+        friction_a = float(stribeck_force_n(sensors.scale_velocity_m_s[axis], params)) / km
+        return float(sensors.drive_current_a[axis]) - friction_a, contract.DRIVE_CURRENT.name
+
+    def step(self, setpoint: PvaSegment, sensors: SensorFrame) -> tuple[PvaSegment, PvaSegment]:
+        T = self.period_s
+        e = np.zeros((4, 3))  # rows: ê_k−1, ê_k, ê_k+1, ê_k+2
+        bad = ""
+        for axis in self._axes:
+            f = self._filters[axis]
+            second, topic = self._second(axis, setpoint, sensors)
+            y = np.array([sensors.scale_position_m[axis] - setpoint.start.p[axis], second])
+            u = np.array([setpoint.end.a[axis], setpoint.end.v[axis]]) - f.u_mean
+            if np.isfinite(y).all():
+                if not f.started:
+                    f.start(y)
+                out = f.estimator.step(y - f.meas_mean, u)
+            else:
+                bad = bad or (contract.LINEAR_SCALE.name if not np.isfinite(y[0]) else topic)
+                out = f.estimator.hold(u)
+            e[1:, axis] = np.array(out) + f.err_mean
+            e[0, axis] = e[1, axis] if f.previous is None else f.previous
+            f.previous = e[1, axis]
+        self._check(bad, sensors.stamp_ns)
+        v0, v1 = (e[2] - e[0]) / (2 * T), (e[3] - e[1]) / (2 * T)
+        a0, a1 = (e[2] - 2 * e[1] + e[0]) / T**2, (e[3] - 2 * e[2] + e[1]) / T**2
+        scanner = PvaSegment(setpoint.t0_ns, setpoint.duration_s, Pva(-e[1], -v0, -a0), Pva(-e[2], -v1, -a1))
+        return setpoint, scanner
+
+    def _check(self, bad_topic: str, stamp_ns: int) -> None:
+        if not bad_topic:
+            self.held_cycles, self.status = 0, "ok"
+            return
+        self.held_cycles += 1
+        self.status = f"{bad_topic} not finite at {stamp_ns} ns: holding the prediction ({self.held_cycles} cycles)"
+        if self.held_cycles > self.max_hold_cycles:
+            raise SensorFault(f"{bad_topic} stamped {stamp_ns} ns: not finite for {self.held_cycles} cycles "
+                              f"(max_hold_cycles = {self.max_hold_cycles}); scanner to zero, run ended")
+
+
+class KalmanAcc(KalmanEstimation):
+    name, signal = "kalman_acc", "acc"
+
+
+class KalmanCurrent(KalmanEstimation):
+    name, signal = "kalman_current", "current"
+
+
+def load_axis_models(config: MachineConfig, signal: str, model_dir: Path | None = None,
+                     at_y_m: float | None = None) -> dict[int, StateSpaceModel]:
+    """The x, y, z models for `signal` from `model_dir` (default: the cache of this plant configuration)."""
+    directory = default_model_dir(config.config_hash()) if model_dir is None else model_dir
+    return {i: load_model(directory / f"{model_stem(axis, signal, at_y_m)}.npz",
+                          period_s=config.timing.control_period_s, axis=axis, signal=signal,
+                          config_hash=config.config_hash())
+            for i, axis in enumerate(contract.AXES)}

@@ -1,0 +1,146 @@
+"""Discrete-time state-space model of one axis, and its model files (ROS-free).
+
+    x_{k+1} = A x_k + B u_k,     y_k = C x_k + D u_k,     sample period T = `period_s`.
+
+A model file is a pair `<stem>.npz` (the matrices, saved and loaded with allow_pickle=False) and
+`<stem>.yaml` (metadata: axis, signal, period, order, input/output names, fit %, plant config hash, and
+extra numbers such as the fitted Stribeck parameters). `load_model` refuses a model made for another
+period, axis, signal or plant configuration, naming the file and what differs.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from hybridpos.errors import BadInputError
+
+MODEL_FORMAT = 1
+_MATRICES = ("A", "B", "C", "D")
+
+
+class ModelFileError(BadInputError):
+    """A model file is missing, unreadable, or made for another period, axis, signal or plant."""
+
+
+@dataclass(frozen=True)
+class StateSpaceModel:
+    """(A, B, C, D) with period T, named inputs and outputs, and free-form metadata."""
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    period_s: float
+    input_names: tuple[str, ...]
+    output_names: tuple[str, ...]
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        n, m, p = self.A.shape[0], self.B.shape[1], self.C.shape[0]
+        shapes = {"A": (n, n), "B": (n, m), "C": (p, n), "D": (p, m)}
+        for name, shape in shapes.items():
+            if getattr(self, name).shape != shape:
+                raise ValueError(f"{name} has shape {getattr(self, name).shape}, expected {shape}")
+        if len(self.input_names) != m or len(self.output_names) != p:
+            raise ValueError(f"{m} inputs / {p} outputs but names {self.input_names} / {self.output_names}")
+
+    @property
+    def order(self) -> int:
+        return int(self.A.shape[0])
+
+    def output_index(self, name: str) -> int:
+        return self.output_names.index(name)
+
+    def simulate(self, u: np.ndarray, x0: np.ndarray | None = None) -> np.ndarray:
+        """Outputs y_k for inputs u of shape (N, m), from x_0 = x0 (default 0); shape (N, p)."""
+        u = np.asarray(u, dtype=float).reshape(len(u), -1)
+        x = np.zeros(self.order) if x0 is None else np.asarray(x0, dtype=float)
+        y = np.empty((len(u), self.C.shape[0]))
+        for k in range(len(u)):
+            y[k] = self.C @ x + self.D @ u[k]
+            x = self.A @ x + self.B @ u[k]
+        return y
+
+    def frequency_response(self, frequency_hz: np.ndarray) -> np.ndarray:
+        """G(e^{jωT}) = C (e^{jωT} I − A)^{-1} B + D, shape (len(f), p, m)."""
+        eye = np.eye(self.order)
+        z = np.exp(2j * np.pi * np.asarray(frequency_hz, dtype=float) * self.period_s)
+        return np.array([self.C @ np.linalg.solve(zk * eye - self.A, self.B) + self.D for zk in z])
+
+    def natural_frequencies_hz(self) -> np.ndarray:
+        """Undamped natural frequencies of the poles (s = ln(z)/T), ascending, one per conjugate pair."""
+        s = np.log(np.linalg.eigvals(self.A).astype(complex)) / self.period_s
+        s = s[s.imag >= 0]
+        return np.sort(np.abs(s) / (2 * np.pi))
+
+    def with_metadata(self, **items: Any) -> StateSpaceModel:
+        return StateSpaceModel(self.A, self.B, self.C, self.D, self.period_s, self.input_names,
+                               self.output_names, {**self.metadata, **items})
+
+
+def model_stem(axis: str, signal: str, at_y_m: float | None = None) -> str:
+    """File stem of a model: `axis_x_acc`, or `axis_x_acc_y+0.800` for a model made at y = 0.8 m."""
+    return f"axis_{axis}_{signal}" + ("" if at_y_m is None else f"_y{at_y_m:+.3f}")
+
+
+def default_model_dir(config_hash: str) -> Path:
+    """The model cache for one plant configuration: $HYBRIDPOS_CACHE (default ~/.cache/hybridpos)/models/<hash>."""
+    root = Path(os.environ.get("HYBRIDPOS_CACHE", Path.home() / ".cache" / "hybridpos"))
+    return root / "models" / config_hash
+
+
+def save_model(model: StateSpaceModel, directory: Path, stem: str) -> Path:
+    """Write `<stem>.npz` and `<stem>.yaml` in `directory`; returns the .npz path."""
+    directory.mkdir(parents=True, exist_ok=True)
+    npz = directory / f"{stem}.npz"
+    np.savez(npz, **{name: np.asarray(getattr(model, name), dtype=float) for name in _MATRICES})
+    meta = {"format": MODEL_FORMAT, "period_s": float(model.period_s), "order": model.order,
+            "inputs": list(model.input_names), "outputs": list(model.output_names), **_plain(model.metadata)}
+    (directory / f"{stem}.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
+    return npz
+
+
+def load_model(path: Path, *, period_s: float, axis: str, signal: str, config_hash: str) -> StateSpaceModel:
+    """Read a model file pair (`path` = the .npz or its stem) and check it fits this run."""
+    npz, meta_path = path.with_suffix(".npz"), path.with_suffix(".yaml")
+    for p in (npz, meta_path):
+        if not p.is_file():
+            raise ModelFileError(f"{p}: model file not found (run `hybridpos identify` first)")
+    try:
+        meta = yaml.safe_load(meta_path.read_text())
+        with np.load(npz, allow_pickle=False) as data:
+            mats = {name: np.array(data[name], dtype=float) for name in _MATRICES}
+    except (OSError, ValueError, KeyError, yaml.YAMLError) as exc:
+        raise ModelFileError(f"{npz}: cannot read model ({exc}); identify again") from None
+    if not isinstance(meta, dict) or meta.get("format") != MODEL_FORMAT:
+        raise ModelFileError(f"{meta_path}: not a model metadata file of format {MODEL_FORMAT}")
+    expected = {"axis": axis, "signal": signal, "plant_config_hash": config_hash}
+    for key, want in expected.items():
+        if meta.get(key) != want:
+            raise ModelFileError(f"{npz}: model was made for {key} = {meta.get(key)!r}, this run needs "
+                                 f"{want!r}; identify again for this configuration")
+    if abs(float(meta["period_s"]) - period_s) > 1e-12:
+        raise ModelFileError(f"{npz}: model period {meta['period_s']} s differs from the control period "
+                             f"{period_s} s; identify again")
+    extra = {k: v for k, v in meta.items() if k not in ("format", "period_s", "order", "inputs", "outputs")}
+    try:
+        return StateSpaceModel(mats["A"], mats["B"], mats["C"], mats["D"], float(meta["period_s"]),
+                               tuple(meta["inputs"]), tuple(meta["outputs"]), extra)
+    except ValueError as exc:
+        raise ModelFileError(f"{npz}: inconsistent model ({exc})") from None
+
+
+def _plain(value: Any) -> Any:
+    """Metadata as YAML-safe builtins (numpy scalars and arrays become floats and lists)."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value

@@ -1,0 +1,64 @@
+"""Stribeck friction curve (paper Eq. (4), DESIGN §6) and its fit by differential evolution (ROS-free).
+
+    F(v) = sign(v) (F_k + (F_S − F_k) exp(−(|v|/v_St)^δ) + σ |v|)
+
+F_S breakaway force (the limit v → 0⁺), F_k kinetic friction, v_St Stribeck velocity, δ form factor,
+σ viscosity. The paper fits the four parameters besides F_S to forces from constant-velocity runs with a genetic
+algorithm; here scipy.optimize.differential_evolution (an evolutionary method of the same family) minimises
+the relative squared error Σ ((F(v_i) − F_i) / F_i)² over all five, then polishes with L-BFGS-B.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from scipy.optimize import differential_evolution
+
+
+@dataclass(frozen=True)
+class StribeckParams:
+    breakaway_force_n: float  # F_S
+    kinetic_force_n: float  # F_k
+    stribeck_velocity_m_s: float  # v_St
+    form_factor: float  # δ
+    viscosity_n_s_m: float  # σ
+
+    def as_dict(self) -> dict[str, float]:
+        return {k: float(v) for k, v in asdict(self).items()}
+
+    def as_array(self) -> np.ndarray:
+        return np.array(list(self.as_dict().values()))
+
+
+def stribeck_force_n(velocity_m_s: np.ndarray | float, p: StribeckParams) -> np.ndarray:
+    """F(v) of Eq. (4), elementwise; F(0) = 0 (sign(0) = 0)."""
+    v = np.asarray(velocity_m_s, dtype=float)
+    speed = np.abs(v)
+    return np.sign(v) * (p.kinetic_force_n
+                         + (p.breakaway_force_n - p.kinetic_force_n)
+                         * np.exp(-((speed / p.stribeck_velocity_m_s) ** p.form_factor))
+                         + p.viscosity_n_s_m * speed)
+
+
+def fit_stribeck(speed_m_s: np.ndarray, force_n: np.ndarray, max_force_n: float, max_speed_m_s: float,
+                 seed: int = 0) -> StribeckParams:
+    """Parameters of Eq. (4) fitted to friction forces F_i > 0 measured at speeds v_i > 0.
+
+    Search box: forces in (0, max_force_n], v_St in (0, max_speed_m_s], δ in [0.3, 3], σ in [0, 10 max_force_n /
+    max_speed_m_s]; F_k <= F_S is not imposed (the data decide).
+    """
+    v = np.asarray(speed_m_s, dtype=float)
+    f = np.asarray(force_n, dtype=float)
+    if np.any(v <= 0) or np.any(f <= 0):
+        raise ValueError("fit_stribeck needs positive speeds and friction forces")
+
+    def cost(theta: np.ndarray) -> float:
+        model = stribeck_force_n(v, StribeckParams(*theta))
+        return float(np.sum(((model - f) / f) ** 2))
+
+    bounds = [(1e-3 * max_force_n, max_force_n), (1e-3 * max_force_n, max_force_n),
+              (1e-4 * max_speed_m_s, max_speed_m_s), (0.3, 3.0), (0.0, 10.0 * max_force_n / max_speed_m_s)]
+    result = differential_evolution(cost, bounds, seed=seed, tol=1e-12, atol=0.0, maxiter=3000, popsize=30,
+                                    polish=True)
+    return StribeckParams(*result.x)

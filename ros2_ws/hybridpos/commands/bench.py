@@ -1,0 +1,52 @@
+"""`hybridpos bench graph|plant|gcode|compensator`: speed figures as a table and JSON."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+from pathlib import Path
+from typing import Any
+
+# benchmark name -> (module, function); each function returns a flat-ish dict of measured figures
+BENCHMARKS = {
+    "graph": ("hybridpos.bench_graph", "bench_graph"),
+    "plant": ("sim_node.bench", "bench_plant"),
+    "gcode": ("trajectory_node.bench", "bench_gcode"),
+    "compensator": ("compensator_node.bench", "bench_compensator"),
+}
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("bench", help="speed benchmarks (table + JSON in reports/bench/)",
+                       description="Measure speed: graph (lockstep cycles/s of the node processes), plant "
+                                   "(real-time factor), gcode (parse + plan), compensator (filter step).")
+    p.add_argument("name", choices=sorted(BENCHMARKS))
+    p.add_argument("--json", action="store_true", help="print JSON only")
+    p.add_argument("--out-dir", type=Path, default=Path("reports") / "bench")
+    p.set_defaults(func=handle)
+
+
+def _rows(value: Any, prefix: str = "") -> list[tuple[str, str]]:
+    """Flatten nested dicts into (dotted key, value) rows."""
+    if isinstance(value, dict):
+        return [row for k, v in value.items() for row in _rows(v, f"{prefix}{k}.")]
+    return [(prefix[:-1], str(value))]
+
+
+def handle(args: argparse.Namespace) -> int:
+    module, function = BENCHMARKS[args.name]
+    result = getattr(importlib.import_module(module), function)()
+    args.out_dir.mkdir(parents=True, exist_ok=True)
+    out = args.out_dir / f"{args.name}.json"
+    out.write_text(json.dumps(result, indent=2) + "\n")
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return 0
+    rows = _rows(result)
+    width = max(len(k) for k, _ in rows)
+    print(f"bench {args.name}")
+    for key, value in rows:
+        print(f"  {key:<{width}}  {value}")
+    print(f"(JSON: {out})")
+    return 0

@@ -1,0 +1,63 @@
+"""`hybridpos identify --axis x|y|z|all --signal acc|current [--at-y-m Y]`: models for the Kalman strategies.
+
+Drives the plant directly with the identification excitation (compensator_node.identify) and writes one
+model file pair per axis (compensator_node.statespace) into the model cache of the plant configuration, or
+into --model-dir.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from compensator_node.identify import SIGNALS, identify_axis
+from compensator_node.statespace import default_model_dir, model_stem, save_model
+from hybridpos.config import DEFAULT_CONFIG, load_config, load_scenario
+from hybridpos.contract import AXES
+from hybridpos.errors import BadInputError
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("identify", help="identify per-axis models for kalman_acc / kalman_current",
+                       description="Excite each axis with smoothed steps at PRBS times around a constant velocity, "
+                                   "identify a discrete model (PO-MOESP + prediction-error refinement; "
+                                   "tcp_true stands in for the external measuring system), validate it on a "
+                                   "different signal and store it with its metadata.")
+    p.add_argument("--axis", choices=(*AXES, "all"), default="all", help="axis to identify (default: all)")
+    p.add_argument("--signal", choices=SIGNALS, default="acc",
+                   help="second measurement: acc (accelerometer) or current (drive current − Stribeck fit)")
+    p.add_argument("--at-y-m", type=float, help="Y slide position for the identification, m (default: 0 m; "
+                                                "models for scheduling are stored per position)")
+    p.add_argument("--model-dir", type=Path, help="output directory (default: the cache for this plant config)")
+    p.add_argument("--scenario", type=Path, help="YAML of configuration overrides (same keys as the config)")
+    p.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="machine configuration YAML")
+    p.set_defaults(func=handle)
+
+
+def handle(args: argparse.Namespace) -> int:
+    from sim_node.plant import Plant
+
+    config = load_scenario(args.scenario, args.config) if args.scenario else load_config(args.config)
+    if args.at_y_m is not None:
+        low, high = config.travel.y_m
+        if not low < args.at_y_m < high:
+            raise BadInputError(f"--at-y-m {args.at_y_m} is outside the y travel ({low:g}, {high:g}) m")
+    directory = args.model_dir or default_model_dir(config.config_hash())
+    axes = AXES if args.axis == "all" else (args.axis,)
+    started = time.perf_counter()
+    rows = []
+    for name in axes:
+        axis = AXES.index(name)
+        result = identify_axis(Plant(config), config, axis, args.signal, at_y_m=args.at_y_m,
+                               progress=lambda message: print(message, flush=True))
+        path = save_model(result.model, directory, model_stem(name, args.signal, args.at_y_m))
+        rows.append((name, result.model.order, result.fit_percent, path))
+        if result.stribeck is not None:
+            print(f"  Stribeck fit: {result.stribeck.as_dict()}")
+    print(f"identified {len(rows)} axis model(s) for signal {args.signal} in {time.perf_counter() - started:.1f} s")
+    print("axis  order  validation fit % (NRMSE)            file")
+    for name, order, fit, path in rows:
+        fits = "  ".join(f"{k} {v:6.2f}" for k, v in fit.items())
+        print(f"{name:<5} {order:>5}  {fits:<34} {path}")
+    return 0

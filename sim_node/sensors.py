@@ -1,0 +1,70 @@
+"""Sensor models of the plant (ROS-free, seeded): linear scales, accelerometer, drive current.
+
+* Linear scale: the drive joint's position, i.e. the carriage against its own guide body (which itself
+  deflects), plus white noise (std σ_s) and quantised to the resolution; velocity is the joint velocity.
+* Accelerometer at the scanner head: specific force (gravity included, machine axes), low-passed at the
+  sensor bandwidth f_a (first order, at the physics rate), plus a constant bias and white noise of density
+  ρ over the output band 0 … f_s/2 (the sensor's decimation filter): std ρ √(f_s/2), f_s the control rate.
+  Its fine samples are MuJoCo's at the start of each physics step (one step, 0.1 ms, of transport delay).
+* Drive current: the motor current plus white noise (std σ_i), quantised to the ADC resolution.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from hybridpos.config import Sensors
+
+
+def _quantise(x: np.ndarray, step: float) -> np.ndarray:
+    return np.round(x / step) * step if step > 0 else x
+
+
+class SensorModel:
+    """Turns the true signals of one control period into the published readings."""
+
+    def __init__(self, sensors: Sensors, control_period_s: float, physics_period_s: float) -> None:
+        self.config = sensors
+        self.noise_enabled = sensors.noise_enabled
+        self._rng = np.random.default_rng(sensors.seed)
+        # y_j = y_j−1 + β (x_j − y_j−1) over the n fine samples: y_n = (1−β)^n y_0 + Σ_j β (1−β)^(n−1−j) x_j
+        n = round(control_period_s / physics_period_s)
+        decay = math.exp(-2.0 * math.pi * sensors.accelerometer_bandwidth_hz * physics_period_s)
+        self._weights = (1.0 - decay) * decay ** np.arange(n - 1, -1, -1)
+        self._decay_n = decay**n
+        self._acc_filtered: np.ndarray | None = None
+        self.accelerometer_noise_std_m_s2 = sensors.accelerometer_noise_density_m_s2_rthz * math.sqrt(
+            0.5 / control_period_s
+        )
+        self._bias = np.asarray(sensors.accelerometer_bias_m_s2, dtype=float)
+
+    def filter_acceleration(self, specific_force_m_s2: np.ndarray) -> np.ndarray:
+        """First-order low-pass of the fine samples (n, 3); the filter starts settled on the first sample."""
+        if self._acc_filtered is None:
+            self._acc_filtered = specific_force_m_s2[0]
+        self._acc_filtered = self._decay_n * self._acc_filtered + self._weights @ specific_force_m_s2
+        return self._acc_filtered
+
+    def measure(
+        self,
+        position_m: np.ndarray,
+        velocity_m_s: np.ndarray,
+        specific_force_m_s2: np.ndarray,
+        current_a: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(scale position, scale velocity, accelerometer, drive current) from the true values."""
+        s = self.config
+        pos, acc, cur = position_m, self.filter_acceleration(specific_force_m_s2) + self._bias, current_a
+        if self.noise_enabled:
+            noise = self._rng.standard_normal(9)
+            pos = pos + s.scale_noise_std_m * noise[0:3]
+            acc = acc + self.accelerometer_noise_std_m_s2 * noise[3:6]
+            cur = cur + s.current_noise_std_a * noise[6:9]
+        return (
+            _quantise(pos, s.scale_resolution_m),
+            velocity_m_s.copy(),
+            acc,
+            _quantise(cur, s.current_resolution_a),
+        )

@@ -1,0 +1,40 @@
+"""Shared test fixtures. ROS tests get a private ROS_DOMAIN_ID (a lease, as runs do) and localhost-only
+discovery, and wait on conditions with deadlines, never blindly."""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable, Iterator
+
+import pytest
+
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ.pop("ROS_LOCALHOST_ONLY", None)
+
+
+@pytest.fixture
+def ros_context() -> Iterator[object]:
+    """An rclpy Context of its own in a private domain."""
+    import rclpy
+    from rclpy.context import Context
+
+    from hybridpos.launcher import DomainLease
+
+    lease = DomainLease()
+    context = Context()
+    rclpy.init(context=context, domain_id=lease.domain_id)
+    try:
+        yield context
+    finally:
+        rclpy.try_shutdown(context=context)
+        lease.release()
+
+
+def spin_until(executor: object, condition: Callable[[], bool], timeout_s: float = 10.0) -> None:
+    """Spin `executor` until `condition()` holds; fail the test at the deadline."""
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        if time.monotonic() > deadline:
+            pytest.fail(f"condition not met within {timeout_s} s")
+        executor.spin_once(timeout_sec=0.01)

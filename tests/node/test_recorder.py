@@ -1,0 +1,139 @@
+"""The recorder process: records what is published, stops at the end stamp or on a signal, closes the bag."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from hybridpos import contract as c
+from hybridpos.bagio import open_bag
+from hybridpos.launcher import console_script, private_environment
+from hybridpos.rosio import qos_profile, topic_class
+from rclpy.duration import Duration
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+
+from tests.conftest import spin_until
+from tests.unit import bag_synth
+
+CYCLES = 20
+END_NS = (CYCLES - 1) * bag_synth.PERIOD_NS
+DEADLINE_S = 20.0
+
+
+class Publisher:
+    """An in-test node with a publisher on every contract topic, in the test's private domain."""
+
+    def __init__(self, context: object) -> None:
+        self.node = Node("fake_graph", context=context)
+        self.pubs = {t.name: self.node.create_publisher(topic_class(t), t.name, qos_profile(t.qos)) for t in c.TOPICS}
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.node)
+
+    def wait_for_recorder(self) -> None:
+        """Until the recorder's readers have matched too: a warm-up cycle 0 on every topic is acknowledged
+        (the publisher side may see the match first; a sample sent before the reader side matched is lost)."""
+        spin_until(self.executor, lambda: all(p.get_subscription_count() > 0 for p in self.pubs.values()), DEADLINE_S)
+        self.publish(bag_synth.cycles(1))
+        assert all(p.wait_for_all_acked(Duration(seconds=DEADLINE_S)) for p in self.pubs.values())
+
+    def publish(self, messages: list[tuple[str, bytes]]) -> None:
+        for topic, data in messages:
+            self.pubs[topic].publish(data)
+
+
+@pytest.fixture
+def graph(ros_context: object) -> Iterator[Publisher]:
+    pub = Publisher(ros_context)
+    yield pub
+    pub.node.destroy_node()
+
+
+def start(context: object, *args: str, cwd: Path) -> subprocess.Popen[str]:
+    env = private_environment(context.get_domain_id())  # type: ignore[attr-defined]
+    return subprocess.Popen([console_script("hybridpos_recorder"), *args], env=env, cwd=cwd, text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+
+
+def finish(proc: subprocess.Popen[str]) -> tuple[int, str]:
+    try:
+        out, _ = proc.communicate(timeout=DEADLINE_S)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, _ = proc.communicate()
+        pytest.fail(f"recorder still running after {DEADLINE_S} s:\n{out}")
+    return proc.returncode, out
+
+
+def test_recorder_records_every_message_and_exits_at_the_end_stamp(graph: Publisher, ros_context: object,
+                                                                   tmp_path: Path) -> None:
+    program = tmp_path / "square.ngc"
+    program.write_text("G1 X0.01 F1200\n")
+    bag = tmp_path / "run.mcap"
+    proc = start(ros_context, "--out", str(bag), "--end-stamp-ns", str(END_NS), "--attach", f"program={program}",
+                 "--metadata", "strategy=none", "--metadata", "cutoff_frequency_hz=3.0", cwd=tmp_path)
+    graph.wait_for_recorder()
+    messages = bag_synth.cycles(CYCLES - 1, first=1)
+    before_ns = time.time_ns()
+    graph.publish(messages)
+    rc, out = finish(proc)
+    assert rc == 0, out
+    info = open_bag(bag)
+    assert not info.cut
+    for topic in c.TOPICS:  # after the warm-up: raw bytes, in order, none missing (DDS pads to 4 bytes)
+        sent = [d for t, d in messages if t == topic.name]
+        got = info.messages[topic.name].data
+        assert len(got) == len(sent) + 1, topic.name
+        assert all(g[: len(s)] == s and len(g) - len(s) < 4 for g, s in zip(got[1:], sent, strict=True)), topic.name
+    scale = info.messages[c.LINEAR_SCALE.name]
+    assert scale.log_time_ns == [k * bag_synth.PERIOD_NS for k in range(CYCLES)]
+    assert all(before_ns <= t <= time.time_ns() for t in scale.publish_time_ns[1:])  # wall receive time
+    assert info.attachment_text("program") == program.read_text()
+    assert info.metadata == {"contract_version": str(c.CONTRACT_VERSION), "strategy": "none",
+                             "cutoff_frequency_hz": "3.0", "program_name": "square.ngc"}
+
+
+@pytest.mark.parametrize(("sig", "executor"), [(signal.SIGINT, "events"), (signal.SIGTERM, "events"),
+                                               (signal.SIGTERM, "single")])
+def test_a_signal_closes_the_bag_and_exits_zero(graph: Publisher, ros_context: object, tmp_path: Path,
+                                                sig: signal.Signals, executor: str) -> None:
+    bag = tmp_path / "stopped.mcap"
+    proc = start(ros_context, "--out", str(bag), "--executor", executor, cwd=tmp_path)
+    graph.wait_for_recorder()
+    graph.publish(bag_synth.cycles(2, first=1))
+    proc.send_signal(sig)
+    rc, out = finish(proc)
+    assert rc == 0, out
+    info = open_bag(bag)
+    assert not info.cut and 1 <= info.topics[c.CLOCK.name].count <= 3
+
+
+def test_no_write_only_watches_for_the_end_stamp(graph: Publisher, ros_context: object, tmp_path: Path) -> None:
+    proc = start(ros_context, "--no-write", "--end-stamp-ns", str(END_NS), cwd=tmp_path)
+    graph.wait_for_recorder()
+    messages = bag_synth.cycles(CYCLES - 1, first=1)
+    graph.publish([m for m in messages if m[0] != c.TCP_ERROR.name])  # one per-cycle topic lags behind
+    assert all(p.wait_for_all_acked(Duration(seconds=DEADLINE_S)) for p in graph.pubs.values())
+    assert proc.poll() is None
+    graph.publish([m for m in messages if m[0] == c.TCP_ERROR.name])
+    rc, out = finish(proc)
+    assert rc == 0, out
+    assert os.listdir(tmp_path) == []
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    ([], "one of the arguments --out --no-write is required"),
+    (["--no-write", "--attach", "program=/nonexistent.ngc"], "--attach program=/nonexistent.ngc: cannot read"),
+    (["--no-write", "--metadata", "novalue"], "--metadata expects NAME=VALUE"),
+    (["--out", "/nonexistent/dir/run.mcap"], "cannot write /nonexistent/dir/run.mcap"),
+])
+def test_bad_arguments_exit_2_with_a_reason(tmp_path: Path, args: list[str], message: str) -> None:
+    proc = subprocess.run([console_script("hybridpos_recorder"), *args], check=False, capture_output=True,
+                          text=True,
+                          timeout=DEADLINE_S, env=private_environment(0), cwd=tmp_path)
+    assert proc.returncode == 2 and message in proc.stderr

@@ -1,0 +1,50 @@
+"""Prediction-error refinement (output-error predictor) with scipy.optimize.least_squares."""
+
+import numpy as np
+import pytest
+from scipy.linalg import expm, logm
+
+from compensator_node.pem import _modal_form, modal_simulate, pem_refine
+from compensator_node.statespace import StateSpaceModel
+from compensator_node.subspace import nrmse_fit_percent
+from compensator_node.synthetic import two_mass_drive
+
+TRUE = two_mass_drive().model
+
+
+def _data() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(1)
+    u = np.repeat(rng.choice([-1e-3, 1e-3], size=600), 10)[:, None]
+    y = TRUE.simulate(u)
+    return u, y, y + rng.normal(0.0, 1.0, y.shape) * y.std(axis=0) * 0.01
+
+
+def _detuned(factor: float) -> StateSpaceModel:
+    """The true model with every continuous pole scaled by `factor` (frequencies off by factor − 1)."""
+    T = TRUE.period_s
+    return StateSpaceModel(expm(logm(TRUE.A).real * factor), TRUE.B, TRUE.C, TRUE.D, T,
+                           TRUE.input_names, TRUE.output_names)
+
+
+def test_modal_filter_simulation_equals_state_space_simulation() -> None:
+    u, y, _ = _data()
+    A, B, C, blocks = _modal_form(TRUE)
+    assert blocks == (2, 2)
+    assert np.abs(modal_simulate(A, B, C, TRUE.D, blocks, u) - y).max() < 1e-12 * np.abs(y).max()
+
+
+def test_pem_recovers_frequencies_from_a_start_three_percent_off() -> None:
+    u, y_clean, y = _data()
+    start = _detuned(1.03)
+    refined = pem_refine(start, u, y)
+    assert refined.natural_frequencies_hz() == pytest.approx(TRUE.natural_frequencies_hz(), rel=1e-4)
+    assert np.all(nrmse_fit_percent(y_clean, start.simulate(u)) < 95.0)
+    assert np.all(nrmse_fit_percent(y_clean, refined.simulate(u)) > 99.9)
+
+
+def test_pem_keeps_names_period_and_metadata() -> None:
+    u, _, y = _data()
+    refined = pem_refine(TRUE.with_metadata(axis="x"), u, y)
+    assert (refined.period_s, refined.input_names, refined.output_names) == (
+        TRUE.period_s, TRUE.input_names, TRUE.output_names)
+    assert refined.metadata["axis"] == "x" and refined.metadata["modal_blocks"] == [2, 2]

@@ -1,0 +1,581 @@
+"""G-code (an RS274/NGC subset) to exact path geometry, with errors that say where and what.
+
+Words are a letter and a number, case-insensitive, spaces optional (`g1x10y0` is valid); `( )` and `;`
+comments, N numbers and `%` markers are accepted. Supported: G0 G1 G2 G3 (I/J/K centre, incremental by
+default, absolute after G90.1; R form; full circles with I/J/K; helical arcs; P turns), G4 P dwell (s),
+G17 G18 G19, G20 G21, G90 G91, G90.1 G91.1, G61 (exact path, the default), G61.1 (exact stop), G64 P
+(blend tolerance), F (per minute, in program units), S (laser power), M3/M4 laser on, M5 off, M2/M30 end.
+Codes that CAM output carries but that change nothing here (G40 G49 G54 G80 G94 G98 G99, M6 M7 M8 M9, T)
+are accepted and ignored with a note. Modal state and the order of execution within a block follow
+RS274/NGC: F, S, T, M3–M5, M7–M9, G4, plane, units, path control, distance modes, motion, M2/M30.
+
+The machine starts at rest at (0, 0, 0); the first move starts there. Inside, everything is SI (m, s).
+Every problem is reported as `PROGRAM:LINE:COL: message` (a ProgramError), never as a traceback.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from hybridpos.config import Travel
+from hybridpos.errors import ProgramError
+from hybridpos.geometry import PLANE_AXES, Arc, Line, Segment
+
+MM_M = 1e-3
+INCH_M = 25.4e-3
+ZERO_LENGTH_M = 1e-9  # moves shorter than this are dropped with a note
+ARC_TOLERANCE_M = 2e-6  # |r_end − r_start| allowed, or ARC_TOLERANCE_REL·r if larger
+ARC_TOLERANCE_REL = 1e-4
+TWO_PI = 2.0 * math.pi
+
+
+@dataclass(frozen=True, slots=True)
+class Move:
+    """One programmed move (G0/G1/G2/G3) as exact geometry (m) with the modal state it runs in."""
+
+    segment: Segment
+    rapid: bool  # G0
+    feed_m_s: float  # F for feed moves; for rapids the rapid limit (inf: as fast as the planner's limits)
+    laser_on: bool  # cutting: between M3/M4 and M5, or every feed move of a program without M3/M4/M5
+    line: int  # 1-based program line
+    exact_stop: bool  # G61.1 active
+    blend_tolerance_m: float | None  # G64 P active (None: G61/G61.1, corners stop at rest)
+    power: float | None = None  # S, last given
+
+
+@dataclass(frozen=True, slots=True)
+class Dwell:
+    """G4: stay at rest for `duration_s` before move `before_move` (len(moves): at the end)."""
+
+    before_move: int
+    duration_s: float
+    line: int
+    laser_on: bool
+
+
+@dataclass(frozen=True)
+class Program:
+    name: str
+    text: str
+    moves: tuple[Move, ...]
+    notes: tuple[str, ...]  # "PROGRAM:LINE:COL: note"
+    dwells: tuple[Dwell, ...] = ()
+
+    def cutting_segments(self) -> list[Segment]:
+        """Geometry of the laser-on moves, in program order."""
+        return [m.segment for m in self.moves if m.laser_on]
+
+    @property
+    def cutting_length_m(self) -> float:
+        return float(sum(m.segment.length for m in self.moves if m.laser_on))
+
+
+class _BlockError(Exception):
+    def __init__(self, col: int, message: str) -> None:
+        super().__init__(message)
+        self.col, self.message = col, message
+
+
+# --- codes ------------------------------------------------------------------------------------
+# G and M codes are keyed by 10 × their number (G61.1 -> 611). Each entry: (modal group, action), where the
+# action is "use", "note: why it is ignored" or "refuse: why".
+_G: dict[int, tuple[str, str]] = {
+    0: ("motion", "use"), 10: ("motion", "use"), 20: ("motion", "use"), 30: ("motion", "use"),
+    800: ("motion", "note: canned-cycle cancel (no canned cycles; the motion mode is cleared)"),
+    40: ("nonmodal", "use"),
+    170: ("plane", "use"), 180: ("plane", "use"), 190: ("plane", "use"),
+    200: ("units", "use"), 210: ("units", "use"),
+    900: ("distance", "use"), 910: ("distance", "use"),
+    901: ("arc_distance", "use"), 911: ("arc_distance", "use"),
+    610: ("path", "use"), 611: ("path", "use"), 640: ("path", "use"),
+    400: ("cutter", "note: cutter compensation off (none is applied)"),
+    490: ("tool_length", "note: tool-length offset off (none is applied)"),
+    540: ("coordinates", "note: work coordinate system 1 (the machine frame's work zero)"),
+    940: ("feed_mode", "note: units-per-minute feed (the only mode)"),
+    980: ("return", "note: canned-cycle return mode (no canned cycles)"),
+    990: ("return", "note: canned-cycle return mode (no canned cycles)"),
+}
+_G_REFUSED: dict[int, str] = {
+    50: "cubic splines", 51: "quadratic splines", 52: "NURBS",
+    70: "lathe diameter mode", 80: "lathe radius mode",
+    100: "setting offsets", 280: "reference-point return", 281: "reference-point setting",
+    300: "reference-point return", 301: "reference-point setting",
+    330: "threading", 331: "rigid tapping",
+    381: "probing", 382: "probing", 383: "probing", 384: "probing",
+    385: "probing",
+    410: "cutter radius compensation", 411: "cutter radius compensation",
+    420: "cutter radius compensation", 421: "cutter radius compensation",
+    430: "tool-length offsets", 431: "tool-length offsets", 432: "tool-length offsets",
+    530: "machine-coordinate moves",
+    550: "work coordinate systems other than G54", 560: "work coordinate systems other than G54",
+    570: "work coordinate systems other than G54", 580: "work coordinate systems other than G54",
+    590: "work coordinate systems other than G54", 591: "work coordinate systems other than G54",
+    592: "work coordinate systems other than G54", 593: "work coordinate systems other than G54",
+    730: "canned cycles", 760: "canned cycles",
+    **{code: "canned cycles" for code in range(810, 900, 10)},
+    920: "coordinate offsets", 921: "coordinate offsets", 922: "coordinate offsets",
+    923: "coordinate offsets", 930: "inverse-time feed", 950: "feed per revolution",
+    960: "constant surface speed",
+}
+_M: dict[int, tuple[str, str]] = {
+    20: ("stop", "use"), 300: ("stop", "use"),
+    30: ("laser", "use"), 40: ("laser", "use"), 50: ("laser", "use"),
+    60: ("tool", "note: tool change (no tools)"),
+    70: ("coolant", "note: coolant/assist gas (not modelled)"),
+    80: ("coolant", "note: coolant/assist gas (not modelled)"),
+    90: ("coolant", "note: coolant/assist gas (not modelled)"),
+}
+_M_REFUSED: dict[int, str] = {
+    0: "program pause", 10: "optional pause", 600: "pallet-change pause",
+    980: "subroutine calls", 990: "subroutine returns",
+}
+_LETTER_REFUSED: dict[str, str] = {
+    "A": "rotary axes (A)", "B": "rotary axes (B)", "C": "rotary axes (C)",
+    "U": "extra axes (U)", "V": "extra axes (V)", "W": "extra axes (W)",
+    "D": "cutter compensation numbers (D)", "H": "tool-length offset numbers (H)",
+    "L": "L words (G10, canned-cycle repeats)", "Q": "Q words (canned cycles)",
+    "O": "O-words (subroutines, loops, conditionals)",
+}
+_CHAR_REFUSED: dict[str, str] = {
+    "[": "expressions in [ ]", "#": "# parameters", "/": "block-delete lines (/)", "<": "named parameters (< >)",
+}
+_AXES = "XYZ"
+_AXIS_INDEX = {"X": 0, "Y": 1, "Z": 2}
+_OFFSETS = "IJK"
+_MODAL_LETTERS = frozenset("FSTNPRIJKXYZ")
+
+_TOKEN = re.compile(r"[ \t]*(?:([A-Za-z])[ \t]*([-+]?(?:\d+\.?\d*|\.\d+))|(\S))", re.ASCII)
+_NONFINITE = re.compile(r"[ \t]*[-+]?(?:inf|nan)", re.IGNORECASE)
+
+
+def _code_key(number: str) -> int | None:
+    value = float(number)
+    if not math.isfinite(value * 10):
+        return None
+    key = round(value * 10)
+    return key if abs(value * 10 - key) < 1e-6 else None
+
+
+def _code_name(letter: str, number: str) -> str:
+    value = float(number)
+    return f"{letter}{value:g}"
+
+
+def _strip_comments(text: str) -> tuple[str, int | None]:
+    """Replace `( )` and `;` comments by spaces (columns stay); return the text and an unclosed '(' column."""
+    out = list(text)
+    i, n = 0, len(text)
+    while i < n:
+        c = text[i]
+        if c == ";":
+            out[i:] = " " * (n - i)
+            break
+        if c == "(":
+            close = text.find(")", i + 1)
+            if close < 0:
+                return "".join(out), i + 1
+            out[i:close + 1] = " " * (close + 1 - i)
+            i = close + 1
+            continue
+        i += 1
+    return "".join(out), None
+
+
+def _tokenize(text: str) -> list[tuple[str, str, int]]:
+    """(LETTER, number text, 1-based column) for every word of one line (comments already blanked)."""
+    words = []
+    if text.isascii():  # upper-casing keeps the columns
+        text = text.upper()
+    for m in _TOKEN.finditer(text):
+        letter, number, bad = m.groups()
+        if bad is None:
+            if letter == "O" or letter == "o":  # the rest of the line is O-word syntax
+                raise _BlockError(m.start(1) + 1, f"{_LETTER_REFUSED['O']} are not supported")
+            words.append((letter.upper(), number, m.start(1) + 1))
+            continue
+        col = m.start(3) + 1
+        if bad in _CHAR_REFUSED:
+            raise _BlockError(col, f"{_CHAR_REFUSED[bad]} are not supported")
+        if bad.isalpha():
+            upper = bad.upper()
+            if _NONFINITE.match(text, m.end(3)):
+                raise _BlockError(col, f"{upper} has a non-finite number (give a finite decimal number)")
+            if upper in _LETTER_REFUSED:
+                raise _BlockError(col, f"{_LETTER_REFUSED[upper]} are not supported")
+            rest = text[m.end(3):]
+            pos = m.end(3) + len(rest) - len(rest.lstrip(" \t"))  # the next non-blank character
+            if pos < len(text) and text[pos] in _CHAR_REFUSED:
+                raise _BlockError(pos + 1, f"{_CHAR_REFUSED[text[pos]]} are not supported")
+            raise _BlockError(col, f"word {upper} has no number (write e.g. {upper}10.5)")
+        if bad == "%":
+            raise _BlockError(col, "'%' is only allowed alone on a line (program start/end marker)")
+        raise _BlockError(col, f"unexpected character {bad!r} (expected a word: a letter and a number)")
+    return words
+
+
+@dataclass
+class _State:
+    position_m: list[float]
+    motion: int | None = None  # 0, 10, 20, 30 (G0..G3) or None after G80 / at start
+    plane: int = 17
+    unit_m: float = MM_M
+    absolute: bool = True
+    arc_absolute: bool = False
+    exact_stop: bool = False
+    blend_tolerance_m: float | None = None
+    feed: float | None = None  # F as written (program units per minute)
+    power: float | None = None
+    laser_on: bool = False
+    ended: bool = False
+
+
+class _Parser:
+    def __init__(self, text: str, name: str, travel: Travel | None, rapid_velocity_m_s: float) -> None:
+        self.text, self.name = text, name
+        self.bounds = travel.bounds() if travel is not None else None
+        self.rapid_velocity_m_s = rapid_velocity_m_s
+        self.state = _State([0.0, 0.0, 0.0])
+        self.moves: list[Move] = []
+        self.dwells: list[Dwell] = []
+        self.notes: list[str] = []
+        self.errors: list[ProgramError] = []
+        self.saw_laser_code = False
+        self.code_cache: dict[tuple[str, str], tuple[str, int | None]] = {}
+
+    def where(self, line: int, col: int) -> str:
+        return f"{self.name}:{line}:{col}"
+
+    def note(self, line: int, col: int, message: str) -> None:
+        self.notes.append(f"{self.where(line, col)}: {message}")
+
+    def run(self) -> Program | None:
+        percent_seen = False
+        for lineno, raw in enumerate(self.text.splitlines(), start=1):
+            if self.state.ended:
+                if raw.strip():
+                    self.note(lineno, 1, "lines after the program end are ignored")
+                    break
+                continue
+            if raw.strip() == "%":
+                if percent_seen:
+                    self.state.ended = True
+                percent_seen = True
+                continue
+            try:
+                text = raw
+                if "(" in raw or ";" in raw:
+                    text, unclosed = _strip_comments(raw)
+                    if unclosed is not None:
+                        raise _BlockError(unclosed, "unclosed comment: '(' without ')' on this line")
+                if not text.strip():
+                    continue
+                self.block(_tokenize(text), lineno)
+            except _BlockError as exc:
+                self.errors.append(ProgramError(f"{self.where(lineno, exc.col)}: {exc.message}"))
+            except ArithmeticError as exc:  # numbers so large that the geometry overflows
+                self.errors.append(ProgramError(f"{self.where(lineno, 1)}: cannot compute this move ({exc}); "
+                                                "check the magnitude of its numbers"))
+        if not self.errors and not self.moves:
+            self.errors.append(ProgramError(f"{self.where(1, 1)}: program without motion: no G0, G1, G2 or "
+                                            "G3 move (give at least one move)"))
+        if self.errors:
+            return None
+        moves = self.moves
+        if not self.saw_laser_code:
+            moves = [m if m.rapid else dataclasses.replace(m, laser_on=True) for m in moves]
+        return Program(self.name, self.text, tuple(moves), tuple(self.notes), tuple(self.dwells))
+
+    # --- one block --------------------------------------------------------------------------
+    def block(self, words: list[tuple[str, str, int]], line: int) -> None:
+        st = self.state
+        groups: dict[str, tuple[int, str, int]] = {}  # group -> (key, name, col)
+        values: dict[str, tuple[float, int]] = {}
+        for letter, number, col in words:
+            if letter in "GM":
+                self.code(letter, number, col, groups, line)
+                continue
+            if letter not in _MODAL_LETTERS:
+                raise _BlockError(col, f"{_LETTER_REFUSED[letter]} are not supported" if letter in _LETTER_REFUSED
+                                  else f"unknown word {letter}")
+            value = float(number)
+            if not math.isfinite(value):
+                raise _BlockError(col, f"{letter}{number[:12]}... is not a finite number")
+            if letter in values and letter != "N":
+                raise _BlockError(col, f"word {letter} appears twice in one block")
+            values[letter] = (value, col)
+        values.pop("N", None)
+
+        if "F" in values:
+            f, col = values["F"]
+            if f <= 0.0:
+                raise _BlockError(col, f"F{f:g} must be > 0 (feed in {self.units_name()}/min)")
+            st.feed = f
+        if "S" in values:
+            st.power = values["S"][0]
+        if "T" in values:
+            self.note(line, values["T"][1], "T ignored (no tools)")
+        laser = groups.get("laser")
+        if laser is not None:
+            self.saw_laser_code = True
+            st.laser_on = laser[0] in (30, 40)
+        if "nonmodal" in groups:  # G4
+            self.dwell(values, groups["nonmodal"][2], line)
+        if "plane" in groups:
+            st.plane = groups["plane"][0] // 10
+        if "units" in groups:
+            st.unit_m = INCH_M if groups["units"][0] == 200 else MM_M
+        if "path" in groups:
+            self.path_control(groups["path"], values, line)
+        if "distance" in groups:
+            st.absolute = groups["distance"][0] == 900
+        if "arc_distance" in groups:
+            st.arc_absolute = groups["arc_distance"][0] == 901
+        if values or "motion" in groups:
+            self.motion(groups.get("motion"), values, line, words)
+        if "stop" in groups:
+            st.ended = True
+
+    def units_name(self) -> str:
+        return "inch" if self.state.unit_m == INCH_M else "mm"
+
+    def code(self, letter: str, number: str, col: int, groups: dict[str, tuple[int, str, int]],
+             line: int) -> None:
+        cached = self.code_cache.get((letter, number))
+        if cached is None:
+            cached = self.code_cache[(letter, number)] = (_code_name(letter, number), _code_key(number))
+        name, key = cached
+        table, refused = (_G, _G_REFUSED) if letter == "G" else (_M, _M_REFUSED)
+        if key in refused:
+            raise _BlockError(col, f"{name} is not supported: {refused[key]}")
+        if key not in table:
+            raise _BlockError(col, f"unknown code {name}")
+        group, action = table[key]
+        if group in groups:
+            raise _BlockError(col, f"{name} and {groups[group][1]} are in the same modal group ({group}); "
+                              "give only one per block")
+        groups[group] = (key, name, col)
+        if action.startswith("note: "):
+            self.note(line, col, f"{name} ignored: {action[6:]}")
+
+    def dwell(self, values: dict[str, tuple[float, int]], col: int, line: int) -> None:
+        if "P" not in values:
+            raise _BlockError(col, "G4 needs P (dwell time in seconds)")
+        p, pcol = values.pop("P")
+        if p < 0.0:
+            raise _BlockError(pcol, f"G4 P{p:g}: dwell time must be >= 0 s")
+        if p > 0.0:
+            self.dwells.append(Dwell(len(self.moves), p, line, self.state.laser_on))
+
+    def path_control(self, code: tuple[int, str, int], values: dict[str, tuple[float, int]], line: int) -> None:
+        st = self.state
+        key, _, col = code
+        st.exact_stop = key == 611
+        st.blend_tolerance_m = None
+        if key == 640:
+            if "P" not in values:
+                self.note(line, col, "G64 without P: corners stop at rest (give P to blend)")
+                return
+            p, pcol = values.pop("P")
+            if p < 0.0:
+                raise _BlockError(pcol, f"G64 P{p:g}: blend tolerance must be >= 0")
+            st.blend_tolerance_m = p * st.unit_m if p > 0.0 else None
+
+    # --- motion -----------------------------------------------------------------------------
+    def motion(self, code: tuple[int, str, int] | None, values: dict[str, tuple[float, int]], line: int,
+               words: list[tuple[str, str, int]]) -> None:
+        st = self.state
+        if code is not None:
+            st.motion = None if code[0] == 800 else code[0]
+        axes = [a for a in _AXES if a in values]
+        is_arc = st.motion == 20 or st.motion == 30
+        offsets = [o for o in _OFFSETS if o in values] if is_arc else []
+        if not is_arc:
+            for letter in "RIJK":
+                if letter in values:
+                    raise _BlockError(values[letter][1], f"{letter} is only used by arcs (G2/G3)")
+            if "P" in values:
+                raise _BlockError(values["P"][1], "P is only used by G4, G64 and arcs (G2/G3 turns)")
+        if not axes and not (is_arc and offsets):
+            return
+        if st.motion is None:
+            col = values[axes[0]][1] if axes else values[offsets[0]][1]
+            raise _BlockError(col, "axis words without a motion mode (give G0, G1, G2 or G3)")
+        motion_col = code[2] if code is not None else (values[axes[0]][1] if axes else words[0][2])
+        start = st.position_m
+        end = list(start)
+        for a in axes:
+            i = _AXIS_INDEX[a]
+            v = values[a][0] * st.unit_m
+            end[i] = v if st.absolute else start[i] + v
+        rapid = st.motion == 0
+        if rapid:
+            feed_m_s = self.rapid_velocity_m_s
+        else:
+            if st.feed is None:
+                raise _BlockError(motion_col, "feed move without F (give F in "
+                                  f"{self.units_name()}/min before or in this block)")
+            feed_m_s = st.feed * st.unit_m / 60.0
+        segment: Segment
+        if is_arc:
+            segment = self.arc(start, end, values, motion_col)
+            extent = _arc_extent(segment, start, end)
+        else:
+            if math.dist(start, end) < ZERO_LENGTH_M:
+                self.note(line, motion_col, "zero-length move dropped")
+                return
+            segment = Line(np.array(start), np.array(end))
+            extent = [(v, v) for v in end]  # the start is the previous end (or the origin), already checked
+        self.check_travel(extent, end, values, motion_col)
+        if rapid and st.laser_on:
+            self.note(line, motion_col, "G0 with the laser on cuts at rapid speed")
+        self.moves.append(Move(segment, rapid, feed_m_s, st.laser_on, line, st.exact_stop,
+                               st.blend_tolerance_m, st.power))
+        st.position_m = end
+
+    def arc(self, start: list[float], end: list[float], values: dict[str, tuple[float, int]],
+            col: int) -> Arc:
+        st = self.state
+        i, j, k = PLANE_AXES[st.plane]
+        ccw = st.motion == 30
+        oi, oj, ok = _OFFSETS[i], _OFFSETS[j], _OFFSETS[k]
+        if ok in values and values[ok][0] != 0.0:
+            raise _BlockError(values[ok][1], f"{ok} is not a centre offset in the G{st.plane} plane "
+                              f"(use {oi} and {oj})")
+        si, sj, ei, ej = start[i], start[j], end[i], end[j]
+        chord = math.hypot(ei - si, ej - sj)
+        if "R" in values:
+            r_word, rcol = values["R"]
+            if oi in values or oj in values:
+                raise _BlockError(rcol, f"arc with both R and {oi}/{oj}: give one form")
+            ci, cj, radius = self.r_centre(si, sj, ei, ej, chord, r_word * st.unit_m, ccw, rcol)
+        else:
+            if st.arc_absolute and not (oi in values and oj in values):
+                raise _BlockError(col, f"G90.1 arc needs both {oi} and {oj} (absolute centre)")
+            di = values[oi][0] * st.unit_m if oi in values else 0.0
+            dj = values[oj][0] * st.unit_m if oj in values else 0.0
+            ci, cj = (di, dj) if st.arc_absolute else (si + di, sj + dj)
+            r0 = math.hypot(si - ci, sj - cj)
+            r1 = math.hypot(ei - ci, ej - cj)
+            if r0 < ZERO_LENGTH_M:
+                raise _BlockError(col, "arc radius is zero: the centre is at the start point")
+            tol = max(ARC_TOLERANCE_M, ARC_TOLERANCE_REL * r0)
+            if abs(r1 - r0) > tol:
+                mm = 1e3
+                raise _BlockError(col, f"arc end is not on the arc: radius {r0 * mm:.6g} mm at the start, "
+                                  f"{r1 * mm:.6g} mm at the end (tolerance {tol * mm:.3g} mm)")
+            if chord >= ZERO_LENGTH_M:  # move the centre onto the chord's bisector: the arc ends exactly at `end`
+                ui, uj = (ei - si) / chord, (ej - sj) / chord
+                mi, mj = 0.5 * (si + ei), 0.5 * (sj + ej)
+                off = (ci - mi) * -uj + (cj - mj) * ui
+                ci, cj = mi - uj * off, mj + ui * off
+            radius = math.hypot(si - ci, sj - cj)
+        a0 = math.atan2(sj - cj, si - ci)
+        a1 = math.atan2(ej - cj, ei - ci)
+        if chord < ZERO_LENGTH_M:
+            sweep = TWO_PI
+        else:
+            sweep = (a1 - a0) % TWO_PI if ccw else (a0 - a1) % TWO_PI
+        if "P" in values:
+            turns, pcol = values["P"]
+            if turns < 1 or turns != int(turns):
+                raise _BlockError(pcol, f"P{turns:g}: arc turns must be a whole number >= 1")
+            sweep += TWO_PI * (int(turns) - 1)
+        centre = np.zeros(3)
+        centre[i], centre[j], centre[k] = ci, cj, start[k]
+        return Arc(centre, radius, a0, sweep if ccw else -sweep, start[k], end[k], st.plane)
+
+    def r_centre(self, si: float, sj: float, ei: float, ej: float, chord: float, r_m: float, ccw: bool,
+                 col: int) -> tuple[float, float, float]:
+        """Centre of the R-form arc: R > 0 the shorter arc (<= 180°), R < 0 the longer one."""
+        if chord < ZERO_LENGTH_M:
+            raise _BlockError(col, "R-form full circle (end = start): program full circles with I/J/K")
+        radius = abs(r_m)
+        half = 0.5 * chord
+        if radius < half:
+            if half - radius > max(ARC_TOLERANCE_M, ARC_TOLERANCE_REL * half):
+                raise _BlockError(col, f"R{r_m / self.state.unit_m:g} is too small for the chord of "
+                                  f"{chord / self.state.unit_m:.6g} {self.units_name()} (|R| must be >= chord/2)")
+            radius = half
+        d = math.sqrt(max(radius * radius - half * half, 0.0))
+        ui, uj = (ei - si) / chord, (ej - sj) / chord
+        side = (1.0 if ccw else -1.0) * (1.0 if r_m > 0 else -1.0)  # +1: centre left of the chord
+        return 0.5 * (si + ei) - side * d * uj, 0.5 * (sj + ej) + side * d * ui, radius
+
+    def check_travel(self, extent: list[tuple[float, float]], end: list[float],
+                     values: dict[str, tuple[float, int]], col: int) -> None:
+        """Refuse a move whose per-axis (min, max) leaves the travel; the column is the axis word's if it
+        names the offending end, else the motion word's (an arc bulging out)."""
+        if self.bounds is None:
+            return
+        for n in range(3):
+            (lo, hi), (tlo, thi) = extent[n], self.bounds[n]
+            if lo < tlo - 1e-12 or hi > thi + 1e-12:
+                axis = _AXES[n]
+                value = hi if hi > thi + 1e-12 else lo
+                where = values[axis][1] if axis in values and value == end[n] else col
+                raise _BlockError(where, f"{axis} = {value * 1e3:.6g} mm is outside the travel "
+                                  f"[{tlo * 1e3:g}, {thi * 1e3:g}] mm")
+
+
+def _arc_extent(arc: Arc, start: list[float], end: list[float]) -> list[tuple[float, float]]:
+    """Per-axis (min, max) of an arc: its ends, plus the circle's extreme points inside the sweep."""
+    out = [(min(a, b), max(a, b)) for a, b in zip(start, end)]
+    i, j, _ = PLANE_AXES[arc.plane]
+    a0, sw = arc.start_angle_rad, arc.sweep_rad
+    lo, hi = min(a0, a0 + sw), max(a0, a0 + sw)
+    if hi - lo >= TWO_PI:  # a full circle (or more turns) reaches every extreme
+        lo, hi = 0.0, 1.5 * math.pi
+    q = math.ceil(lo / (math.pi / 2))
+    while q * math.pi / 2 <= hi:
+        phi = q * math.pi / 2
+        pi_ = arc.center[i] + arc.radius_m * math.cos(phi)
+        pj = arc.center[j] + arc.radius_m * math.sin(phi)
+        out[i] = (min(out[i][0], pi_), max(out[i][1], pi_))
+        out[j] = (min(out[j][0], pj), max(out[j][1], pj))
+        q += 1
+    return out
+
+
+# --- public entry points ------------------------------------------------------------------------
+
+
+def check_program(text: str, name: str = "<program>", *, travel: Travel | None = None,
+                  rapid_velocity_m_s: float = math.inf) -> tuple[Program | None, list[ProgramError]]:
+    """Parse `text`; return (program, []) or (None, every error found)."""
+    parser = _Parser(text, name, travel, rapid_velocity_m_s)
+    program = parser.run()
+    return program, parser.errors
+
+
+def parse_program(text: str, name: str = "<program>", *, travel: Travel | None = None,
+                  rapid_velocity_m_s: float = math.inf) -> Program:
+    """Parse `text` into a Program; raise the first ProgramError.
+
+    `rapid_velocity_m_s` becomes the feed_m_s of G0 moves (inf: the planner's rapid limit applies).
+    """
+    program, errors = check_program(text, name, travel=travel, rapid_velocity_m_s=rapid_velocity_m_s)
+    if errors:
+        raise errors[0]
+    assert program is not None
+    return program
+
+
+def read_program_text(path: str | Path) -> str:
+    path = Path(path)
+    try:
+        return path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) else "not a text file"
+        raise ProgramError(f"{path}:0:0: cannot read program ({reason}); give the path of a G-code file") from None
+
+
+def load_program(path: str | Path, *, travel: Travel | None = None,
+                 rapid_velocity_m_s: float = math.inf) -> Program:
+    """Read and parse a program file; an unreadable file is a ProgramError naming it."""
+    return parse_program(read_program_text(path), str(path), travel=travel, rapid_velocity_m_s=rapid_velocity_m_s)

@@ -1,0 +1,141 @@
+"""Speed profile along s: runs of equal speed limit, their plateaus, and the constant-jerk phases.
+
+Between two stops (a chain) consecutive segments with equal limit form a run. Boundary speeds between runs
+come from a forward and a backward pass, b[k+1] <= reach(b[k], L_k) and b[k] <= reach(b[k+1], L_k)
+(scurve.reach_speed), so every ramp fits its run; each run's plateau u is the highest with
+D(b[k], u) + D(u, b[k+1]) <= L_k (scurve.peak_speed). A chain of one run (the common case: a cut at one F,
+or a corner-to-corner line) has b = 0 at both ends and u = min(limit, reach(0, L/2)) in closed form.
+
+Each run becomes seven constant-jerk phases (zero-length ones dropped): up-ramp (+j, 0, −j), cruise at u,
+down-ramp (−j, 0, +j), evaluated for all runs at once. A phase row is
+(t0, s0, ṡ0, s̈0, jerk, first segment, last segment, dwell index or −1).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from trajectory_node import scurve
+
+_SLOT_JERK = np.array([1.0, 0.0, -1.0, 0.0, -1.0, 0.0, 1.0])
+
+
+@dataclass
+class Runs:
+    """One entry per run, in path order."""
+
+    first: np.ndarray  # first planned segment
+    last: np.ndarray
+    length_m: np.ndarray
+    limit_m_s: np.ndarray
+    s0_m: np.ndarray
+    accel_m_s2: np.ndarray
+    jerk_m_s3: np.ndarray
+    b_in_m_s: np.ndarray
+    b_out_m_s: np.ndarray
+    plateau_m_s: np.ndarray
+
+
+def plan_runs(limit_m_s: np.ndarray, length_m: np.ndarray, s0_m: np.ndarray, chain_start: np.ndarray,
+              accel_m_s2: np.ndarray, jerk_m_s3: np.ndarray) -> Runs:
+    """Runs and their speeds; `chain_start`, `accel`, `jerk` are per segment (the chain's limits)."""
+    n = len(limit_m_s)
+    new_run = chain_start.copy()
+    new_run[1:] |= limit_m_s[1:] != limit_m_s[:-1]
+    first = np.flatnonzero(new_run)
+    last = np.append(first[1:] - 1, n - 1)
+    length = np.add.reduceat(length_m, first)
+    limit, accel, jerk = limit_m_s[first], accel_m_s2[first], jerk_m_s3[first]
+    b_in, b_out = np.zeros(len(first)), np.zeros(len(first))
+    plateau = np.minimum(limit, _reach_from_rest(0.5 * length, accel, jerk))
+    run_starts_chain = chain_start[first]
+    chain_of_run = np.cumsum(run_starts_chain) - 1
+    runs_per_chain = np.bincount(chain_of_run)
+    chain_first_run = np.flatnonzero(run_starts_chain)
+    for c in np.flatnonzero(runs_per_chain > 1):  # chains with several speed limits: the passes
+        k0 = int(chain_first_run[c])
+        sl = slice(k0, k0 + int(runs_per_chain[c]))
+        b, u = _chain_speeds(length[sl].tolist(), limit[sl].tolist(), float(accel[k0]), float(jerk[k0]))
+        b_in[sl], b_out[sl], plateau[sl] = b[:-1], b[1:], u
+    return Runs(first, last, length, limit, s0_m[first], accel, jerk, b_in, b_out, plateau)
+
+
+def _reach_from_rest(length_m: np.ndarray, a: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """scurve.reach_speed(0, L) for arrays: Δ²/(2a) + Δ·a/(2j) = L beyond the knee, else Δ = (L·√j)^(2/3)."""
+    qb = a / (2.0 * j)
+    quadratic = 2.0 * length_m / (qb + np.sqrt(qb * qb + 2.0 * length_m / a))
+    cubic = np.cbrt(length_m * np.sqrt(j)) ** 2
+    return np.where(length_m >= a**3 / j**2, quadratic, cubic)
+
+
+def _chain_speeds(length: list[float], limit: list[float], a: float, j: float) -> tuple[list[float], list[float]]:
+    n = len(length)
+    b = [0.0] + [min(limit[k - 1], limit[k]) for k in range(1, n)] + [0.0]
+    for k in range(n):
+        b[k + 1] = min(b[k + 1], scurve.reach_speed(b[k], length[k], a, j))
+    for k in range(n - 1, -1, -1):
+        b[k] = min(b[k], scurve.reach_speed(b[k + 1], length[k], a, j))
+    return b, [scurve.peak_speed(b[k], b[k + 1], length[k], limit[k], a, j) for k in range(n)]
+
+
+def _ramp_times(dv: np.ndarray, a: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """scurve.ramp_times for arrays."""
+    full = dv >= a * a / j
+    return np.where(full, a / j, np.sqrt(dv / j)), np.where(full, dv / a - a / j, 0.0)
+
+
+def phase_rows(runs: Runs, dwell_before_run: list[list[tuple[int, float]]],
+               dwell_at_end: list[tuple[int, float]]) -> tuple[np.ndarray, float]:
+    """All phase rows in time order and the end time. Dwells are (dwell index, duration) rests."""
+    b_in, b_out, u, a, j = runs.b_in_m_s, runs.b_out_m_s, runs.plateau_m_s, runs.accel_m_s2, runs.jerk_m_s3
+    tj_up, ta_up = _ramp_times(u - b_in, a, j)
+    tj_dn, ta_dn = _ramp_times(u - b_out, a, j)
+    d_up = 0.5 * (b_in + u) * (2 * tj_up + ta_up)
+    d_dn = 0.5 * (u + b_out) * (2 * tj_dn + ta_dn)
+    cruise = np.maximum(runs.length_m - d_up - d_dn, 0.0) / u
+    dur = np.stack((tj_up, ta_up, tj_up, cruise, tj_dn, ta_dn, tj_dn), axis=1)
+    jerk = _SLOT_JERK[None, :] * j[:, None]
+    s, v, acc = np.empty_like(dur), np.empty_like(dur), np.empty_like(dur)
+    s_k, v_k, a_k = runs.s0_m.copy(), b_in.copy(), np.zeros_like(u)
+    for slot in range(7):
+        s[:, slot], v[:, slot], acc[:, slot] = s_k, v_k, a_k
+        d, jk = dur[:, slot], jerk[:, slot]
+        s_k = s_k + d * (v_k + d * (a_k / 2 + d * jk / 6))
+        v_k, a_k = v_k + d * (a_k + d * jk / 2), a_k + d * jk
+        if slot == 2:  # the up-ramp ends at u with zero acceleration (snap the rounding)
+            v_k, a_k = u.copy(), np.zeros_like(u)
+        elif slot == 3:  # the down-ramp starts D_down before the run's end
+            s_k = runs.s0_m + runs.length_m - d_dn
+    pre = np.array([sum(d for _, d in dw) for dw in dwell_before_run])
+    run_total = pre + dur.sum(axis=1)
+    motion_t0 = np.cumsum(run_total) - run_total + pre
+    t0 = motion_t0[:, None] + np.cumsum(dur, axis=1) - dur
+    keep = dur > 0.0
+    nr = len(u)
+    key = np.arange(nr)[:, None] * 8 + np.arange(1, 8)[None, :]
+    lo = np.broadcast_to(runs.first[:, None], dur.shape)
+    hi = np.broadcast_to(runs.last[:, None], dur.shape)
+    cols = [t0[keep], s[keep], v[keep], acc[keep], jerk[keep], lo[keep], hi[keep], np.full(int(keep.sum()), -1.0)]
+    rows = np.column_stack(cols)
+    keys = key[keep]
+    extra, extra_keys = [], []
+    for k, dwells in enumerate(dwell_before_run):
+        t = motion_t0[k] - pre[k]
+        for idx, d in dwells:
+            extra.append((t, runs.s0_m[k], 0.0, 0.0, 0.0, runs.first[k], runs.first[k], idx))
+            extra_keys.append(k * 8)
+            t += d
+    end_t = float(run_total.sum())
+    end_s = float(runs.s0_m[-1] + runs.length_m[-1])
+    last = runs.last[-1]
+    for idx, d in dwell_at_end:
+        extra.append((end_t, end_s, 0.0, 0.0, 0.0, last, last, idx))
+        extra_keys.append(nr * 8)
+        end_t += d
+    extra.append((end_t, end_s, 0.0, 0.0, 0.0, last, last, -1))  # at rest ever after
+    extra_keys.append(nr * 8 + 1)
+    rows = np.concatenate((rows, np.array(extra, dtype=float)))
+    order = np.argsort(np.concatenate((keys, extra_keys)), kind="stable")
+    return rows[order], end_t

@@ -1,0 +1,100 @@
+"""Many path segments as arrays, so that points, tangents and curvature evaluate without a Python loop.
+
+The formulas are those of hybridpos.geometry (a test checks them against Line/Arc point, tangent and
+curvature), written once for both kinds: with u the arc length inside segment n,
+    φ = φ0 + ω·u
+    p(u) = c + r·(cos φ·e1 + sin φ·e2) + u·d
+    T(u) = dp/du  = r·ω·(−sin φ·e1 + cos φ·e2) + d
+    K(u) = dT/du  = −r·ω²·(cos φ·e1 + sin φ·e2)
+A line has r = 0 and d its unit direction; an arc has e1, e2 the unit vectors of its plane's first and
+second axis, ω = sweep/L, d the helical rise per unit length along the plane normal, and c its centre
+with the normal coordinate at the start.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from hybridpos.geometry import PLANE_AXES, Arc, Segment
+
+
+class SegmentTable:
+    """Segments laid end to end along one arc-length coordinate s (segment n covers [s0[n], s0[n] + L[n]])."""
+
+    def __init__(self, segments: Sequence[Segment]) -> None:
+        n = len(segments)
+        self.segments = tuple(segments)
+        self.c, self.e1, self.e2, self.d = (np.zeros((n, 3)) for _ in range(4))
+        self.r, self.phi0, self.omega, self.length = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
+        arcs = [i for i, seg in enumerate(segments) if isinstance(seg, Arc)]
+        lines = np.setdiff1d(np.arange(n), arcs)
+        if len(lines):
+            start = np.array([segments[i].start for i in lines])
+            delta = np.array([segments[i].end for i in lines]) - start
+            self.length[lines] = np.linalg.norm(delta, axis=1)
+            self.c[lines] = start
+            self.d[lines] = delta / self.length[lines, None]
+        if arcs:
+            params = np.array([(seg.radius_m, seg.start_angle_rad, seg.sweep_rad, seg.normal_start_m,
+                                seg.normal_end_m, *PLANE_AXES[seg.plane]) for seg in (segments[i] for i in arcs)])
+            r, phi0, sweep, n0, n1 = params[:, :5].T
+            i, j, k = params[:, 5:].astype(int).T
+            rows = np.arange(len(arcs))
+            length = np.hypot(np.abs(sweep) * r, n1 - n0)
+            c = np.array([segments[a].center for a in arcs], dtype=float)
+            c[rows, k] = n0
+            e1, e2, d = np.zeros((len(arcs), 3)), np.zeros((len(arcs), 3)), np.zeros((len(arcs), 3))
+            e1[rows, i], e2[rows, j], d[rows, k] = 1.0, 1.0, (n1 - n0) / length
+            self.c[arcs], self.e1[arcs], self.e2[arcs], self.d[arcs] = c, e1, e2, d
+            self.r[arcs], self.phi0[arcs], self.omega[arcs], self.length[arcs] = r, phi0, sweep / length, length
+        self.s0 = np.concatenate(([0.0], np.cumsum(self.length)[:-1])) if n else np.zeros(0)
+        self.total_length_m = float(self.s0[-1] + self.length[-1]) if n else 0.0
+        self.curvature_magnitude = self.r * self.omega**2
+        # for the scalar path (a few samples per call): one packed row per segment, plain-float lists
+        self._packed = np.hstack((self.c, self.e1, self.e2, self.d, self.r[:, None], self.phi0[:, None],
+                                  self.omega[:, None]))
+        self.s0_list = self.s0.tolist()
+        self.length_list = self.length.tolist()
+
+    def evaluate(self, seg: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """p, T, K at arc length u inside segments seg (arrays of equal shape); each (..., 3)."""
+        phi = self.phi0[seg] + self.omega[seg] * u
+        cos, sin = np.cos(phi)[..., None], np.sin(phi)[..., None]
+        r, w = self.r[seg][..., None], self.omega[seg][..., None]
+        e1, e2, d = self.e1[seg], self.e2[seg], self.d[seg]
+        radial = cos * e1 + sin * e2
+        p = self.c[seg] + r * radial + u[..., None] * d
+        t = r * w * (cos * e2 - sin * e1) + d
+        k = -r * w * w * radial
+        return p, t, k
+
+    def evaluate_one(self, seg: int, u: float) -> tuple[list[float], list[float], list[float]]:
+        """The same for one point, in plain floats (cheaper than numpy for a single sample)."""
+        cx, cy, cz, ax, ay, az, bx, by, bz, dx, dy, dz, r, phi0, w = self._packed[seg].tolist()
+        phi = phi0 + w * u
+        co, si = math.cos(phi), math.sin(phi)
+        rx, ry, rz = co * ax + si * bx, co * ay + si * by, co * az + si * bz
+        tx, ty, tz = co * bx - si * ax, co * by - si * ay, co * bz - si * az
+        rw, rww = r * w, -r * w * w
+        return ([cx + r * rx + u * dx, cy + r * ry + u * dy, cz + r * rz + u * dz],
+                [rw * tx + dx, rw * ty + dy, rw * tz + dz],
+                [rww * rx, rww * ry, rww * rz])
+
+    def start_tangents(self) -> np.ndarray:
+        return self.evaluate(np.arange(len(self.length)), np.zeros(len(self.length)))[1]
+
+    def end_tangents(self) -> np.ndarray:
+        return self.evaluate(np.arange(len(self.length)), self.length.copy())[1]
+
+    def points(self, spacing_m: float) -> np.ndarray:
+        """(m, 3) points along all segments, at most `spacing_m` apart, both ends of every segment included."""
+        n = np.maximum(np.ceil(self.length / spacing_m).astype(int), 1)
+        seg = np.repeat(np.arange(len(n)), n)
+        first = np.repeat(np.cumsum(n) - n, n)
+        u = (np.arange(int(n.sum())) - first) * (self.length[seg] / n[seg])
+        p = self.evaluate(seg, u)[0]
+        end = self.evaluate(np.array([len(n) - 1]), self.length[-1:])[0]
+        return np.concatenate((p, end))

@@ -1,0 +1,20 @@
+"""Setpoint streaming (ROS-free): the two-point PVA setpoint of cycle k from the planned path.
+
+trajectory_node publishes exactly this, and the batch engine calls the same function, so both engines
+feed the compensator bit-identical setpoints.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hybridpos import contract
+from hybridpos.pva import Pva, PvaSegment
+from trajectory_node.planner import PlannedPath
+
+
+def setpoint_segment(path: PlannedPath, k: int, period_ns: int) -> PvaSegment:
+    """The setpoint for [t_k, t_k+1]: the path's p, v, a at both ends."""
+    t0_ns = contract.stamp_ns(k, period_ns)
+    p, v, a = path.sample(np.array([t0_ns, t0_ns + period_ns]) / contract.NS_PER_S)
+    return PvaSegment(t0_ns, period_ns / contract.NS_PER_S, Pva(p[0], v[0], a[0]), Pva(p[1], v[1], a[1]))
