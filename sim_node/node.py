@@ -20,7 +20,7 @@ from hybridpos.errors import HybridposError
 from hybridpos.lockstep import StampQueue
 from hybridpos.nodebase import ContractNode, run_node
 from hybridpos.pva import PvaSegment
-from hybridpos.rosio import fine_to_msg, msg_to_pva, to_time
+from hybridpos.rosio import fine_to_msg, from_time, msg_to_pva, to_time
 from sim_node.plant import Plant, PlantOutput
 
 
@@ -36,7 +36,11 @@ class SimNode(ContractNode):
                      if t is not contract.DIAGNOSTICS}
         self._commands: StampQueue[PvaSegment] = StampQueue(contract.MACHINE_COMMAND.name, self.period_ns)
         self._latest: PvaSegment | None = None
+        self.max_lag = self.declare("max_lag_cycles", 2, "cycle k+1 goes out only once /tcp/actual of cycle "
+                                    "k+1-max_lag_cycles is in: bounds how far scanner_node may lag", lo=1, hi=50)
+        self._tcp_actual: StampQueue[None] = StampQueue(contract.TCP_ACTUAL.name, self.period_ns)
         self.subscribe(contract.MACHINE_COMMAND, self._on_command)
+        self.subscribe(contract.TCP_ACTUAL, self._on_tcp_actual)
         self._publish_cycle(self.plant.initial_output())
         if self.mode == "realtime":
             self._t0_wall = time.monotonic()
@@ -86,7 +90,19 @@ class SimNode(ContractNode):
             self._latest = command
             return
         self._commands.put(command.t0_ns, command)
-        while self.k != self.last_cycle and self._commands.has(contract.stamp_ns(self.k, self.period_ns)):
+        self._advance_while_ready()
+
+    def _on_tcp_actual(self, msg: object) -> None:
+        self._tcp_actual.put(from_time(msg.header.stamp), None)  # contiguity check; only the stamp counts
+        self._advance_while_ready()
+
+    def _scanner_caught_up(self) -> bool:
+        """The scanner has finished cycle k+1−max_lag (its /tcp/actual is in)."""
+        return self._tcp_actual.next_stamp_ns > contract.stamp_ns(self.k + 1 - self.max_lag, self.period_ns)
+
+    def _advance_while_ready(self) -> None:
+        while (self.k != self.last_cycle and self._scanner_caught_up()
+               and self._commands.has(contract.stamp_ns(self.k, self.period_ns))):
             self._advance(self._commands.pop(contract.stamp_ns(self.k, self.period_ns)))
 
     def _on_realtime_tick(self) -> None:
@@ -105,6 +121,8 @@ class SimNode(ContractNode):
     def waiting_for(self) -> tuple[list[str], int]:
         if self.mode == "realtime" or self.k == self.last_cycle:
             return [], 0
+        if not self._scanner_caught_up():
+            return [contract.TCP_ACTUAL.name], self._tcp_actual.next_stamp_ns
         return [contract.MACHINE_COMMAND.name], contract.stamp_ns(self.k, self.period_ns)
 
 

@@ -38,3 +38,19 @@ def spin_until(executor: object, condition: Callable[[], bool], timeout_s: float
         if time.monotonic() > deadline:
             pytest.fail(f"condition not met within {timeout_s} s")
         executor.spin_once(timeout_sec=0.01)
+
+
+def consumer_peers(context: object, topics: tuple, on_message: Callable[[str, object], None]) -> list[object]:
+    """Stand-ins for the contract consumers of `topics`: one node per consumer, named as the real one
+    (publishers wait for their consumers by name), subscribed to its topics; `on_message(topic, msg)`."""
+    from rclpy.node import Node
+
+    from hybridpos.rosio import qos_profile, topic_class
+
+    peers: dict[str, Node] = {}
+    for topic in topics:
+        for name in topic.consumers:
+            peer = peers.setdefault(name, Node(name, context=context))
+            peer.create_subscription(topic_class(topic), topic.name, lambda m, t=topic.name: on_message(t, m),
+                                     qos_profile(topic.qos))
+    return list(peers.values())

@@ -65,7 +65,7 @@ STATUS = Topic("/trajectory/status", "diagnostic_msgs/msg/DiagnosticArray", TRAJ
 MACHINE_COMMAND = Topic("/machine/command", "trajectory_msgs/msg/JointTrajectory", COMPENSATOR, (SIM,))
 SCANNER_COMMAND = Topic("/scanner/command", "trajectory_msgs/msg/JointTrajectory", COMPENSATOR, (SCANNER,))
 SCANNER_STATE = Topic("/scanner/state", "geometry_msgs/msg/Vector3Stamped", SCANNER, ())
-TCP_ACTUAL = Topic("/tcp/actual", "sensor_msgs/msg/PointCloud2", SCANNER, ())
+TCP_ACTUAL = Topic("/tcp/actual", "sensor_msgs/msg/PointCloud2", SCANNER, (SIM,))  # sim: bounded lag
 TCP_ERROR = Topic("/tcp/error", "geometry_msgs/msg/Vector3Stamped", SCANNER, ())
 DIAGNOSTICS = Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "all", (), per_cycle=False)
 

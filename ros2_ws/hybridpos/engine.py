@@ -100,7 +100,7 @@ def run(program: Program | str | Path, settings: StrategySettings, config: Machi
     stamps = logs["setpoint"].stamps
     times = np.concatenate(fine_t)
     recording = Recording(
-        config_yaml=config.to_yaml(), program_name=program.name, program_text=program.text,
+        config_yaml=config.to_yaml(), program_name=Path(program.name).name, program_text=program.text,
         metadata={"engine": "batch", "strategy": settings.strategy, "filter_order": str(settings.filter_order),
                   "cutoff_frequency_hz": repr(settings.cutoff_frequency_hz),
                   "contract_version": str(contract.CONTRACT_VERSION)},

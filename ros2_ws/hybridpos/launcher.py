@@ -29,7 +29,7 @@ from hybridpos.errors import HybridposError, RunFailed
 POLL_PERIOD_S = 0.05
 STOP_GRACE_S = (1.5, 1.0)  # after SIGINT, after SIGTERM; then SIGKILL
 LOG_TAIL_LINES = 12
-DOMAIN_RANGE = range(101, 232)  # ROS_DOMAIN_ID values for private runs (valid up to 232 on Linux)
+DOMAIN_RANGE = range(1, 101)  # ROS_DOMAIN_ID values for private runs (0, the default, is left alone)
 _PR_SET_PDEATHSIG = 1
 
 

@@ -25,7 +25,7 @@ from hybridpos.config import DEFAULT_CONFIG, MachineConfig, load_config
 from hybridpos.contract import Topic
 from hybridpos.errors import BadInputError, HybridposError, LockstepError
 from hybridpos.lockstep import Watchdog
-from hybridpos.rosio import qos_profile, to_time, topic_class
+from hybridpos.rosio import qos_profile, reader_qos, to_time, topic_class
 
 WATCHDOG_PERIOD_S = 0.05
 DIAGNOSTICS_PERIOD_S = 0.1
@@ -43,6 +43,9 @@ class ContractPublisher:
 
     @property
     def matched(self) -> bool:
+        """At least `required` subscriptions matched. Counting is enough because every run has a private
+        ROS_DOMAIN_ID (graph info by node name is not: rmw_fastrtps reports some subscribers as
+        _NODE_NAME_UNKNOWN_ for seconds)."""
         if not self._matched and self._pub.get_subscription_count() >= self._required:
             self._matched = True
         return self._matched
@@ -124,7 +127,7 @@ class ContractNode(Node):
         return pub
 
     def subscribe(self, topic: Topic, callback: Callable[[Any], None]) -> None:
-        self.create_subscription(topic_class(topic), topic.name, callback, qos_profile(topic.qos))
+        self.create_subscription(topic_class(topic), topic.name, callback, reader_qos(topic))
 
     def finished(self, k: int) -> bool:
         """True once cycle k lies beyond the run's last cycle."""

@@ -7,6 +7,8 @@ Subscribes with the contract QoS and writes the serialized bytes as received (hy
 With --end-stamp-ns N > 0 it exits 0 by itself, after closing the bag, once every per-cycle topic has
 delivered a message stamped >= N; SIGINT/SIGTERM also close the bag and exit 0. With --no-write it only
 watches for the end stamp. Attaching `program=FILE` also records metadata program_name = FILE's name.
+`--executor events` (default) uses rclpy's EventsExecutor: it records 1000 cycles/s at about a third of a
+core; `--executor single` (the SingleThreadedExecutor fallback) needs about 0.55 core for 500 cycles/s.
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ from rclpy.task import Future
 
 from hybridpos import contract
 from hybridpos.bagwriter import PROGRAM_ATTACHMENT, PROGRAM_NAME_KEY, BagWriter, header_stamp_ns
-from hybridpos.rosio import qos_profile, topic_class
+from hybridpos.rosio import reader_qos, topic_class
 
 NODE_NAME = "hybridpos_recorder"
 SPIN_SLICE_S = 0.2
@@ -45,7 +47,7 @@ class RecorderNode(Node):
         self.finished = Future()
         for topic in contract.TOPICS:
             self.create_subscription(topic_class(topic), topic.name, partial(self._on_message, topic.name),
-                                     qos_profile(topic.qos), raw=True)
+                                     reader_qos(topic), raw=True)
 
     def _on_message(self, topic: str, data: bytes) -> None:
         stamp = self._sink(topic, data, time.time_ns())
@@ -118,9 +120,9 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         for name, (data, media_type) in attachments.items():
             writer.attach(name, data, media_type)
-    rclpy.init(args=full)
     node = None
     try:
+        rclpy.init(args=full)
         node = RecorderNode(writer.write if writer else lambda _t, data, _r: header_stamp_ns(data),
                             args.end_stamp_ns)
         executor = make_executor(args.executor)

@@ -14,7 +14,7 @@ from sensor_msgs.msg import Imu, JointState
 
 from compensator_node.node import CompensatorNode
 from compensator_node.strategies import SensorFrame, StrategySettings, make_strategy
-from tests.conftest import spin_until
+from tests.conftest import consumer_peers, spin_until
 
 T_NS = 1_000_000
 
@@ -43,19 +43,18 @@ def test_frequency_split_node_publishes_the_core_output_matched_by_stamp(ros_con
     pubs = {t.name: peer.create_publisher(topic_class(t), t.name, qos_profile(t.qos))
             for t in (contract.SETPOINT, *contract.SENSOR_TOPICS)}
     got: dict[str, list[PvaSegment]] = {contract.MACHINE_COMMAND.name: [], contract.SCANNER_COMMAND.name: []}
-    for topic in (contract.MACHINE_COMMAND, contract.SCANNER_COMMAND):
-        peer.create_subscription(topic_class(topic), topic.name,
-                                 lambda m, n=topic.name: got[n].append(msg_to_pva(m)), qos_profile(topic.qos))
+    consumers = consumer_peers(ros_context, (contract.MACHINE_COMMAND, contract.SCANNER_COMMAND),
+                               lambda topic, m: got[topic].append(msg_to_pva(m)))
     executor = SingleThreadedExecutor(context=ros_context)
-    executor.add_node(node)
-    executor.add_node(peer)
+    for n in (node, peer, *consumers):
+        executor.add_node(n)
     spin_until(executor, lambda: all(p.get_subscription_count() >= 1 for p in pubs.values()) and node.outputs_matched)
     # sensors of each cycle arrive before the setpoint, in a different order each time: matching is by stamp
     for k in range(20):
         for name, msg in _sensor_msgs(k).items():
             pubs[name].publish(msg)
         pubs[contract.SETPOINT.name].publish(pva_to_msg(_setpoint(k), contract.AXES))
-    spin_until(executor, lambda: len(got[contract.SCANNER_COMMAND.name]) == 20)
+    spin_until(executor, lambda: all(len(v) == 20 for v in got.values()))
 
     reference = make_strategy(StrategySettings("frequency_split", 1, 3.0), load_config())
     frame = SensorFrame(0, np.zeros(3), np.zeros(3), np.array([0, 0, 9.81]), np.zeros(3))

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 from hybridpos import contract as c
-from hybridpos.bagio import open_bag
+from hybridpos.bagio import open_bag, stamp_gaps
 from hybridpos.launcher import console_script, private_environment
 from hybridpos.rosio import qos_profile, topic_class
 from rclpy.duration import Duration
@@ -45,6 +45,20 @@ class Publisher:
     def publish(self, messages: list[tuple[str, bytes]]) -> None:
         for topic, data in messages:
             self.pubs[topic].publish(data)
+
+    def publish_paced(self, messages: list[tuple[str, bytes]], rate_hz: float) -> float:
+        """Publish cycle k (from one /clock to the next) at start + k / rate_hz; returns the seconds taken."""
+        batches: list[list[tuple[str, bytes]]] = [[]]
+        for message in messages:
+            if message[0] == c.CLOCK.name and any(t == c.CLOCK.name for t, _ in batches[-1]):
+                batches.append([])
+            batches[-1].append(message)
+        start = time.perf_counter()
+        for k, batch in enumerate(batches):
+            while time.perf_counter() < start + k / rate_hz:
+                pass  # busy-wait: sleep() is too coarse for 1 ms
+            self.publish(batch)
+        return time.perf_counter() - start
 
 
 @pytest.fixture
@@ -137,3 +151,18 @@ def test_bad_arguments_exit_2_with_a_reason(tmp_path: Path, args: list[str], mes
                           text=True,
                           timeout=DEADLINE_S, env=private_environment(0), cwd=tmp_path)
     assert proc.returncode == 2 and message in proc.stderr
+
+
+def test_a_killed_recorder_leaves_a_bag_recovered_up_to_its_last_chunk(graph: Publisher, ros_context: object,
+                                                                      tmp_path: Path) -> None:
+    bag = tmp_path / "killed.mcap"
+    proc = start(ros_context, "--out", str(bag), "--attach", f"program={__file__}", cwd=tmp_path)
+    graph.wait_for_recorder()
+    graph.publish_paced(bag_synth.cycles(400, first=1), rate_hz=500)  # more than one 512 KiB chunk
+    spin_until(graph.executor, lambda: bag.stat().st_size > 100_000, DEADLINE_S)  # a chunk reached the file
+    proc.kill()
+    finish(proc)
+    info = open_bag(bag)
+    assert info.cut and info.last_stamp_ns is not None and info.last_stamp_ns >= 100 * bag_synth.PERIOD_NS
+    assert info.attachment_text("program") == Path(__file__).read_text()
+    assert stamp_gaps(info.topics[c.SETPOINT.name].stamps_ns, bag_synth.PERIOD_NS) == []

@@ -43,17 +43,7 @@ def test_recorder_keeps_up_with_the_lockstep_rate(ros_context: object, tmp_path:
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     graph.wait_for_recorder()
     idle_cpu_s = _cpu_s(proc.pid)
-    batches: list[list[tuple[str, bytes]]] = [[]]  # one per cycle, each starting with its /clock
-    for message in messages:
-        if message[0] == c.CLOCK.name and any(t == c.CLOCK.name for t, _ in batches[-1]):
-            batches.append([])
-        batches[-1].append(message)
-    start = time.perf_counter()
-    for k, batch in enumerate(batches):  # paced: cycle k leaves at start + k / rate
-        while time.perf_counter() < start + k / rate_hz:
-            pass
-        graph.publish(batch)
-    publish_s = time.perf_counter() - start
+    publish_s = graph.publish_paced(messages, rate_hz)
     deadline = time.monotonic() + DEADLINE_S
     pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
     while pid == 0 and time.monotonic() < deadline:

@@ -13,7 +13,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from sim_node.node import SimNode
-from tests.conftest import spin_until
+from tests.conftest import consumer_peers, spin_until
 
 T_NS = 1_000_000
 
@@ -22,19 +22,18 @@ class Harness:
     """A peer node that subscribes to every sensor topic (as the contract consumers would) and commands."""
 
     def __init__(self, context: object) -> None:
-        self.sim = SimNode(context=context, parameter_overrides=[Parameter("stop_time_s", value=0.01)])
+        self.sim = SimNode(context=context, parameter_overrides=[Parameter("stop_time_s", value=0.01),
+                                                           Parameter("max_lag_cycles", value=50)])
         self.peer = Node("peer", context=context)
-        self.stamps: dict[str, list[int]] = {t.name: [] for t in contract.topics_published_by(contract.SIM)
-                                             if t.per_cycle}
-        for name in self.stamps:
-            topic = contract.TOPICS_BY_NAME[name]
-            self.peer.create_subscription(topic_class(topic), name, lambda m, n=name: self.stamps[n].append(
-                from_time(m.clock if n == contract.CLOCK.name else m.header.stamp)), qos_profile(topic.qos))
+        outputs = tuple(t for t in contract.topics_published_by(contract.SIM) if t.per_cycle)
+        self.stamps: dict[str, list[int]] = {t.name: [] for t in outputs}
+        consumers = consumer_peers(context, outputs, lambda n, m: self.stamps[n].append(
+            from_time(m.clock if n == contract.CLOCK.name else m.header.stamp)))
         self.command = self.peer.create_publisher(topic_class(contract.MACHINE_COMMAND), contract.MACHINE_COMMAND.name,
                                                   qos_profile(contract.MACHINE_COMMAND.qos))
         self.executor = SingleThreadedExecutor(context=context)
-        self.executor.add_node(self.sim)
-        self.executor.add_node(self.peer)
+        for n in (self.sim, self.peer, *consumers):
+            self.executor.add_node(n)
 
     def send(self, k: int, p: np.ndarray | None = None) -> None:
         segment = PvaSegment.hold(k * T_NS, 1e-3, np.zeros(3) if p is None else p)
@@ -43,8 +42,8 @@ class Harness:
 
 def test_cycle_zero_waits_for_subscribers_then_one_cycle_per_command(ros_context: object) -> None:
     h = Harness(ros_context)
-    spin_until(h.executor, lambda: len(h.stamps[contract.TCP_TRUE.name]) == 1)
-    assert all(s == [0] for s in h.stamps.values())
+    spin_until(h.executor, lambda: all(len(s) >= 1 for s in h.stamps.values()))
+    assert all(s == [0] for s in h.stamps.values()), h.stamps
     spin_until(h.executor, lambda: h.command.get_subscription_count() >= 1)
     for k in range(3):
         h.send(k)
