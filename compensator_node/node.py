@@ -15,7 +15,9 @@ import numpy as np
 
 from compensator_node.strategies import STRATEGIES, SensorFrame, StrategySettings, make_strategy
 from hybridpos import contract
+from hybridpos.errors import HybridposError
 from hybridpos.lockstep import StampQueue, missing
+from hybridpos.pva import PvaSegment
 from hybridpos.nodebase import ContractNode, run_node
 from hybridpos.rosio import from_time, msg_to_pva, pva_to_msg
 
@@ -35,7 +37,11 @@ class CompensatorNode(ContractNode):
             filter_order=self.declare("filter_order", defaults.filter_order, "frequency_split low-pass order",
                                       lo=1, hi=2),
             cutoff_frequency_hz=self.declare("cutoff_frequency_hz", defaults.cutoff_frequency_hz,
-                                             "frequency_split low-pass cut-off, Hz", lo=0.01, hi=1000.0))
+                                             "frequency_split low-pass cut-off, Hz", lo=0.01, hi=1000.0),
+            model_dir=self.declare("model_dir", defaults.model_dir, "Kalman model directory; empty = the cache "
+                                   "of this plant configuration"),
+            max_hold_cycles=self.declare("max_hold_cycles", defaults.max_hold_cycles, "Kalman: cycles a "
+                                         "non-finite sensor value is bridged by the prediction", lo=0, hi=1000))
         self.strategy = make_strategy(self.settings, self.config)
         self._machine = self.contract_publisher(contract.MACHINE_COMMAND)
         self._scanner = self.contract_publisher(contract.SCANNER_COMMAND)
@@ -57,9 +63,16 @@ class CompensatorNode(ContractNode):
             setpoint = msg_to_pva(q[contract.SETPOINT.name].pop(t_ns))
             frame = _frame(t_ns, q[contract.LINEAR_SCALE.name].pop(t_ns), q[contract.ACCELEROMETER.name].pop(t_ns),
                            q[contract.DRIVE_CURRENT.name].pop(t_ns))
-            axes, scanner = self.strategy.step(setpoint, frame)
+            try:
+                axes, scanner = self.strategy.step(setpoint, frame)
+            except HybridposError as exc:  # e.g. a sensor not finite beyond max_hold_cycles
+                self._scanner.publish(pva_to_msg(PvaSegment.hold(t_ns, self.period_s, np.zeros(3)),
+                                                 contract.SCANNER_JOINTS))
+                self.fail(t_ns, exc)
             self._machine.publish(pva_to_msg(axes, contract.AXES))
             self._scanner.publish(pva_to_msg(scanner, contract.SCANNER_JOINTS))
+            if self.strategy.status != "ok":
+                self.diagnose(t_ns, 1, "estimator", self.strategy.status)
             self.k += 1
 
     def waiting_for(self) -> tuple[list[str], int]:

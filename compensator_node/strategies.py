@@ -7,6 +7,7 @@ stamped t_k, and returns the axis command and the scanner command for [t_k, t_k+
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Protocol
 
 import numpy as np
@@ -35,10 +36,13 @@ class StrategySettings:
     strategy: str = "none"
     filter_order: int = 1
     cutoff_frequency_hz: float = 3.0
+    model_dir: str = ""  # Kalman models; "" = the cache of this plant configuration
+    max_hold_cycles: int = 5  # Kalman: cycles a non-finite sensor value may be bridged by the prediction
 
 
 class Strategy(Protocol):
     name: str
+    status: str  # "ok", or a warning for /diagnostics (e.g. a sensor value bridged by the prediction)
 
     def step(self, setpoint: PvaSegment, sensors: SensorFrame) -> tuple[PvaSegment, PvaSegment]:
         """(axis command, scanner command) for [t_k, t_k+1]."""
@@ -49,6 +53,7 @@ class NoCompensation:
     """`none`: the axes get the path, the scanner stays at zero."""
 
     name = "none"
+    status = "ok"
 
     def step(self, setpoint: PvaSegment, sensors: SensorFrame) -> tuple[PvaSegment, PvaSegment]:
         return setpoint, PvaSegment.hold(setpoint.t0_ns, setpoint.duration_s, np.zeros(3))
@@ -61,6 +66,7 @@ class FrequencySplit:
     """
 
     name = "frequency_split"
+    status = "ok"
 
     def __init__(self, settings: StrategySettings, start_position_m: np.ndarray) -> None:
         self._filter = LowPass(settings.filter_order, settings.cutoff_frequency_hz, start_position_m)
@@ -70,7 +76,7 @@ class FrequencySplit:
         return axes, setpoint - axes
 
 
-STRATEGIES = ("none", "frequency_split")
+STRATEGIES = ("none", "frequency_split", "kalman_acc", "kalman_current")
 
 
 def make_strategy(settings: StrategySettings, config: MachineConfig,
@@ -81,4 +87,10 @@ def make_strategy(settings: StrategySettings, config: MachineConfig,
         return NoCompensation()
     if settings.strategy == "frequency_split":
         return FrequencySplit(settings, start)
+    if settings.strategy in ("kalman_acc", "kalman_current"):
+        from compensator_node.kalman_strategy import KalmanAcc, KalmanCurrent, load_axis_models
+
+        cls = KalmanAcc if settings.strategy == "kalman_acc" else KalmanCurrent
+        models = load_axis_models(config, cls.signal, Path(settings.model_dir) if settings.model_dir else None)
+        return cls(config, models, max_hold_cycles=settings.max_hold_cycles)
     raise BadInputError(f"unknown strategy '{settings.strategy}' (known: {', '.join(STRATEGIES)})")

@@ -45,7 +45,9 @@ def run_ros(program_path: str | Path, settings: StrategySettings, config: Machin
         contract.SIM: {**common, **({"mode": mode} if mode else {})},
         contract.TRAJECTORY: {**common, "program_file": str(program_path.resolve())},
         contract.COMPENSATOR: {**common, "strategy": settings.strategy, "filter_order": settings.filter_order,
-                               "cutoff_frequency_hz": float(settings.cutoff_frequency_hz)},
+                               "cutoff_frequency_hz": float(settings.cutoff_frequency_hz),
+                               "max_hold_cycles": settings.max_hold_cycles,
+                               **({"model_dir": settings.model_dir} if settings.model_dir else {})},
         contract.SCANNER: common,
     }
     metadata = {"engine": "ros", "strategy": settings.strategy, "filter_order": str(settings.filter_order),

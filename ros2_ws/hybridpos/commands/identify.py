@@ -11,8 +11,8 @@ import argparse
 import time
 from pathlib import Path
 
-from compensator_node.identify import SIGNALS, identify_axis
-from compensator_node.statespace import default_model_dir, model_stem, save_model
+from compensator_node.identify import SIGNALS
+from compensator_node.model_cache import identify_models
 from hybridpos.config import DEFAULT_CONFIG, load_config, load_scenario
 from hybridpos.contract import AXES
 from hybridpos.errors import BadInputError
@@ -36,28 +36,21 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def handle(args: argparse.Namespace) -> int:
-    from sim_node.plant import Plant
-
     config = load_scenario(args.scenario, args.config) if args.scenario else load_config(args.config)
     if args.at_y_m is not None:
         low, high = config.travel.y_m
         if not low < args.at_y_m < high:
             raise BadInputError(f"--at-y-m {args.at_y_m} is outside the y travel ({low:g}, {high:g}) m")
-    directory = args.model_dir or default_model_dir(config.config_hash())
     axes = AXES if args.axis == "all" else (args.axis,)
     started = time.perf_counter()
-    rows = []
-    for name in axes:
-        axis = AXES.index(name)
-        result = identify_axis(Plant(config), config, axis, args.signal, at_y_m=args.at_y_m,
-                               progress=lambda message: print(message, flush=True))
-        path = save_model(result.model, directory, model_stem(name, args.signal, args.at_y_m))
-        rows.append((name, result.model.order, result.fit_percent, path))
-        if result.stribeck is not None:
-            print(f"  Stribeck fit: {result.stribeck.as_dict()}")
+    rows = identify_models(config, args.signal, axes, model_dir=args.model_dir, at_y_m=args.at_y_m,
+                           progress=lambda message: print(message, flush=True))
+    for row in rows:
+        if row.stribeck is not None:
+            print(f"  {row.axis}: Stribeck fit: {row.stribeck}")
     print(f"identified {len(rows)} axis model(s) for signal {args.signal} in {time.perf_counter() - started:.1f} s")
     print("axis  order  validation fit % (NRMSE)            file")
-    for name, order, fit, path in rows:
-        fits = "  ".join(f"{k} {v:6.2f}" for k, v in fit.items())
-        print(f"{name:<5} {order:>5}  {fits:<34} {path}")
+    for row in rows:
+        fits = "  ".join(f"{k} {v:6.2f}" for k, v in row.fit_percent.items())
+        print(f"{row.axis:<5} {row.order:>5}  {fits:<34} {row.path}")
     return 0

@@ -26,6 +26,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     bag = p.add_mutually_exclusive_group()
     bag.add_argument("--bag", type=Path, help="MCAP output (default: bags/<program>_<strategy>_<time>.mcap)")
     bag.add_argument("--no-bag", action="store_true", help="do not record")
+    p.add_argument("--model-dir", type=Path, help="Kalman models (default: the cache of this plant "
+                   "configuration; identified first when empty)")
     p.add_argument("--scenario", type=Path, help="YAML of configuration overrides (same keys as the config)")
     p.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="machine configuration YAML")
     p.add_argument("--mode", choices=("lockstep", "realtime"), help="override timing.mode (ROS engine)")
@@ -40,7 +42,12 @@ def handle(args: argparse.Namespace) -> int:
     if not args.program.is_file():
         raise BadInputError(f"{args.program}: no such program file (see ros2_ws/programs/ or `hybridpos program`)")
     config = load_scenario(args.scenario, args.config) if args.scenario else load_config(args.config)
-    settings = StrategySettings(args.strategy, args.filter_order, args.cutoff_frequency_hz)
+    settings = StrategySettings(args.strategy, args.filter_order, args.cutoff_frequency_hz,
+                                model_dir=str(args.model_dir or ""))
+    if args.model_dir is None:
+        from compensator_node.model_cache import ensure_models
+
+        ensure_models(config, args.strategy)
     bag = None if args.no_bag else (args.bag or Path("bags") / (
         f"{args.program.stem}_{args.strategy}_{time.strftime('%Y%m%d-%H%M%S')}.mcap"))
     if args.engine == "batch":
