@@ -44,7 +44,7 @@ class SimNode(ContractNode):
         self._publish_cycle(self.plant.initial_output())
         if self.mode == "realtime":
             self._t0_wall = time.monotonic()
-            self.create_timer(self.period_s, self._on_realtime_tick)
+            self.create_timer(self.period_s, self.guarded(self._on_realtime_tick))
 
     def _publish_cycle(self, out: PlantOutput) -> None:
         stamp_ns = contract.stamp_ns(self.k, self.period_ns)

@@ -7,6 +7,7 @@ the last /clock message, so process start-up and discovery are left out. CPU per
 
 from __future__ import annotations
 
+import os
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -21,11 +22,18 @@ from hybridpos.rosengine import run_ros
 DEFAULT_PROGRAM = PROGRAM_DIR / "mousehole.ngc"
 
 
-def lockstep_rate(bag_path: Path) -> tuple[int, float]:
-    """(cycles, wall seconds) between the first and the last /clock message of a bag."""
+def clock_receive_times_s(bag_path: Path) -> list[float]:
+    """Wall receive times (s since the epoch) of every /clock message of a bag."""
     with open(bag_path, "rb") as f:
-        times = [m.publish_time for _, _, m in make_reader(f).iter_messages(topics=[contract.CLOCK.name])]
-    return len(times), (times[-1] - times[0]) / contract.NS_PER_S
+        return [m.publish_time / contract.NS_PER_S
+                for _, _, m in make_reader(f).iter_messages(topics=[contract.CLOCK.name])]
+
+
+def lockstep_cpu_s(timeline: list[tuple[float, dict[str, float]]], start_s: float) -> dict[str, float]:
+    """CPU seconds each process spent from the last sample before `start_s` to the end of the run."""
+    before = [cpu for t, cpu in timeline if t <= start_s] or [timeline[0][1]]
+    end = timeline[-1][1]
+    return {name: end[name] - before[-1].get(name, 0.0) for name in end}
 
 
 def bench_graph(program: Path = DEFAULT_PROGRAM, strategy: str = "frequency_split",
@@ -34,13 +42,16 @@ def bench_graph(program: Path = DEFAULT_PROGRAM, strategy: str = "frequency_spli
     with tempfile.TemporaryDirectory() as tmp:
         bag = Path(tmp) / "bench.mcap"
         run = run_ros(program, StrategySettings(strategy), config, bag_path=bag)
-        cycles, wall_s = lockstep_rate(bag)
-    cpu = run.launch.cpu_s
+        times = clock_receive_times_s(bag)
+    cycles, wall_s = len(times), times[-1] - times[0]
+    cpu = lockstep_cpu_s(run.launch.cpu_timeline, times[0])
     return {
         "program": program.name, "strategy": strategy, "cycles": cycles, "lockstep_wall_s": round(wall_s, 3),
         "cycles_per_s": round((cycles - 1) / wall_s, 1), "realtime_factor": round(
             (cycles - 1) * config.timing.control_period_s / wall_s, 3),
         "run_wall_s_with_startup": round(run.launch.wall_time_s, 2),
-        "cpu_s": {name: round(v, 2) for name, v in cpu.items()},
-        "cpu_us_per_cycle": {name: round(1e6 * v / cycles, 1) for name, v in cpu.items()},
+        "lockstep_cpu_s": {name: round(v, 2) for name, v in cpu.items()},
+        "lockstep_cpu_us_per_cycle": {name: round(1e6 * v / cycles, 1) for name, v in cpu.items()},
+        "cpu_share_of_2_cores_percent": round(100 * sum(cpu.values()) / (2 * wall_s), 1),
+        "executor": os.environ.get("HYBRIDPOS_EXECUTOR", "events"),
     }

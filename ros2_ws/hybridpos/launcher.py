@@ -138,7 +138,8 @@ def stop(children: Sequence[Child]) -> None:
 class LaunchResult:
     wall_time_s: float  # from the nodes' start to the recorder's end
     log_dir: Path
-    cpu_s: dict[str, float]  # user + system CPU seconds per child
+    cpu_s: dict[str, float]  # user + system CPU seconds per child at the end
+    cpu_timeline: list[tuple[float, dict[str, float]]]  # (wall clock time.time(), cpu_s) every poll
 
 
 class Graph:
@@ -161,12 +162,14 @@ class Graph:
             for node in self.nodes:
                 node.start(env)
             cpu: dict[str, float] = {}
+            timeline: list[tuple[float, dict[str, float]]] = []
             while True:
                 cpu.update(_children_cpu(self.nodes + [self.recorder]))
+                timeline.append((time.time(), dict(cpu)))
                 if self.recorder.poll() is not None:
                     if self.recorder.poll() == 0:
                         cpu.update(_children_cpu(self.nodes))
-                        return LaunchResult(time.monotonic() - started, self.log_dir, cpu)
+                        return LaunchResult(time.monotonic() - started, self.log_dir, cpu, timeline)
                     raise self._failure(self.recorder)
                 for node in self.nodes:
                     if node.poll() is not None:

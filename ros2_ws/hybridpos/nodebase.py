@@ -19,6 +19,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.task import Future
 
 from hybridpos import contract
 from hybridpos.config import DEFAULT_CONFIG, MachineConfig, load_config
@@ -88,8 +89,23 @@ class ContractNode(Node):
         self._startup_deadline_s = time.monotonic() + self.config.timing.startup_timeout_s
         self._diag_pub = self.contract_publisher(contract.DIAGNOSTICS)
         self._last_diag_s = 0.0
+        self.stopped = Future()  # completes with the error that ends the node (see guarded)
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.create_timer(WATCHDOG_PERIOD_S, self._on_watchdog)
+        self.create_timer(WATCHDOG_PERIOD_S, self.guarded(self._on_watchdog))
+
+    def guarded(self, callback: Callable[..., None]) -> Callable[..., None]:
+        """Wrap a callback so an exception ends the node through `stopped` under any executor
+        (rclpy's EventsExecutor swallows exceptions raised in callbacks)."""
+
+        def run(*args: Any) -> None:
+            if self.stopped.done():
+                return
+            try:
+                callback(*args)
+            except Exception as exc:  # noqa: BLE001 - delivered to run_node, which reports and exits
+                self.stopped.set_result(exc)
+
+        return run
 
     # --- parameters ---------------------------------------------------------------------------------
 
@@ -127,7 +143,7 @@ class ContractNode(Node):
         return pub
 
     def subscribe(self, topic: Topic, callback: Callable[[Any], None]) -> None:
-        self.create_subscription(topic_class(topic), topic.name, callback, reader_qos(topic))
+        self.create_subscription(topic_class(topic), topic.name, self.guarded(callback), reader_qos(topic))
 
     def finished(self, k: int) -> bool:
         """True once cycle k lies beyond the run's last cycle."""
@@ -177,11 +193,14 @@ class ContractNode(Node):
         raise error
 
 
+SPIN_SLICE_S = 0.2
+
+
 def _executor() -> Any:
-    """rclpy's SingleThreadedExecutor; HYBRIDPOS_EXECUTOR=events selects the experimental EventsExecutor,
-    which in rclpy 7.1 swallows exceptions raised in timer callbacks and ignores SIGINT/SIGTERM (measured:
-    a start-up timeout never ended the process), so it is not the default."""
-    if os.environ.get("HYBRIDPOS_EXECUTOR", "default") != "events":
+    """rclpy's EventsExecutor (measured faster per message); HYBRIDPOS_EXECUTOR=single selects the
+    SingleThreadedExecutor. Either way spins are bounded and callback errors come back via `stopped`:
+    in rclpy 7.1 EventsExecutor.spin() swallows callback exceptions and misses SIGINT/SIGTERM."""
+    if os.environ.get("HYBRIDPOS_EXECUTOR", "events") == "single":
         return SingleThreadedExecutor()
     from rclpy.experimental import EventsExecutor
 
@@ -197,7 +216,10 @@ def run_node(node_class: type[ContractNode], args: list[str] | None = None) -> N
         node = node_class()
         executor = _executor()
         executor.add_node(node)
-        executor.spin()
+        while rclpy.ok() and not node.stopped.done():
+            executor.spin_until_future_complete(node.stopped, timeout_sec=SPIN_SLICE_S)
+        if node.stopped.done():
+            raise node.stopped.result()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except HybridposError as exc:

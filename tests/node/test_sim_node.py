@@ -56,13 +56,15 @@ def test_a_gap_in_the_commands_is_a_lockstep_error(ros_context: object) -> None:
     spin_until(h.executor, lambda: h.command.get_subscription_count() >= 1 and h.sim.outputs_matched)
     h.send(0)
     h.send(2)
+    spin_until(h.executor, h.sim.stopped.done)
     with pytest.raises(LockstepError, match=r"gap on /machine/command: got stamp 2000000 ns"):
-        spin_until(h.executor, lambda: False, timeout_s=5.0)
+        raise h.sim.stopped.result()
 
 
 def test_non_finite_command_stops_with_a_message_naming_topic_and_stamp(ros_context: object) -> None:
     h = Harness(ros_context)
     spin_until(h.executor, lambda: h.command.get_subscription_count() >= 1 and h.sim.outputs_matched)
     h.send(0, np.array([np.nan, 0.0, 0.0]))
+    spin_until(h.executor, h.sim.stopped.done)
     with pytest.raises(HybridposError, match=r"non-finite value on /machine/command stamped 0 ns"):
-        spin_until(h.executor, lambda: False, timeout_s=5.0)
+        raise h.sim.stopped.result()
