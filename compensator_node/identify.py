@@ -42,6 +42,7 @@ from compensator_node.pem import pem_refine
 from compensator_node.statespace import StateSpaceModel
 from compensator_node.stribeck_fit import StribeckParams, fit_stribeck, stribeck_force_n
 from compensator_node.subspace import Moesp, nrmse_fit_percent
+from compensator_node.timing import SensorTiming, fit_sensor_timing
 
 SIGNALS = ("acc", "current")
 OUTPUT_NAMES = {"acc": ("lin", "acc", "err"), "current": ("lin", "cur", "err")}
@@ -247,3 +248,40 @@ def _fit_model(ident: AxisRecord, valid: AxisRecord, period_s: float, signal: st
             "validation": dict(zip(names, nrmse_fit_percent(y_v[burn:], model.simulate(u_v)[burn:]).tolist()))}
     meta = {"order": order, "singular_values": moesp.singular_values[:2 * settings.max_order].tolist()}
     return model.with_metadata(**meta), fits
+
+
+def identify_sensor_timing(plant: PlantProtocol, config: MachineConfig, axis: int, signal: str,
+                           settings: IdentificationSettings = IdentificationSettings(),
+                           duration_s: float = 1.0) -> SensorTiming:
+    """Delay and bandwidth of the accelerometer (`acc`) or drive current (`current`) on one axis.
+
+    A short excitation of the identification kind (smoothed steps around +v0, at y = 0); the reference is the
+    focal point's acceleration from tcp_true (second differences at the physics rate, the external measuring
+    system), fitted by compensator_node.timing.fit_sensor_timing. For the current the gain absorbs m/K_M and
+    the fitted timing is the current's relative to the TCP acceleration (drive and structure included).
+    """
+    T = config.timing.control_period_s
+    drive = config.plant.drives.axes()[axis]
+    low, high = config.travel.bounds()[axis]
+    low, high = low + settings.travel_margin_m, high - settings.travel_margin_m
+    a_max = settings.current_fraction * (drive.motor_constant_n_a * drive.current_limit_a
+                                         - max(f.static_n for f in config.plant.friction.axes()))
+    a_max /= config.plant.axis_masses_kg()[axis]
+    v0 = _excitation_speed(high - low, duration_s, 0.3)
+    step = min(step_height_for(a_max, settings.rise_s), 0.5 * v0 * settings.rise_s / 1.875)
+    start = 0.5 * (low + high) - 0.5 * v0 * (duration_s + 1.3)
+    driver = _Driver(plant, T)
+    driver.move(axis, start)
+    profile = axis_excitation(T, start, v0, step, settings.rise_s, 0.3, 0.3, duration_s, settings.dwell_s,
+                              settings.seed)
+    rows = driver.run(profile, axis)[profile.excitation]
+    outputs = [o for _, o in rows]
+    fine_t = np.concatenate([s.t0_ns * 1e-9 + o.tcp_time_s for s, o in rows[1:]])
+    fine_p = np.concatenate([o.tcp_true_m[:, axis] for o in outputs[1:]])
+    fine_a = np.diff(fine_p, 2) / config.timing.physics_period_s**2  # central, at fine_t[1:-1]
+    sample_t = np.array([s.t0_ns * 1e-9 for s, _ in rows[2:]])
+    if signal == "acc":
+        measured = np.array([o.specific_force_m_s2[axis] for o in outputs[2:]])
+    else:
+        measured = np.array([o.drive_current_a[axis] for o in outputs[2:]])
+    return fit_sensor_timing(fine_t[1:-1], fine_a, sample_t, measured)

@@ -10,12 +10,19 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from compensator_node.identify import identify_axis
+import numpy as np
+import yaml
+
+from compensator_node.identify import identify_axis, identify_sensor_timing
+from compensator_node.timing import SensorTiming, save_timings
 from compensator_node.statespace import ModelFileError, default_model_dir, load_model, model_stem, save_model
 from hybridpos.config import MachineConfig
 from hybridpos.contract import AXES
 
-SIGNAL_OF_STRATEGY = {"kalman_acc": "acc", "kalman_current": "current"}
+SIGNAL_OF_STRATEGY = {"kalman_acc": "acc", "kalman_current": "current",
+                      "kalman_acc_scheduled": "acc", "kalman_current_scheduled": "current"}
+SCHEDULED_STRATEGIES = ("kalman_acc_scheduled", "kalman_current_scheduled")
+SCHEDULE_Y_M = (-0.8, -0.4, 0.0, 0.4, 0.8)  # the default grid of `identify --schedule` (DESIGN §2: 10/50/90 %)
 
 
 @dataclass(frozen=True)
@@ -60,10 +67,77 @@ def missing_axes(config: MachineConfig, signal: str, model_dir: Path | None = No
     return missing
 
 
+def schedule_timing_path(directory: Path, signal: str) -> Path:
+    """The sensor timing the schedule's models were identified with (compensator_node.timing)."""
+    return directory / f"sensor_timing_{signal}.yaml"
+
+
+def identify_schedule(config: MachineConfig, signal: str, grid_m: Sequence[float] = SCHEDULE_Y_M, *,
+                      model_dir: Path | None = None, progress: Callable[[str], None] = print,
+                      ) -> list[IdentifiedAxis]:
+    """Identify the models of every axis at every grid y that the cache lacks, and the sensor timing.
+
+    The centre model of the fixed strategies (made at y = 0) is reused for y = 0 when it is present."""
+    directory = model_dir_for(config, model_dir)
+    rows = []
+    for y in grid_m:
+        missing = missing_axes(config, signal, model_dir, at_y_m=y)
+        reusable = [] if y != 0.0 else [a for a in missing if a not in missing_axes(config, signal, model_dir)]
+        for axis in reusable:
+            copy_model(directory, model_stem(axis, signal), model_stem(axis, signal, 0.0), at_y_m=0.0)
+        todo = [a for a in missing if a not in reusable]
+        if todo:
+            progress(f"schedule y = {y:+.3f} m: identifying axis {', '.join(todo)} for signal {signal}")
+            rows += identify_models(config, signal, todo, model_dir=model_dir, at_y_m=y, progress=progress)
+    timing_path = schedule_timing_path(directory, signal)
+    if not timing_path.is_file():
+        progress(f"sensor timing of {signal}: identifying (short excitation per axis)")
+        save_timings(timing_path, signal, identify_timings(config, signal),
+                     note="the sensor timing the models in this directory were identified with")
+    return rows
+
+
+def identify_timings(config: MachineConfig, signal: str, axes: Sequence[str] = AXES) -> dict[str, SensorTiming]:
+    """Per-axis delay and bandwidth of the second measurement (each axis on a fresh plant)."""
+    from sim_node.plant import Plant
+
+    return {a: identify_sensor_timing(Plant(config), config, AXES.index(a), signal) for a in axes}
+
+
+def copy_model(directory: Path, source_stem: str, target_stem: str, target_dir: Path | None = None,
+               **metadata: object) -> Path:
+    """Store the model `source_stem` of `directory` again as `target_stem` (in `target_dir`, default the same),
+    with metadata items replaced."""
+    src, out = directory / f"{source_stem}.npz", directory if target_dir is None else target_dir
+    meta = yaml.safe_load(src.with_suffix(".yaml").read_text())
+    with np.load(src, allow_pickle=False) as data:
+        mats = {k: np.array(data[k]) for k in data.files}
+    out.mkdir(parents=True, exist_ok=True)
+    np.savez(out / f"{target_stem}.npz", **mats)
+    (out / f"{target_stem}.yaml").write_text(yaml.safe_dump({**meta, **metadata}, sort_keys=False))
+    return out / f"{target_stem}.npz"
+
+
+def missing_schedule(config: MachineConfig, signal: str, model_dir: Path | None = None,
+                     grid_m: Sequence[float] = SCHEDULE_Y_M) -> list[tuple[float, str]]:
+    """(y, axis) of the grid models absent or unusable, plus (nan, 'timing') if the timing file is absent."""
+    missing = [(y, a) for y in grid_m for a in missing_axes(config, signal, model_dir, at_y_m=y)]
+    if not schedule_timing_path(model_dir_for(config, model_dir), signal).is_file():
+        missing.append((float("nan"), "timing"))
+    return missing
+
+
 def ensure_models(config: MachineConfig, strategy: str, progress: Callable[[str], None] = print) -> None:
     """For a Kalman strategy run without --model-dir: identify into the cache what it lacks, saying so."""
     signal = SIGNAL_OF_STRATEGY.get(strategy)
     if signal is None:
+        return
+    if strategy in SCHEDULED_STRATEGIES:
+        if missing_schedule(config, signal):
+            progress(f"the cache lacks part of the {signal} schedule (y = {', '.join(f'{y:g}' for y in SCHEDULE_Y_M)}"
+                     f" m) of plant {config.config_hash()}: identifying first (hybridpos identify --schedule "
+                     f"--signal {signal}) into {model_dir_for(config, None)}")
+            identify_schedule(config, signal, progress=progress)
         return
     missing = missing_axes(config, signal)
     if missing:

@@ -41,7 +41,10 @@ class CompensatorNode(ContractNode):
             model_dir=self.declare("model_dir", defaults.model_dir, "Kalman model directory; empty = the cache "
                                    "of this plant configuration"),
             max_hold_cycles=self.declare("max_hold_cycles", defaults.max_hold_cycles, "Kalman: cycles a "
-                                         "non-finite sensor value is bridged by the prediction", lo=0, hi=1000))
+                                         "non-finite sensor value is bridged by the prediction", lo=0, hi=1000),
+            scanner_precompensation=self.declare("scanner_precompensation", defaults.scanner_precompensation,
+                                                 "scanner command through the inverse of the dynamic scanner "
+                                                 "model (needs scanner.mode dynamic)"))
         self.strategy = make_strategy(self.settings, self.config)
         self._machine = self.contract_publisher(contract.MACHINE_COMMAND)
         self._scanner = self.contract_publisher(contract.SCANNER_COMMAND)

@@ -38,6 +38,9 @@ class StrategySettings:
     cutoff_frequency_hz: float = 3.0
     model_dir: str = ""  # Kalman models; "" = the cache of this plant configuration
     max_hold_cycles: int = 5  # Kalman: cycles a non-finite sensor value may be bridged by the prediction
+    scanner_precompensation: bool = False  # scanner command through the inverse dynamic scanner model
+    schedule_mode: str = "blend"  # scheduled Kalman: "blend" (interpolate on y) or "switch" (nearest model)
+    timing_file: str = ""  # scheduled Kalman: the sensor timing identified now; "" = as the models were made
 
 
 class Strategy(Protocol):
@@ -76,11 +79,22 @@ class FrequencySplit:
         return axes, setpoint - axes
 
 
-STRATEGIES = ("none", "frequency_split", "kalman_acc", "kalman_current")
+STRATEGIES = ("none", "frequency_split", "kalman_acc", "kalman_current", "kalman_acc_scheduled",
+              "kalman_current_scheduled")
 
 
 def make_strategy(settings: StrategySettings, config: MachineConfig,
                   start_position_m: np.ndarray | None = None) -> Strategy:
+    """The strategy named in `settings`, wrapped in the scanner pre-compensation when that is on."""
+    strategy = _base_strategy(settings, config, start_position_m)
+    if settings.scanner_precompensation:
+        from compensator_node.precompensation import Precompensated, ScannerInverse
+
+        return Precompensated(strategy, ScannerInverse(config.scanner))
+    return strategy
+
+
+def _base_strategy(settings: StrategySettings, config: MachineConfig, start_position_m: np.ndarray | None) -> Strategy:
     """The strategy named in `settings`; refuses unknown names with the list of known ones."""
     start = np.zeros(3) if start_position_m is None else np.asarray(start_position_m, dtype=float)
     if settings.strategy == "none":
@@ -93,4 +107,8 @@ def make_strategy(settings: StrategySettings, config: MachineConfig,
         cls = KalmanAcc if settings.strategy == "kalman_acc" else KalmanCurrent
         models = load_axis_models(config, cls.signal, Path(settings.model_dir) if settings.model_dir else None)
         return cls(config, models, max_hold_cycles=settings.max_hold_cycles)
+    if settings.strategy in ("kalman_acc_scheduled", "kalman_current_scheduled"):
+        from compensator_node.scheduled import make_scheduled
+
+        return make_scheduled(settings, config)
     raise BadInputError(f"unknown strategy '{settings.strategy}' (known: {', '.join(STRATEGIES)})")

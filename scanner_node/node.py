@@ -2,7 +2,7 @@
 
 Cycle k: with /machine/tcp_true and /trajectory/setpoint stamped t_k and /scanner/command stamped t_k−1
 (covering (t_k−1, t_k]; none at k = 0), it publishes /scanner/state, /tcp/actual and /tcp/error stamped t_k.
-Saturation (time at the field limit) goes to /diagnostics.
+Saturation (time at the field limit and the number of entries into it, cumulative) goes to /diagnostics.
 """
 
 from __future__ import annotations
@@ -40,6 +40,7 @@ class ScannerNode(ContractNode):
         self._queues = {t.name: StampQueue(t.name, self.period_ns) for t in inputs}
         self.k = 0
         self.saturated_s = 0.0
+        self.saturation_onsets = 0
         for topic in inputs:
             self.subscribe(topic, lambda msg, name=topic.name: self._on_input(name, msg))
 
@@ -68,9 +69,11 @@ class ScannerNode(ContractNode):
         self._actual.publish(fine_to_msg(t_ns, tcp_time_s, out.tcp_actual_m))
         self._error.publish(_vector(t_ns, out.tcp_actual_m[-1] - setpoint.start.p))
         self.saturated_s += out.saturated_time_s
+        self.saturation_onsets += out.saturation_onsets
         if out.saturated_time_s > 0:
             self.diagnose(t_ns, 1, "saturation", "scanner command beyond the field",
                           {"saturated_time_s": f"{self.saturated_s:.6f}",
+                           "saturation_onsets": str(self.saturation_onsets),
                            "commanded_peak_m": " ".join(f"{v:.6f}" for v in out.commanded_peak_m)})
 
     def waiting_for(self) -> tuple[list[str], int]:

@@ -24,6 +24,9 @@ from hybridpos.rosio import fine_to_msg, from_time, msg_to_pva, to_time
 from sim_node.plant import Plant, PlantOutput
 
 
+REALTIME_TICK_S = 0.005
+
+
 class SimNode(ContractNode):
     def __init__(self, **node_options: Any) -> None:
         super().__init__(contract.SIM, **node_options)
@@ -43,8 +46,10 @@ class SimNode(ContractNode):
         self.subscribe(contract.TCP_ACTUAL, self._on_tcp_actual)
         self._publish_cycle(self.plant.initial_output())
         if self.mode == "realtime":
-            self._t0_wall = time.monotonic()
-            self.create_timer(self.period_s, self.guarded(self._on_realtime_tick))
+            self.timer_driven = True
+            self._t0_wall: float | None = None  # set once every subscriber is matched and t_0 is out
+            # a coarse tick that catches up on the due cycles leaves the executor time for the commands
+            self.create_timer(REALTIME_TICK_S, self.guarded(self._on_realtime_tick))
 
     def _publish_cycle(self, out: PlantOutput) -> None:
         stamp_ns = contract.stamp_ns(self.k, self.period_ns)
@@ -106,6 +111,10 @@ class SimNode(ContractNode):
             self._advance(self._commands.pop(contract.stamp_ns(self.k, self.period_ns)))
 
     def _on_realtime_tick(self) -> None:
+        if self._t0_wall is None:
+            if not self.outputs_matched:
+                return
+            self._t0_wall = time.monotonic()
         due = int((time.monotonic() - self._t0_wall) / self.period_s)
         while self.k < due and self.k != self.last_cycle:
             t0 = contract.stamp_ns(self.k, self.period_ns)

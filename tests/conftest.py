@@ -13,6 +13,9 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.pop("ROS_LOCALHOST_ONLY", None)
 
 
+_LEASES: list[object] = []
+
+
 @pytest.fixture
 def ros_context() -> Iterator[object]:
     """An rclpy Context of its own in a private domain."""
@@ -21,14 +24,14 @@ def ros_context() -> Iterator[object]:
 
     from hybridpos.launcher import DomainLease
 
-    lease = DomainLease()
+    lease = DomainLease()  # held to the end of the session: the next test gets another domain, so nothing
+    _LEASES.append(lease)  # left alive by this one (a transient-local writer, say) can reach it
     context = Context()
     rclpy.init(context=context, domain_id=lease.domain_id)
     try:
         yield context
     finally:
         rclpy.try_shutdown(context=context)
-        lease.release()
 
 
 def spin_until(executor: object, condition: Callable[[], bool], timeout_s: float = 10.0) -> None:

@@ -27,9 +27,14 @@ path_limits:                   # of the hybrid system's TCP path, not of one axi
   rapid_jerk_m_s3: 200.0
   centripetal_acceleration_m_s2: 100.0  # v²/r on arcs: r = 2 mm at 21 m/min needs 61, r = 18 mm at 50 m/min 39
 
-scanner:
+scanner:                       # galvo head with focus shifter, e.g. SCANLAB intelliSCAN/hurrySCAN 30 + varioSCAN class
   field_half_width_m: [0.020, 0.020, 0.005]   # x, y, z (DESIGN §6)
-  mode: ideal                                 # massless, infinitely fast, field-limited (the paper)
+  mode: ideal                  # ideal: massless, infinitely fast, field-limited (the paper) | dynamic: the model below
+  # dynamic: x'' + 2 zeta w x' + w^2 x = w^2 u(t - delay) per axis; tracking error (lag at constant speed)
+  # delay + 2 zeta / w = 0.33 ms for x, y (30 mm aperture galvos: 0.3-0.4 ms) and 1.2 ms for the focus shifter z
+  natural_frequency_hz: [800.0, 800.0, 200.0]
+  damping_ratio: [0.7, 0.7, 0.7]
+  delay_s: 0.00005             # command transport: RTC list processing and five 10 us XY2-100 frames
 
 plant:                         # the reference laser gantry (DESIGN §6); seed §2.2 for the model structure
   structure: flexible          # flexible | rigid (compliance welded: drive tests, baseline)

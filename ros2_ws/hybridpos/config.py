@@ -86,8 +86,23 @@ class PathLimits:
 
 @dataclass(frozen=True)
 class Scanner:
+    """The galvo scanner head (DESIGN §4, §6): deflection x, y and focus shift z within ±field_half_width_m.
+
+    `ideal` (the paper): massless and infinitely fast, the deflection is the command. `dynamic`: per axis
+    ẍ + 2ζω ẋ + ω² x = ω² u(t − τ), ω = 2π natural_frequency_hz, ζ = damping_ratio, τ = delay_s, u the command
+    clamped to the field (scanner_node.scanner); its constant-velocity lag (tracking error) is τ + 2ζ/ω.
+    """
+
     field_half_width_m: tuple[float, float, float] = _num(0.0, 0.5, "m")
-    mode: str = _choice("ideal")
+    mode: str = _choice("ideal", "dynamic")
+    natural_frequency_hz: tuple[float, float, float] = _num(1.0, 1e5, "Hz")
+    damping_ratio: tuple[float, float, float] = _num(0.05, 5.0)
+    delay_s: float = _num(0.0, 0.01, "s")
+
+    def tracking_error_s(self) -> tuple[float, float, float]:
+        """The dynamic scanner's lag at constant velocity per axis, τ + 2ζ/ω (SCANLAB's "tracking error")."""
+        return tuple(self.delay_s + 2.0 * z / (2.0 * math.pi * f)  # type: ignore[return-value]
+                     for f, z in zip(self.natural_frequency_hz, self.damping_ratio))
 
 
 @dataclass(frozen=True)
@@ -311,8 +326,11 @@ class MachineConfig:
         return yaml.safe_dump(self.to_dict(), sort_keys=False)
 
     def config_hash(self) -> str:
-        """A short hash of the resolved configuration (models and caches are keyed by it)."""
-        return hashlib.sha256(self.to_yaml().encode()).hexdigest()[:16]
+        """A short hash of the resolved configuration without its `scanner` section (models and caches are keyed
+        by it): the scanner does not act on the plant or the sensors, so the identified models serve every
+        scanner mode and field."""
+        plant_side = {k: v for k, v in self.to_dict().items() if k != "scanner"}
+        return hashlib.sha256(yaml.safe_dump(plant_side, sort_keys=False).encode()).hexdigest()[:16]
 
 
 def _plain(value: Any) -> Any:

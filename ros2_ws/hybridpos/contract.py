@@ -34,7 +34,15 @@ class QosSpec:
     transient_local: bool = False
 
 
-DEFAULT_QOS = QosSpec()
+# Per-cycle topics (changed from DESIGN §4's KEEP_LAST 100, VOLATILE; measured losses with those):
+# - TRANSIENT_LOCAL: DDS discovery is asymmetric, so a writer can count a reader as matched before the reader
+#   has matched the writer, and a VOLATILE reader never gets what was written in between (lost first cycles).
+# - depth 10 000 (10 s at 1 kHz): a KEEP_LAST writer drops unacknowledged samples once its history is full,
+#   so a reader starved of CPU for > 100 cycles lost messages (27-cycle gaps in bags under load).
+# VOLATILE readers (Foxglove, viewers) stay compatible with these writers.
+PER_CYCLE_DEPTH = 10_000
+DEFAULT_QOS = QosSpec(reliable=True, depth=PER_CYCLE_DEPTH, transient_local=True)
+EVENT_QOS = QosSpec(reliable=True, depth=100, transient_local=False)
 LATCHED_QOS = QosSpec(reliable=True, depth=1, transient_local=True)
 
 
@@ -61,13 +69,15 @@ DRIVE_CURRENT = Topic("/machine/drive_current", "sensor_msgs/msg/JointState", SI
 TCP_TRUE = Topic("/machine/tcp_true", "sensor_msgs/msg/PointCloud2", SIM, (SCANNER,))
 PATH = Topic("/trajectory/path", "nav_msgs/msg/Path", TRAJECTORY, (), per_cycle=False, qos=LATCHED_QOS)
 SETPOINT = Topic("/trajectory/setpoint", "trajectory_msgs/msg/JointTrajectory", TRAJECTORY, (COMPENSATOR, SCANNER))
-STATUS = Topic("/trajectory/status", "diagnostic_msgs/msg/DiagnosticArray", TRAJECTORY, (), per_cycle=False)
+STATUS = Topic("/trajectory/status", "diagnostic_msgs/msg/DiagnosticArray", TRAJECTORY, (), per_cycle=False,
+               qos=EVENT_QOS)
 MACHINE_COMMAND = Topic("/machine/command", "trajectory_msgs/msg/JointTrajectory", COMPENSATOR, (SIM,))
 SCANNER_COMMAND = Topic("/scanner/command", "trajectory_msgs/msg/JointTrajectory", COMPENSATOR, (SCANNER,))
 SCANNER_STATE = Topic("/scanner/state", "geometry_msgs/msg/Vector3Stamped", SCANNER, ())
 TCP_ACTUAL = Topic("/tcp/actual", "sensor_msgs/msg/PointCloud2", SCANNER, (SIM,))  # sim: bounded lag
 TCP_ERROR = Topic("/tcp/error", "geometry_msgs/msg/Vector3Stamped", SCANNER, ())
-DIAGNOSTICS = Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "all", (), per_cycle=False)
+DIAGNOSTICS = Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "all", (), per_cycle=False,
+                    qos=EVENT_QOS)
 
 TOPICS: tuple[Topic, ...] = (
     CLOCK, LINEAR_SCALE, ACCELEROMETER, DRIVE_CURRENT, TCP_TRUE, PATH, SETPOINT, STATUS,

@@ -26,7 +26,7 @@ from hybridpos.config import DEFAULT_CONFIG, MachineConfig, load_config
 from hybridpos.contract import Topic
 from hybridpos.errors import BadInputError, HybridposError, LockstepError
 from hybridpos.lockstep import Watchdog
-from hybridpos.rosio import qos_profile, reader_qos, to_time, topic_class
+from hybridpos.rosio import qos_profile, to_time, topic_class
 
 WATCHDOG_PERIOD_S = 0.05
 DIAGNOSTICS_PERIOD_S = 0.1
@@ -69,6 +69,8 @@ class ContractPublisher:
 
 class ContractNode(Node):
     """Base of the four nodes: parameters `config_file`, `stop_time_s`, `extra_subscribers`, `remap_outputs`."""
+
+    timer_driven = False  # True for a node whose cycle runs on a periodic timer (sim_node in realtime mode)
 
     def __init__(self, name: str, **node_options: Any) -> None:
         super().__init__(name, **node_options)
@@ -143,7 +145,7 @@ class ContractNode(Node):
         return pub
 
     def subscribe(self, topic: Topic, callback: Callable[[Any], None]) -> None:
-        self.create_subscription(topic_class(topic), topic.name, self.guarded(callback), reader_qos(topic))
+        self.create_subscription(topic_class(topic), topic.name, self.guarded(callback), qos_profile(topic.qos))
 
     def finished(self, k: int) -> bool:
         """True once cycle k lies beyond the run's last cycle."""
@@ -196,11 +198,13 @@ class ContractNode(Node):
 SPIN_SLICE_S = 0.2
 
 
-def _executor() -> Any:
+def _executor(node: ContractNode) -> Any:
     """rclpy's EventsExecutor (measured faster per message); HYBRIDPOS_EXECUTOR=single selects the
     SingleThreadedExecutor. Either way spins are bounded and callback errors come back via `stopped`:
-    in rclpy 7.1 EventsExecutor.spin() swallows callback exceptions and misses SIGINT/SIGTERM."""
-    if os.environ.get("HYBRIDPOS_EXECUTOR", "events") == "single":
+    in rclpy 7.1 EventsExecutor.spin() swallows callback exceptions and misses SIGINT/SIGTERM. A node
+    driven by a periodic timer (`timer_driven`) gets the SingleThreadedExecutor: measured, the
+    EventsExecutor never ran a subscription callback while a busy timer was active."""
+    if node.timer_driven or os.environ.get("HYBRIDPOS_EXECUTOR", "events") == "single":
         return SingleThreadedExecutor()
     from rclpy.experimental import EventsExecutor
 
@@ -214,7 +218,7 @@ def run_node(node_class: type[ContractNode], args: list[str] | None = None) -> N
     code = 0
     try:
         node = node_class()
-        executor = _executor()
+        executor = _executor(node)
         executor.add_node(node)
         while rclpy.ok() and not node.stopped.done():
             executor.spin_until_future_complete(node.stopped, timeout_sec=SPIN_SLICE_S)

@@ -29,7 +29,7 @@ from rclpy.task import Future
 
 from hybridpos import contract
 from hybridpos.bagwriter import PROGRAM_ATTACHMENT, PROGRAM_NAME_KEY, BagWriter, header_stamp_ns
-from hybridpos.rosio import reader_qos, topic_class
+from hybridpos.rosio import qos_profile, topic_class
 
 NODE_NAME = "hybridpos_recorder"
 SPIN_SLICE_S = 0.2
@@ -47,7 +47,7 @@ class RecorderNode(Node):
         self.finished = Future()
         for topic in contract.TOPICS:
             self.create_subscription(topic_class(topic), topic.name, partial(self._on_message, topic.name),
-                                     reader_qos(topic), raw=True)
+                                     qos_profile(topic.qos), raw=True)
 
     def _on_message(self, topic: str, data: bytes) -> None:
         stamp = self._sink(topic, data, time.time_ns())

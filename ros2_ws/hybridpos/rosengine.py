@@ -47,6 +47,7 @@ def run_ros(program_path: str | Path, settings: StrategySettings, config: Machin
         contract.COMPENSATOR: {**common, "strategy": settings.strategy, "filter_order": settings.filter_order,
                                "cutoff_frequency_hz": float(settings.cutoff_frequency_hz),
                                "max_hold_cycles": settings.max_hold_cycles,
+                               "scanner_precompensation": settings.scanner_precompensation,
                                **({"model_dir": settings.model_dir} if settings.model_dir else {})},
         contract.SCANNER: common,
     }

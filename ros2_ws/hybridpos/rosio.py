@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import array
 import importlib
-from dataclasses import replace
 from functools import cache
 from typing import Any
 
@@ -31,16 +30,6 @@ def qos_profile(spec: QosSpec) -> QoSProfile:
         reliability=ReliabilityPolicy.RELIABLE if spec.reliable else ReliabilityPolicy.BEST_EFFORT,
         durability=DurabilityPolicy.TRANSIENT_LOCAL if spec.transient_local else DurabilityPolicy.VOLATILE,
     )
-
-
-READER_DEPTH = 10_000  # per-cycle topics: 10 s of lag at 1 kHz before a reader could lose a sample
-
-
-def reader_qos(topic: Topic) -> QoSProfile:
-    """The contract QoS with a deep reader history on per-cycle topics. Reader depth does not affect QoS
-    compatibility; DDS acknowledges samples as they arrive, so a writer's KEEP_LAST 100 never drops what a
-    reader whose Python callback lags for a moment has not taken yet."""
-    return qos_profile(replace(topic.qos, depth=READER_DEPTH) if topic.per_cycle else topic.qos)
 
 
 @cache

@@ -1,8 +1,11 @@
-"""`hybridpos identify --axis x|y|z|all --signal acc|current [--at-y-m Y]`: models for the Kalman strategies.
+"""`hybridpos identify --axis x|y|z|all --signal acc|current [--at-y-m Y | --schedule | --timing-out FILE]`.
 
 Drives the plant directly with the identification excitation (compensator_node.identify) and writes one
 model file pair per axis (compensator_node.statespace) into the model cache of the plant configuration, or
-into --model-dir.
+into --model-dir. `--schedule` identifies what the scheduled strategies need and the cache lacks: every axis at
+every y of the schedule grid, and the sensor timing the models are made with. `--timing-out` identifies only
+the sensor timing (delay, bandwidth) of this configuration into a file, for `timing_file` of the scheduled
+strategies when the sensor changed after the models were made.
 """
 
 from __future__ import annotations
@@ -12,7 +15,8 @@ import time
 from pathlib import Path
 
 from compensator_node.identify import SIGNALS
-from compensator_node.model_cache import identify_models
+from compensator_node.model_cache import SCHEDULE_Y_M, identify_models, identify_schedule, identify_timings
+from compensator_node.timing import save_timings
 from hybridpos.config import DEFAULT_CONFIG, load_config, load_scenario
 from hybridpos.contract import AXES
 from hybridpos.errors import BadInputError
@@ -29,6 +33,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="second measurement: acc (accelerometer) or current (drive current − Stribeck fit)")
     p.add_argument("--at-y-m", type=float, help="Y slide position for the identification, m (default: 0 m; "
                                                 "models for scheduling are stored per position)")
+    p.add_argument("--schedule", action="store_true",
+                   help="identify the set for the scheduled strategies: all axes at y = "
+                        f"{', '.join(f'{y:g}' for y in SCHEDULE_Y_M)} m and the sensor timing (only what is missing)")
+    p.add_argument("--timing-out", type=Path, metavar="FILE",
+                   help="identify only the sensor timing (delay, bandwidth per axis) into FILE (YAML)")
     p.add_argument("--model-dir", type=Path, help="output directory (default: the cache for this plant config)")
     p.add_argument("--scenario", type=Path, help="YAML of configuration overrides (same keys as the config)")
     p.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="machine configuration YAML")
@@ -43,8 +52,24 @@ def handle(args: argparse.Namespace) -> int:
             raise BadInputError(f"--at-y-m {args.at_y_m} is outside the y travel ({low:g}, {high:g}) m")
     axes = AXES if args.axis == "all" else (args.axis,)
     started = time.perf_counter()
-    rows = identify_models(config, args.signal, axes, model_dir=args.model_dir, at_y_m=args.at_y_m,
-                           progress=lambda message: print(message, flush=True))
+    if sum(bool(x) for x in (args.schedule, args.timing_out, args.at_y_m is not None)) > 1:
+        raise BadInputError("--schedule, --timing-out and --at-y-m exclude each other")
+    if args.timing_out:
+        timings = identify_timings(config, args.signal, axes)
+        save_timings(args.timing_out, args.signal, timings, note=f"plant {config.config_hash()}")
+        for axis, t in timings.items():
+            print(f"{axis}: delay {t.delay_s * 1e6:7.1f} µs  bandwidth {t.bandwidth_hz:8.1f} Hz  "
+                  f"lag {t.lag_s * 1e6:7.1f} µs  (fit residual {t.residual_rms:.3g})")
+        print(f"sensor timing of {args.signal} in {time.perf_counter() - started:.1f} s: {args.timing_out}")
+        return 0
+    if args.schedule:
+        if args.axis != "all":
+            raise BadInputError("--schedule identifies every axis: leave out --axis")
+        rows = identify_schedule(config, args.signal, model_dir=args.model_dir,
+                                 progress=lambda message: print(message, flush=True))
+    else:
+        rows = identify_models(config, args.signal, axes, model_dir=args.model_dir, at_y_m=args.at_y_m,
+                               progress=lambda message: print(message, flush=True))
     for row in rows:
         if row.stribeck is not None:
             print(f"  {row.axis}: Stribeck fit: {row.stribeck}")

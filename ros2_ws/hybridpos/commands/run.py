@@ -21,6 +21,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="frequency_split low-pass order (default: 1)")
     p.add_argument("--cutoff-frequency-hz", type=float, default=StrategySettings.cutoff_frequency_hz,
                    help="frequency_split cut-off in Hz (default: 3.0)")
+    p.add_argument("--scanner-precompensation", action="store_true",
+                   help="pass the scanner command through the inverse of the dynamic scanner model "
+                        "(needs scanner.mode: dynamic, e.g. in --scenario)")
     p.add_argument("--engine", choices=("ros", "batch"), default="ros", help="ros: node processes (default); "
                    "batch: the same cores in one process")
     bag = p.add_mutually_exclusive_group()
@@ -43,7 +46,8 @@ def handle(args: argparse.Namespace) -> int:
         raise BadInputError(f"{args.program}: no such program file (see ros2_ws/programs/ or `hybridpos program`)")
     config = load_scenario(args.scenario, args.config) if args.scenario else load_config(args.config)
     settings = StrategySettings(args.strategy, args.filter_order, args.cutoff_frequency_hz,
-                                model_dir=str(args.model_dir or ""))
+                                model_dir=str(args.model_dir or ""),
+                                scanner_precompensation=args.scanner_precompensation)
     if args.model_dir is None:
         from compensator_node.model_cache import ensure_models
 
@@ -53,12 +57,18 @@ def handle(args: argparse.Namespace) -> int:
     if args.engine == "batch":
         from hybridpos import engine
 
-        if bag is not None:
-            raise BadInputError("--engine batch writes no bag yet: add --no-bag")
         result = engine.run(args.program, settings, config)
         print(f"batch engine: {result.cycles} cycles in {result.wall_time_s:.2f} s "
               f"({result.realtime_factor:.1f}x real time)")
-        print_score(score_recording(result.recording), as_json=args.json)
+        if bag is None:
+            print_score(score_recording(result.recording), as_json=args.json)
+            return 0
+        from hybridpos.bagexport import write_bag
+
+        bag.parent.mkdir(parents=True, exist_ok=True)
+        write_bag(result.recording, bag, program_file=args.program, config=config)
+        print(f"bag: {bag}")
+        print_score(score_recording(result.recording), as_json=args.json, bag_path=bag)
         return 0
     from hybridpos.bagio import load_recording
     from hybridpos.rosengine import run_ros

@@ -1,0 +1,156 @@
+"""`kalman_acc_scheduled`, `kalman_current_scheduled` (DESIGN §5): the Kalman estimation of kalman_strategy
+with models identified at several Y positions y_1 < … < y_n, scheduled on the measured Y (the linear scale).
+
+Why: the coupled bridge mode moves with y (f(a) ≈ (1/2π)·√(c0 / (m0 + Q(a)·m_slides)), DESIGN §6), so a model
+identified at the centre is wrong off-centre, and model error dominates the residual.
+
+Form (a bank of local estimators with blended outputs): every grid model i has its own steady-state Kalman
+estimator (kalman_strategy's, same disturbance model and tuning), and all of them run every cycle on the same
+measurements and inputs, so each one is always converged on the present data. The output is
+
+    ê = Σ_i w_i(y) ê_i,      w_i(y) = linear-interpolation (hat) weights on the grid, clamped at its ends,
+
+with y the scale reading of the Y axis at t_k. The weights are continuous in y, so the output is continuous
+(bumpless) while the schedule moves; `mode="switch"` uses the nearest grid model instead (w = one-hot), which is
+bumpless in the estimator states (all run) but steps the output at the midpoints. Black-box models from separate
+identifications have unrelated state coordinates, so the matrices themselves are not interpolated.
+
+Sensor timing (compensator_node.timing): the models hold the sensor timing they were identified with; when the
+machine's sensor was re-identified with another lag (`timing_file`), the second measurement is shifted by the
+difference before it reaches the estimators.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from hybridpos.config import MachineConfig
+from hybridpos.contract import AXES
+from hybridpos.pva import PvaSegment
+
+from compensator_node.kalman_strategy import KalmanEstimation, KalmanTuning, _AxisFilter
+from compensator_node.model_cache import SCHEDULE_Y_M, model_dir_for, schedule_timing_path
+from compensator_node.statespace import StateSpaceModel
+from compensator_node.strategies import SensorFrame, StrategySettings
+from compensator_node.timing import LagCorrector, load_timings
+
+SCHEDULE_MODES = ("blend", "switch")
+
+
+def schedule_weights(y_m: float, grid_m: Sequence[float], mode: str = "blend") -> np.ndarray:
+    """Weights of the grid models at y: hat functions (sum 1, clamped outside the grid) or nearest one-hot."""
+    grid = np.asarray(grid_m, dtype=float)
+    w = np.zeros(len(grid))
+    if mode == "switch":
+        w[int(np.argmin(np.abs(grid - y_m)))] = 1.0
+        return w
+    if mode != "blend":
+        raise ValueError(f"schedule mode {mode!r} is not one of {SCHEDULE_MODES}")
+    y = float(np.clip(y_m, grid[0], grid[-1]))
+    j = int(np.clip(np.searchsorted(grid, y, side="right") - 1, 0, len(grid) - 2)) if len(grid) > 1 else 0
+    if len(grid) == 1:
+        w[0] = 1.0
+        return w
+    s = (y - grid[j]) / (grid[j + 1] - grid[j])
+    w[j], w[j + 1] = 1.0 - s, s
+    return w
+
+
+class _BankEstimator:
+    """The estimators of one axis' grid models stepped together; outputs blended with the current weights."""
+
+    def __init__(self, filters: list[_AxisFilter]) -> None:
+        self.filters = filters
+        self.weights = np.full(len(filters), 1.0 / len(filters))
+
+    def _blend(self, outs: list[tuple[float, float, float]]) -> tuple[float, float, float]:
+        e = self.weights @ np.array([np.array(o) + f.err_mean for o, f in zip(outs, self.filters)])
+        return float(e[0]), float(e[1]), float(e[2])
+
+    def step(self, y: np.ndarray, u: np.ndarray) -> tuple[float, float, float]:
+        return self._blend([f.estimator.step(y - f.meas_mean, u - f.u_mean) for f in self.filters])
+
+    def hold(self, u: np.ndarray) -> tuple[float, float, float]:
+        return self._blend([f.estimator.hold(u - f.u_mean) for f in self.filters])
+
+
+class _ScheduledAxisFilter:
+    """Stands in for kalman_strategy's per-axis filter: means are handled per grid model inside the bank."""
+
+    def __init__(self, filters: list[_AxisFilter]) -> None:
+        self.estimator = _BankEstimator(filters)
+        self.meas_mean, self.u_mean, self.err_mean = np.zeros(2), np.zeros(2), 0.0
+        self.started = False
+        self.previous: float | None = None
+
+    def start(self, y: np.ndarray) -> None:
+        for f in self.estimator.filters:
+            f.start(y)
+        self.started = True
+
+
+class KalmanScheduled(KalmanEstimation):
+    """Shared body of the scheduled strategies; `bank` maps grid y (m) → {axis index → model}."""
+
+    def __init__(self, config: MachineConfig, bank: dict[float, dict[int, StateSpaceModel]],
+                 max_hold_cycles: int = 5, tuning: KalmanTuning = KalmanTuning(), mode: str = "blend",
+                 lag_correction_s: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
+        if mode not in SCHEDULE_MODES:
+            raise ValueError(f"schedule mode {mode!r} is not one of {SCHEDULE_MODES}")
+        self.grid_m = tuple(sorted(bank))
+        centre = bank[min(self.grid_m, key=abs)]
+        super().__init__(config, centre, max_hold_cycles, tuning)
+        self.mode = mode
+        self._filters = {a: _ScheduledAxisFilter([_AxisFilter(bank[y][a], self.signal, config, tuning)
+                                                  for y in self.grid_m]) for a in self._axes}
+        self._lag = LagCorrector(np.asarray(lag_correction_s, dtype=float), config.timing.control_period_s)
+        self.schedule_y_m = 0.0
+
+    def step(self, setpoint: PvaSegment, sensors: SensorFrame) -> tuple[PvaSegment, PvaSegment]:
+        y = float(sensors.scale_position_m[1])
+        if np.isfinite(y):
+            self.schedule_y_m = y
+            w = schedule_weights(y, self.grid_m, self.mode)
+            for f in self._filters.values():
+                f.estimator.weights = w
+        if self._lag.active:
+            field = "specific_force_m_s2" if self.signal == "acc" else "drive_current_a"
+            sensors = dataclasses.replace(sensors, **{field: self._lag.step(getattr(sensors, field))})
+        return super().step(setpoint, sensors)
+
+
+class KalmanAccScheduled(KalmanScheduled):
+    name, signal = "kalman_acc_scheduled", "acc"
+
+
+class KalmanCurrentScheduled(KalmanScheduled):
+    name, signal = "kalman_current_scheduled", "current"
+
+
+def load_schedule(config: MachineConfig, signal: str, model_dir: Path | None = None,
+                  grid_m: Sequence[float] | None = None) -> dict[float, dict[int, StateSpaceModel]]:
+    """The grid models {y → {axis → model}}: by default every y of SCHEDULE_Y_M."""
+    from compensator_node.kalman_strategy import load_axis_models
+
+    grid = SCHEDULE_Y_M if grid_m is None else tuple(grid_m)
+    return {float(y): load_axis_models(config, signal, model_dir, at_y_m=float(y)) for y in grid}
+
+
+def lag_correction_s(config: MachineConfig, signal: str, model_dir: Path | None, timing_file: Path) -> np.ndarray:
+    """Δ per axis = lag now (`timing_file`) − lag the models were identified with (the model directory's file)."""
+    directory = model_dir_for(config, model_dir)
+    made, now = load_timings(schedule_timing_path(directory, signal), signal), load_timings(timing_file, signal)
+    return np.array([now[a].lag_s - made[a].lag_s for a in AXES])
+
+
+def make_scheduled(settings: StrategySettings, config: MachineConfig) -> KalmanScheduled:
+    """The scheduled strategy named in `settings` (models from settings.model_dir or the cache)."""
+    cls = KalmanAccScheduled if settings.strategy == "kalman_acc_scheduled" else KalmanCurrentScheduled
+    model_dir = Path(settings.model_dir) if settings.model_dir else None
+    lag = (lag_correction_s(config, cls.signal, model_dir, Path(settings.timing_file)) if settings.timing_file
+           else np.zeros(3))
+    return cls(config, load_schedule(config, cls.signal, model_dir), max_hold_cycles=settings.max_hold_cycles,
+               mode=settings.schedule_mode, lag_correction_s=lag)

@@ -1,0 +1,146 @@
+"""Batch engine benchmark (for `hybridpos bench graph`): real-time factor without and with a bag, against the
+plant alone, and the cost of serializing a cycle's messages by hand (hybridpos.cdrwrite) or with rclpy.
+
+- batch: `engine.run` on the program (wall time of the cycle loop, as Result reports it);
+- batch + bag: the same plus `bagexport.write_bag` to a temporary file (zstd chunks, attachments);
+- plant alone: sim_node's Plant stepped with the run's own axis commands, nothing else;
+- serialization: every per-cycle message of the run, as the nodes would publish it, either built with
+  hybridpos.rosio and sim_node's message code and serialized by rclpy.serialization.serialize_message,
+  or written by cdrwrite (vectorised per topic). Both in µs per cycle.
+Each figure is the best of `repeats` runs (the machine is shared); the target is batch ≤ 2 × plant alone.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from compensator_node.strategies import StrategySettings
+from hybridpos import bagexport, contract, engine
+from hybridpos.config import PROGRAM_DIR, MachineConfig, load_config
+from hybridpos.pva import Pva, PvaSegment
+from hybridpos.recording import PvaSeries, Recording
+from sim_node.plant import Plant
+from trajectory_node.gcode import load_program
+from trajectory_node.planner import plan_path
+
+DEFAULT_PROGRAM = PROGRAM_DIR / "mousehole.ngc"
+
+
+def _segments(series: PvaSeries, period_s: float) -> list[PvaSegment]:
+    return [PvaSegment(int(series.stamps_ns[k]), period_s, Pva(series.p0[k], series.v0[k], series.a0[k]),
+                       Pva(series.p1[k], series.v1[k], series.a1[k])) for k in range(len(series.stamps_ns))]
+
+
+def plant_alone_s(recording: Recording, config: MachineConfig) -> float:
+    """Wall seconds to step a fresh Plant through the run's axis commands (all but the last cycle's)."""
+    commands = _segments(recording.machine_command, config.timing.control_period_s)[:-1]
+    plant = Plant(config)
+    started = time.perf_counter()
+    for command in commands:
+        plant.step(command)
+    return time.perf_counter() - started
+
+
+def rclpy_serialize_s(recording: Recording, config: MachineConfig) -> float:
+    """Wall seconds to build and serialize every per-cycle message of the run with rclpy."""
+    from geometry_msgs.msg import Vector3Stamped
+    from rclpy.serialization import serialize_message
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import Imu, JointState
+
+    from hybridpos.rosio import fine_to_msg, pva_to_msg, to_time
+
+    r, c, period_s = recording, contract, config.timing.control_period_s
+    t_rel = bagexport.fine_times_s(config.timing)
+    n = len(t_rel)
+    setpoint, axes, scan = (_segments(s, period_s) for s in (r.setpoint, r.machine_command, r.scanner_command))
+    started = time.perf_counter()
+    for k, t_ns in enumerate(r.setpoint.stamps_ns.tolist()):
+        stamp = to_time(t_ns)
+        out = [Clock(clock=stamp)]
+        scale = JointState(name=list(c.AXES), position=r.scale_position.values[k].tolist(),
+                           velocity=r.scale_velocity.values[k].tolist())
+        scale.header.stamp, scale.header.frame_id = stamp, c.FRAME_ID
+        imu = Imu()
+        imu.header = scale.header
+        imu.orientation_covariance[0] = -1.0
+        imu.linear_acceleration.x, imu.linear_acceleration.y, imu.linear_acceleration.z = (
+            float(v) for v in r.specific_force.values[k])
+        current = JointState(name=list(c.AXES), effort=r.drive_current.values[k].tolist())
+        current.header = scale.header
+        out += [scale, imu, current, fine_to_msg(t_ns, t_rel, r.tcp_true.points_m[k * n:(k + 1) * n]),
+                pva_to_msg(setpoint[k], c.AXES), pva_to_msg(axes[k], c.AXES), pva_to_msg(scan[k], c.SCANNER_JOINTS),
+                fine_to_msg(t_ns, t_rel, r.tcp_actual.points_m[k * n:(k + 1) * n])]
+        for v in (r.scanner_state.values[k], r.tcp_error.values[k]):
+            msg = Vector3Stamped()
+            msg.header = scale.header
+            msg.vector.x, msg.vector.y, msg.vector.z = (float(x) for x in v)
+            out.append(msg)
+        for msg in out:
+            serialize_message(msg)
+    return time.perf_counter() - started
+
+
+def cdrwrite_serialize_s(recording: Recording, config: MachineConfig) -> float:
+    """Wall seconds for bagexport's messages of the run (cdrwrite), path and status included."""
+    program = load_program(recording.program_name and PROGRAM_DIR / recording.program_name, travel=config.travel)
+    path = plan_path(program, config.path_limits)
+    started = time.perf_counter()
+    for _ in bagexport.bag_messages(recording, path, program.name, config.timing):
+        pass
+    return time.perf_counter() - started
+
+
+def _best(repeats: int, measure: Any) -> float:
+    return min(measure() for _ in range(repeats))
+
+
+def bench_batch(program: Path = DEFAULT_PROGRAM, strategy: str = "frequency_split",
+                config: MachineConfig | None = None, repeats: int = 3) -> dict[str, Any]:
+    """Measured figures for the batch engine on `program` (see the module docstring)."""
+    config = config or load_config()
+    settings = StrategySettings(strategy)
+    runs = [engine.run(program, settings, config) for _ in range(repeats)]
+    result = min(runs, key=lambda r: r.wall_time_s)
+    simulated_s, cycles = result.simulated_time_s, result.cycles
+    with tempfile.TemporaryDirectory() as tmp:
+        bagexport.write_bag(result.recording, Path(tmp) / "warm.mcap", program_file=program, config=config)
+
+        def export() -> float:
+            started = time.perf_counter()
+            bagexport.write_bag(result.recording, Path(tmp) / "bench.mcap", program_file=program, config=config)
+            return time.perf_counter() - started
+
+        export_s = _best(repeats, export)
+        bag_bytes = (Path(tmp) / "bench.mcap").stat().st_size
+    plant_s = _best(repeats, lambda: plant_alone_s(result.recording, config))
+    rclpy_s = _best(repeats, lambda: rclpy_serialize_s(result.recording, config))
+    cdr_s = _best(repeats, lambda: cdrwrite_serialize_s(result.recording, config))
+    batch_rtf = simulated_s / result.wall_time_s
+    plant_rtf = (cycles - 1) * config.timing.control_period_s / plant_s
+    return {
+        "program": program.name, "strategy": strategy, "cycles": cycles, "simulated_s": round(simulated_s, 3),
+        "batch": {"wall_s": round(result.wall_time_s, 3), "realtime_factor": round(batch_rtf, 2),
+                  "us_per_cycle": round(1e6 * result.wall_time_s / cycles, 1)},
+        "batch_with_bag": {"wall_s": round(result.wall_time_s + export_s, 3),
+                           "realtime_factor": round(simulated_s / (result.wall_time_s + export_s), 2),
+                           "bag_write_us_per_cycle": round(1e6 * export_s / cycles, 1), "bag_bytes": bag_bytes},
+        "plant_alone": {"wall_s": round(plant_s, 3), "realtime_factor": round(plant_rtf, 2),
+                        "us_per_cycle": round(1e6 * plant_s / (cycles - 1), 1)},
+        "plant_over_batch": round(plant_rtf / batch_rtf, 2),
+        "target_batch_within_2x_of_plant": bool(plant_rtf / batch_rtf <= 2.0),
+        "serialize_us_per_cycle": {"rclpy_serialize_message": round(1e6 * rclpy_s / cycles, 1),
+                                   "cdrwrite": round(1e6 * cdr_s / cycles, 1)},
+    }
+
+
+if __name__ == "__main__":
+    import json
+
+    print(json.dumps(bench_batch(), indent=2))
+    del np

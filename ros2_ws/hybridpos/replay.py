@@ -1,0 +1,285 @@
+"""Replay (DESIGN §8): re-run one node on a recorded bag, in lockstep, and record what it answers.
+
+The node runs as its own console-script process in a private ROS_DOMAIN_ID with `remap_outputs` on, so its
+per-cycle outputs go to /replay/<topic>, next to nothing recorded. Its parameters are restored from the bag:
+the attached configuration (as `config_file`), the run's last stamp (`stop_time_s`), the recorded
+strategy parameters (compensator_node) or program (trajectory_node); `--ros-args` given by the user come
+last and override them. Which topics a node reads and writes comes from the contract (`node_io`):
+inputs are the topics that list it as a consumer, outputs the per-cycle topics it publishes.
+
+Lockstep, cycle k: publish the recorded inputs stamped t_k (with /clock when recorded), then wait until
+every output stamped t_k is back; a node that does not answer within `timeout_s` ends the replay naming
+the stamp (RunFailed, exit 1). This order suits every node: sim_node's outputs at t_k follow its inputs
+at t_k−1, scanner_node's use the scanner command of t_k−1, the others' use inputs stamped t_k.
+Open loop (`rate`): inputs go out at `rate` × real time without waiting; outputs are recorded as they come.
+
+The new bag holds every recorded topic as recorded, the node's outputs under /replay/..., and what the
+re-run node put on /diagnostics as /replay/diagnostics; attachments and metadata are kept, plus
+`replay_*` entries.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, fields, replace
+from functools import partial
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from compensator_node.strategies import StrategySettings
+from hybridpos import contract
+from hybridpos.bagio import BagInfo, open_bag
+from hybridpos.bagwriter import CONFIG_ATTACHMENT, CONTRACT_VERSION_KEY, PROGRAM_ATTACHMENT, PROGRAM_NAME_KEY, BagWriter
+from hybridpos.contract import Topic
+from hybridpos.errors import BadInputError, BagError, RunFailed
+from hybridpos.launcher import Child, DomainLease, console_script, private_environment, ros_args, stop
+
+REPLAY_NODE_NAME = "hybridpos_replay"
+REPLAY_DIAGNOSTICS = replace(contract.DIAGNOSTICS, name=contract.replay_name(contract.DIAGNOSTICS))
+SPIN_S = 0.002
+
+
+@dataclass(frozen=True)
+class NodeIo:
+    """The contract topics one node reads (`inputs`) and the per-cycle topics it publishes (`outputs`)."""
+
+    node: str
+    inputs: tuple[Topic, ...]
+    outputs: tuple[Topic, ...]
+
+    @property
+    def replayed(self) -> tuple[Topic, ...]:
+        """The outputs as the re-run node publishes them: under /replay/..."""
+        return tuple(replace(t, name=contract.replay_name(t)) for t in self.outputs)
+
+
+def node_io(node: str) -> NodeIo:
+    if node not in contract.NODES:
+        raise BadInputError(f"unknown node '{node}'; one of: {', '.join(contract.NODES)}")
+    return NodeIo(node, tuple(t for t in contract.TOPICS if node in t.consumers),
+                  tuple(t for t in contract.topics_published_by(node) if t.per_cycle))
+
+
+@dataclass(frozen=True)
+class ReplayPlan:
+    """What a replay of `io.node` on one bag needs: the cycles, the recorded inputs, the parameters."""
+
+    info: BagInfo
+    io: NodeIo
+    stamps_ns: np.ndarray  # t_k of the replayed cycles
+    inputs: dict[str, dict[int, bytes]]  # recorded input messages (and /clock) by stamp
+    parameters: dict[str, object]  # restored node parameters, files excluded
+
+    def expected(self, t_ns: int) -> list[str]:
+        """The /replay/... topics the node must answer for t_k (its /clock only where one was recorded)."""
+        clock = self.info.topics.get(contract.CLOCK.name)
+        return [contract.replay_name(t) for t in self.io.outputs
+                if t is not contract.CLOCK or (clock is not None and t_ns in self.inputs.get(t.name, {}))]
+
+
+def _restored_parameters(node: str, metadata: dict[str, str]) -> dict[str, object]:
+    """compensator_node's strategy parameters as recorded (StrategySettings names, typed as its defaults)."""
+    if node != contract.COMPENSATOR:
+        return {}
+    out: dict[str, object] = {}
+    for f in fields(StrategySettings):
+        text = metadata.get(f.name, "")
+        if text:
+            kind = type(f.default)
+            out[f.name] = text.lower() == "true" if kind is bool else kind(text)
+    return out
+
+
+def plan_replay(info: BagInfo, node: str) -> ReplayPlan:
+    """Check that the bag can drive `node` and collect its inputs; BagError names what is missing."""
+    io = node_io(node)
+    version = info.metadata.get(CONTRACT_VERSION_KEY)
+    if version != str(contract.CONTRACT_VERSION):
+        raise BagError(f"{info.path}: recorded with contract version {version or '(none: not a hybridpos bag)'}, "
+                       f"this hybridpos speaks version {contract.CONTRACT_VERSION}; record the run again")
+    missing = [f"{t.name} ({t.type_name})" for t in io.inputs
+               if t.name not in info.topics or info.topics[t.name].count == 0]
+    if CONFIG_ATTACHMENT not in info.attachments:
+        missing.append(f"the '{CONFIG_ATTACHMENT}' attachment")
+    if node == contract.TRAJECTORY and PROGRAM_ATTACHMENT not in info.attachments:
+        missing.append(f"the '{PROGRAM_ATTACHMENT}' attachment")
+    if missing:
+        raise BagError(f"{info.path}: {node} needs {', '.join(missing)}, which the bag does not hold; "
+                       "replay a bag of a full run (hybridpos run PROGRAM --bag PATH)")
+    for t in io.inputs:
+        if info.topics[t.name].type_name != t.type_name:
+            raise BagError(f"{info.path}: topic {t.name} has type {info.topics[t.name].type_name}, the contract "
+                           f"says {t.type_name}")
+    carried = [t for t in (*io.inputs, contract.CLOCK) if t.name in info.messages]
+    inputs = {t.name: dict(zip(info.messages[t.name].log_time_ns, info.messages[t.name].data))
+              for t in dict.fromkeys(carried)}
+    per_cycle = [inputs[t.name] for t in io.inputs if t is not contract.CLOCK]
+    stamps = sorted(set.intersection(*(set(m) for m in per_cycle)) if per_cycle else inputs[contract.CLOCK.name])
+    if not stamps:
+        raise BagError(f"{info.path}: no stamp at which every input of {node} was recorded")
+    return ReplayPlan(info, io, np.array(stamps, dtype=np.int64), inputs,
+                      _restored_parameters(node, info.metadata))
+
+
+@dataclass(frozen=True)
+class ReplayResult:
+    out_path: Path
+    cycles: int
+    replayed: dict[str, int]  # /replay/... topic -> messages recorded
+    wall_time_s: float
+    log_path: Path
+
+
+def default_out_path(bag: Path, node: str) -> Path:
+    return bag.with_name(f"{bag.stem}_replay_{node}.mcap")
+
+
+def replay(bag: str | Path, node: str, *, out_path: Path | None = None, rate: float | None = None,
+           user_ros_args: Sequence[str] = (), timeout_s: float | None = None,
+           progress: Callable[[int, int], None] | None = None) -> ReplayResult:
+    """Re-run `node` on `bag` (lockstep, or open loop at `rate` × real time) and write the new bag.
+
+    `timeout_s` (default: the recorded config's lockstep_timeout_s) bounds the wait for each cycle's
+    answer; `progress(k, cycles)` is called as cycles complete.
+    """
+    bag = Path(bag)
+    if rate is not None and not rate > 0:
+        raise BadInputError(f"--rate must be > 0 (a multiple of real time), got {rate}")
+    plan = plan_replay(open_bag(bag), node)
+    out_path = out_path or default_out_path(bag, node)
+    if out_path.resolve() == bag.resolve():
+        raise BadInputError(f"--out {out_path} is the bag being replayed; choose another path")
+    work = Path(tempfile.mkdtemp(prefix="hybridpos-replay-"))
+    config_file = work / "config.yaml"
+    config_file.write_bytes(plan.info.attachments[CONFIG_ATTACHMENT].data)
+    timing = (yaml.safe_load(config_file.read_text()) or {}).get("timing", {})
+    timeout_s = timeout_s or float(timing.get("lockstep_timeout_s", 10.0))
+    startup_s = float(timing.get("startup_timeout_s", 60.0))
+    params: dict[str, object] = {**plan.parameters, "config_file": str(config_file),
+                                 "stop_time_s": contract.ns_to_seconds(int(plan.stamps_ns[-1])),
+                                 "remap_outputs": True}
+    if node == contract.TRAJECTORY:
+        program = work / (plan.info.metadata.get(PROGRAM_NAME_KEY) or "program.ngc")
+        program.write_bytes(plan.info.attachments[PROGRAM_ATTACHMENT].data)
+        params["program_file"] = str(program)
+    argv = [console_script(node), *ros_args(params), *(["--ros-args", *user_ros_args] if user_ros_args else [])]
+    metadata = {**plan.info.metadata, "replay_node": node, "replay_of": str(bag),
+                "replay_mode": "lockstep" if rate is None else f"open_loop_x{rate:g}",
+                "replay_ros_args": " ".join(argv[1:])}
+    topics = [t for t in contract.TOPICS if t.name in plan.info.topics]
+    with BagWriter(out_path, topics=[*topics, *plan.io.replayed, REPLAY_DIAGNOSTICS], metadata=metadata) as writer:
+        for a in plan.info.attachments.values():
+            writer.attach(a.name, a.data, a.media_type)
+        for t in topics:
+            channel = plan.info.messages[t.name]
+            for data, receive_ns in zip(channel.data, channel.publish_time_ns):
+                writer.write(t.name, data, int(receive_ns))
+        child = Child(node, argv, work / f"{node}.log")
+        started = time.monotonic()
+        session = _Session(plan, child, writer, timeout_s, startup_s, progress)
+        session.run(rate)
+        wall = time.monotonic() - started
+    return ReplayResult(out_path, len(plan.stamps_ns), {name: len(s) for name, s in session.answered.items()}, wall,
+                        child.log_path)
+
+
+class _Session:
+    """One replay's ROS side: a private domain, the re-run node's process and the replay's own node."""
+
+    def __init__(self, plan: ReplayPlan, child: Child, writer: BagWriter, timeout_s: float, startup_s: float,
+                 progress: Callable[[int, int], None] | None) -> None:
+        self.plan, self.child, self.writer = plan, child, writer
+        self.timeout_s, self.startup_s, self.progress = timeout_s, startup_s, progress
+        self.answered: dict[str, set[int]] = {t.name: set() for t in plan.io.replayed}
+
+    def run(self, rate: float | None) -> None:
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+
+        from hybridpos.bagwriter import header_stamp_ns
+        from hybridpos.rosio import qos_profile, topic_class
+
+        lease = DomainLease()
+        context = Context()
+        rclpy.init(context=context, domain_id=lease.domain_id)
+        node = None
+        try:
+            node = Node(REPLAY_NODE_NAME, context=context)
+            executor = SingleThreadedExecutor(context=context)
+            executor.add_node(node)
+            order = [t for t in (contract.CLOCK, *self.plan.io.inputs) if t.name in self.plan.inputs]
+            pubs = {t.name: node.create_publisher(topic_class(t), t.name, qos_profile(t.qos))
+                    for t in dict.fromkeys(order)}
+
+            def on_output(name: str, data: bytes) -> None:
+                self.writer.write(name, data, time.time_ns())
+                if name in self.answered:
+                    self.answered[name].add(header_stamp_ns(data))
+
+            subs = [node.create_subscription(topic_class(t), t.name, partial(on_output, t.name), qos_profile(t.qos),
+                                             raw=True)
+                    for t in (*self.plan.io.replayed, REPLAY_DIAGNOSTICS)]
+            self.child.start(private_environment(lease.domain_id))
+            needed = [pubs[t.name] for t in self.plan.io.inputs]
+            self._spin_until(executor, lambda: all(p.get_subscription_count() for p in needed)
+                             and all(s.get_publisher_count() for s in subs[:-1]), self.startup_s,
+                             lambda: f"{self.plan.io.node} did not connect within {self.startup_s:g} s "
+                                     "(startup_timeout_s)")
+            self._cycles(executor, pubs, rate)
+        finally:
+            stop([self.child])
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown(context=context)
+            lease.release()
+
+    def _cycles(self, executor: object, pubs: dict[str, object], rate: float | None) -> None:
+        stamps = self.plan.stamps_ns.tolist()
+        t0_wall = time.monotonic()
+        for k, t_ns in enumerate(stamps):
+            if rate is not None:
+                due = t0_wall + contract.ns_to_seconds(t_ns - stamps[0]) / rate
+                self._spin_until(executor, lambda: time.monotonic() >= due, None, str)
+            for name, pub in pubs.items():
+                data = self.plan.inputs[name].get(t_ns)
+                if data is not None:
+                    pub.publish(data)
+            if rate is None or k == len(stamps) - 1:
+                self._await_answer(executor, t_ns, stamps[k - 1] if k else None)
+            if self.progress:
+                self.progress(k + 1, len(stamps))
+
+    def _await_answer(self, executor: object, t_ns: int, previous_ns: int | None) -> None:
+        expected = self.plan.expected(t_ns)
+
+        def missing() -> list[str]:
+            return [name for name in expected if t_ns not in self.answered[name]]
+
+        def stopped() -> str:
+            last = "no cycle" if previous_ns is None else f"stamp {previous_ns} ns"
+            return (f"{self.plan.io.node} stopped answering at stamp {t_ns} ns "
+                    f"({contract.ns_to_seconds(t_ns):.6f} s): no {', '.join(missing())} within {self.timeout_s:g} s "
+                    f"(it answered up to {last}); log: {self.child.log_path}")
+
+        self._spin_until(executor, lambda: not missing(), self.timeout_s, stopped)
+
+    def _spin_until(self, executor: object, done: Callable[[], bool], timeout_s: float | None,
+                    why: Callable[[], str]) -> None:
+        """Spin until `done()`; RunFailed at the deadline or when the re-run node exits."""
+        deadline = None if timeout_s is None else time.monotonic() + timeout_s
+        while not done():
+            code = self.child.poll()
+            if code is not None:
+                tail = self.child.tail()
+                error = BadInputError if code == 2 else RunFailed
+                raise error(f"{self.plan.io.node} exited with code {code} during the replay. Last lines of "
+                            f"{self.child.log_path}:\n{tail}")
+            if deadline is not None and time.monotonic() > deadline:
+                raise RunFailed(why())
+            executor.spin_once(timeout_sec=SPIN_S)  # type: ignore[attr-defined]

@@ -1,0 +1,78 @@
+"""Replay refuses bags that cannot drive the node (exit 2) and ends when the node stops answering (exit 1).
+
+The bags come from the batch engine (the same topics, stamps and payloads as a ROS bag, see test_replay).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from compensator_node.strategies import StrategySettings
+from hybridpos import cli, contract, engine
+from hybridpos.bagexport import write_bag
+from hybridpos.bagio import open_bag
+from hybridpos.bagwriter import BagWriter
+from hybridpos.config import PROGRAM_DIR, load_config
+
+PROGRAM = PROGRAM_DIR / "corner_r5.ngc"
+
+
+@pytest.fixture(scope="module")
+def batch_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    config = load_config()
+    bag = tmp_path_factory.mktemp("batch") / "corner.mcap"
+    write_bag(engine.run(PROGRAM, StrategySettings("frequency_split"), config).recording, bag, program_file=PROGRAM,
+              config=config)
+    return bag
+
+
+def copy_bag(src: Path, dst: Path, *, drop: tuple[contract.Topic, ...] = (), metadata: dict[str, str] | None = None,
+             ) -> Path:
+    info = open_bag(src)
+    topics = [t for t in contract.TOPICS if t not in drop]
+    with BagWriter(dst, topics=topics, metadata={**info.metadata, **(metadata or {})}) as bag:
+        for a in info.attachments.values():
+            bag.attach(a.name, a.data, a.media_type)
+        for t in topics:
+            for data in info.messages[t.name].data:
+                bag.write(t.name, data, 0)
+    return dst
+
+
+def replay_cli(bag: Path, tmp_path: Path, *extra: str) -> int:
+    return cli.main(["replay", str(bag), "--node", contract.COMPENSATOR, "--out", str(tmp_path / "out.mcap"), *extra])
+
+
+def test_a_bag_without_the_nodes_inputs_is_refused_naming_them(batch_bag: Path, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    bag = copy_bag(batch_bag, tmp_path / "partial.mcap", drop=(contract.ACCELEROMETER, contract.DRIVE_CURRENT))
+    assert replay_cli(bag, tmp_path) == 2
+    err = capsys.readouterr().err
+    assert "compensator_node needs /machine/accelerometer (sensor_msgs/msg/Imu), /machine/drive_current" in err
+    assert "/trajectory/setpoint" not in err and not (tmp_path / "out.mcap").exists()
+
+
+def test_a_bag_of_another_contract_version_is_refused(batch_bag: Path, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    bag = copy_bag(batch_bag, tmp_path / "old.mcap", metadata={"contract_version": "0"})
+    assert replay_cli(bag, tmp_path) == 2
+    assert f"recorded with contract version 0, this hybridpos speaks version {contract.CONTRACT_VERSION}" in (
+        capsys.readouterr().err)
+
+
+def test_a_node_that_stops_answering_ends_the_replay_with_the_stamp(batch_bag: Path, tmp_path: Path,
+                                                                    capsys) -> None:  # type: ignore[no-untyped-def]
+    # the node's own last cycle is 50 ms (the user's parameter wins over the restored stop time)
+    assert replay_cli(batch_bag, tmp_path, "--timeout-s", "1", "--ros-args", "-p", "stop_time_s:=0.05") == 1
+    err = capsys.readouterr().err
+    assert "compensator_node stopped answering at stamp 51000000 ns (0.051000 s)" in err
+    assert "(it answered up to stamp 50000000 ns)" in err
+    info = open_bag(tmp_path / "out.mcap")  # the bag is closed, with what the node answered
+    assert not info.cut and info.topics["/replay/machine/command"].count == 51
+
+
+def test_open_loop_replay_records_every_answer(batch_bag: Path, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    assert replay_cli(batch_bag, tmp_path, "--rate", "2") == 0
+    info = open_bag(tmp_path / "out.mcap")
+    cycles = info.topics[contract.SETPOINT.name].count
+    assert info.metadata["replay_mode"] == "open_loop_x2"
+    assert info.topics["/replay/scanner/command"].count == cycles
