@@ -77,6 +77,22 @@ class _BankEstimator:
         return self._blend([f.estimator.hold(u - f.u_mean) for f in self.filters])
 
 
+def settled_start(f: _AxisFilter, y: np.ndarray, u: np.ndarray) -> None:
+    """Start one estimator settled: the model state at rest under the first input, x = (I − A)⁻¹ B (u − ū),
+    and the disturbances (d, β) solving H_d (d, β) = y − ȳ − C_meas x, so the first measurement is explained.
+
+    At rest the input deviation from the identification's mean (made at ±v0) is not zero; a model state of 0
+    would start a transient that decays only with the slowest model pole (seconds for a pole near 1)."""
+    s = f.estimator.system
+    n = s.model_order
+    x = np.linalg.solve(np.eye(n) - s.F[:n, :n], s.G[:n] @ (u - f.u_mean))
+    z = f.estimator.state
+    z[:n] = x
+    z[n:] = np.linalg.solve(s.H[:, n:], y - f.meas_mean - s.H[:, :n] @ x)
+    f.estimator.set_state(z)
+    f.started = True
+
+
 class _ScheduledAxisFilter:
     """Stands in for kalman_strategy's per-axis filter: means are handled per grid model inside the bank."""
 
@@ -85,10 +101,11 @@ class _ScheduledAxisFilter:
         self.meas_mean, self.u_mean, self.err_mean = np.zeros(2), np.zeros(2), 0.0
         self.started = False
         self.previous: float | None = None
+        self.first_input = np.zeros(2)  # (a*, v*) of the first cycle, set by KalmanScheduled before `start`
 
     def start(self, y: np.ndarray) -> None:
         for f in self.estimator.filters:
-            f.start(y)
+            settled_start(f, y, self.first_input)
         self.started = True
 
 
@@ -110,6 +127,9 @@ class KalmanScheduled(KalmanEstimation):
         self.schedule_y_m = 0.0
 
     def step(self, setpoint: PvaSegment, sensors: SensorFrame) -> tuple[PvaSegment, PvaSegment]:
+        for axis, f in self._filters.items():
+            if not f.started:
+                f.first_input = np.array([setpoint.end.a[axis], setpoint.end.v[axis]])
         y = float(sensors.scale_position_m[1])
         if np.isfinite(y):
             self.schedule_y_m = y

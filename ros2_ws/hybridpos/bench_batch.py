@@ -7,7 +7,8 @@ plant alone, and the cost of serializing a cycle's messages by hand (hybridpos.c
 - serialization: every per-cycle message of the run, as the nodes would publish it, either built with
   hybridpos.rosio and sim_node's message code and serialized by rclpy.serialization.serialize_message,
   or written by cdrwrite (vectorised per topic). Both in µs per cycle.
-Each figure is the best of `repeats` runs (the machine is shared); the target is batch ≤ 2 × plant alone.
+Each figure is the best of `repeats` runs (the machine is shared; engine and plant runs alternate so that
+both see the same load); the target is batch ≤ 2 × plant alone.
 """
 
 from __future__ import annotations
@@ -16,8 +17,6 @@ import tempfile
 import time
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from compensator_node.strategies import StrategySettings
 from hybridpos import bagexport, contract, engine
@@ -86,9 +85,9 @@ def rclpy_serialize_s(recording: Recording, config: MachineConfig) -> float:
     return time.perf_counter() - started
 
 
-def cdrwrite_serialize_s(recording: Recording, config: MachineConfig) -> float:
+def cdrwrite_serialize_s(recording: Recording, config: MachineConfig, program_file: Path) -> float:
     """Wall seconds for bagexport's messages of the run (cdrwrite), path and status included."""
-    program = load_program(recording.program_name and PROGRAM_DIR / recording.program_name, travel=config.travel)
+    program = load_program(program_file, travel=config.travel)
     path = plan_path(program, config.path_limits)
     started = time.perf_counter()
     for _ in bagexport.bag_messages(recording, path, program.name, config.timing):
@@ -105,8 +104,12 @@ def bench_batch(program: Path = DEFAULT_PROGRAM, strategy: str = "frequency_spli
     """Measured figures for the batch engine on `program` (see the module docstring)."""
     config = config or load_config()
     settings = StrategySettings(strategy)
-    runs = [engine.run(program, settings, config) for _ in range(repeats)]
+    runs, plant_runs_s = [], []
+    for _ in range(repeats):  # interleaved, so that both see the same load on a shared machine
+        runs.append(engine.run(program, settings, config))
+        plant_runs_s.append(plant_alone_s(runs[-1].recording, config))
     result = min(runs, key=lambda r: r.wall_time_s)
+    plant_s = min(plant_runs_s)
     simulated_s, cycles = result.simulated_time_s, result.cycles
     with tempfile.TemporaryDirectory() as tmp:
         bagexport.write_bag(result.recording, Path(tmp) / "warm.mcap", program_file=program, config=config)
@@ -118,9 +121,8 @@ def bench_batch(program: Path = DEFAULT_PROGRAM, strategy: str = "frequency_spli
 
         export_s = _best(repeats, export)
         bag_bytes = (Path(tmp) / "bench.mcap").stat().st_size
-    plant_s = _best(repeats, lambda: plant_alone_s(result.recording, config))
     rclpy_s = _best(repeats, lambda: rclpy_serialize_s(result.recording, config))
-    cdr_s = _best(repeats, lambda: cdrwrite_serialize_s(result.recording, config))
+    cdr_s = _best(repeats, lambda: cdrwrite_serialize_s(result.recording, config, program))
     batch_rtf = simulated_s / result.wall_time_s
     plant_rtf = (cycles - 1) * config.timing.control_period_s / plant_s
     return {
@@ -137,10 +139,3 @@ def bench_batch(program: Path = DEFAULT_PROGRAM, strategy: str = "frequency_spli
         "serialize_us_per_cycle": {"rclpy_serialize_message": round(1e6 * rclpy_s / cycles, 1),
                                    "cdrwrite": round(1e6 * cdr_s / cycles, 1)},
     }
-
-
-if __name__ == "__main__":
-    import json
-
-    print(json.dumps(bench_batch(), indent=2))
-    del np

@@ -55,3 +55,15 @@ def bench_graph(program: Path = DEFAULT_PROGRAM, strategy: str = "frequency_spli
         "cpu_share_of_2_cores_percent": round(100 * sum(cpu.values()) / (2 * wall_s), 1),
         "executor": os.environ.get("HYBRIDPOS_EXECUTOR", "events"),
     }
+
+
+def bench_graph_and_batch() -> dict[str, Any]:
+    """`hybridpos bench graph`: the ROS engine's lockstep rate, the batch engine's, and their ratio."""
+    from hybridpos.bench_batch import bench_batch
+
+    ros = bench_graph()
+    batch = bench_batch()
+    ros_rtf = ros["realtime_factor"]
+    return {"ros": ros, "batch": batch, "batch_over_ros_realtime_factor": {
+        "no_bag": round(batch["batch"]["realtime_factor"] / ros_rtf, 1),
+        "with_bag": round(batch["batch_with_bag"]["realtime_factor"] / ros_rtf, 1)}}

@@ -70,7 +70,7 @@ def draw_paths(ax: Axes, programmed_m: np.ndarray, curves: Sequence[tuple[np.nda
     if limits is not None:
         ax.set_xlim(*limits[0])
         ax.set_ylim(*limits[1])
-    ax.set_aspect("equal", adjustable="box" if limits is not None else "datalim")
+    ax.set_aspect("equal", adjustable="box")
     ax.set_xlabel("x [mm]")
     ax.set_ylabel("y [mm]")
     ax.grid(True, linewidth=0.3)
@@ -109,8 +109,8 @@ def plot_recording(recording: Recording, out_dir: Path, stem: str) -> list[Path]
 
 def _path_png(path: Path, name: str, strategy: str, programmed: np.ndarray, actual: FineSeries, true: FineSeries,
               err_a: np.ndarray, err_t: np.ndarray) -> Path:
-    fig = Figure(figsize=(15, 5.2), layout="constrained")
-    axes = fig.subplots(1, 3)
+    fig = Figure(figsize=(16, 5.2), layout="constrained")
+    axes = fig.subplots(1, 3, width_ratios=(2, 1, 1))
     curves = [(true.points_m, MACHINE), (actual.points_m, TCP)]
     draw_paths(axes[0], programmed, curves, title=f"{name}, {strategy}: the cut")
     i_t, i_a = int(np.argmax(err_t)), int(np.argmax(err_a))

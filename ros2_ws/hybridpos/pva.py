@@ -72,9 +72,7 @@ class PvaSegment:
 
     def positions(self, tau_s: np.ndarray) -> np.ndarray:
         """Positions only at times τ (s), shape (len(τ), n)."""
-        c = self.coefficients()
-        tau = np.asarray(tau_s, dtype=float)[:, None]
-        return c[0] + tau * (c[1] + tau * (c[2] + tau * (c[3] + tau * (c[4] + tau * c[5]))))
+        return positions_from_coefficients(self.coefficients(), tau_s)
 
     @staticmethod
     def hold(t0_ns: int, duration_s: float, p: np.ndarray) -> PvaSegment:
@@ -87,3 +85,9 @@ class PvaSegment:
 
     def __sub__(self, other: PvaSegment) -> PvaSegment:
         return PvaSegment(self.t0_ns, self.duration_s, self.start - other.start, self.end - other.end)
+
+
+def positions_from_coefficients(c: np.ndarray, tau_s: np.ndarray) -> np.ndarray:
+    """Positions at times τ from coefficients c0..c5 (see PvaSegment.coefficients), shape (len(τ), n)."""
+    tau = np.asarray(tau_s, dtype=float)[:, None]
+    return c[0] + tau * (c[1] + tau * (c[2] + tau * (c[3] + tau * (c[4] + tau * c[5]))))

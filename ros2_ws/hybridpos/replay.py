@@ -33,7 +33,13 @@ import yaml
 from compensator_node.strategies import StrategySettings
 from hybridpos import contract
 from hybridpos.bagio import BagInfo, open_bag
-from hybridpos.bagwriter import CONFIG_ATTACHMENT, CONTRACT_VERSION_KEY, PROGRAM_ATTACHMENT, PROGRAM_NAME_KEY, BagWriter
+from hybridpos.bagwriter import (
+    CONFIG_ATTACHMENT,
+    CONTRACT_VERSION_KEY,
+    PROGRAM_ATTACHMENT,
+    PROGRAM_NAME_KEY,
+    BagWriter,
+)
 from hybridpos.contract import Topic
 from hybridpos.errors import BadInputError, BagError, RunFailed
 from hybridpos.launcher import Child, DomainLease, console_script, private_environment, ros_args, stop
@@ -245,7 +251,7 @@ class _Session:
         for k, t_ns in enumerate(stamps):
             if rate is not None:
                 due = t0_wall + contract.ns_to_seconds(t_ns - stamps[0]) / rate
-                self._spin_until(executor, lambda: time.monotonic() >= due, None, str)
+                self._spin_until(executor, lambda due=due: time.monotonic() >= due, None, str)
             for name, pub in pubs.items():
                 data = self.plan.inputs[name].get(t_ns)
                 if data is not None:

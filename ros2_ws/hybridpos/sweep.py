@@ -7,8 +7,8 @@ as `score.<key>` (`score.contour.max_m`, `score.scanner.max_abs_m.x`, `score.seg
 
 Cases run on a local process pool (spawned workers that ignore SIGINT; `workers=1` runs them in this process)
 or on a dask.distributed cluster. Finished cases (found in the output directory by case id) are skipped, so a
-re-run resumes. On Ctrl-C the pending cases are cancelled, the running ones end (at most one case each), the
-tables are written and KeyboardInterrupt goes on.
+re-run resumes. On Ctrl-C the pending cases are cancelled, the started ones (one per worker, plus one handed
+out) end and are recorded, the tables are written and KeyboardInterrupt goes on.
 """
 
 from __future__ import annotations
@@ -21,19 +21,21 @@ import time
 import traceback
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 
 from hybridpos.errors import BadInputError, HybridposError
+from hybridpos.recording import Recording
 from hybridpos.sweep_spec import Case, SweepSpec, expand_cases
 from hybridpos.sweep_store import ResultStore
 
 TABLE_EVERY_S = 5.0  # rewrite Parquet/CSV at most this often while running (and always at the end)
 AXIS_SUFFIXES = ("x", "y", "z")
 KALMAN_STRATEGIES = ("kalman_acc", "kalman_current")
+CONNECT_TIMEOUT_S = 10.0  # to the dask scheduler
 
 
 @dataclass(frozen=True)
@@ -64,7 +66,22 @@ def _base_row(case: Case) -> dict[str, Any]:
 
 
 def error_row(case: Case, error: str, wall_time_s: float = float("nan")) -> dict[str, Any]:
-    return {**_base_row(case), "status": "error", "error": error, "wall_time_s": wall_time_s}
+    return {**_base_row(case), "status": "error", "error": error, "bag": "", "wall_time_s": wall_time_s}
+
+
+def write_case_bag(case: Case, recording: Recording) -> Path:
+    """The case's program and the MCAP bag of its run in `case.bag_dir` (the bag appears complete or not at all)."""
+    from hybridpos.bagexport import write_bag
+
+    directory = Path(case.bag_dir)
+    directory.mkdir(parents=True, exist_ok=True)
+    program = directory / case.program_name
+    program.write_text(case.program_text)
+    bag = directory / f"{case.case_id}.mcap"
+    tmp = directory / f".{bag.name}.tmp"
+    write_bag(recording, tmp, program_file=program, config=case.config)
+    os.replace(tmp, bag)
+    return bag
 
 
 def run_case(case: Case) -> dict[str, Any]:
@@ -78,12 +95,14 @@ def run_case(case: Case) -> dict[str, Any]:
         program = parse_program(case.program_text, case.program_name, travel=case.config.travel)
         result = engine.run(program, case.settings, case.config)
         score = score_recording(result.recording)
-    except Exception as exc:
+        bag = write_case_bag(case, result.recording) if case.bag_dir else None
+    except Exception as exc:  # noqa: BLE001 - a failing case is a row, the sweep goes on
         where = "" if isinstance(exc, HybridposError) else f" (at {traceback.extract_tb(exc.__traceback__)[-1]})"
         return error_row(case, f"{type(exc).__name__}: {exc}{where}", time.perf_counter() - started)
-    return {**_base_row(case), "status": "ok", "error": "", "wall_time_s": time.perf_counter() - started,
-            "engine_wall_time_s": result.wall_time_s, "cycles": result.cycles,
-            "simulated_time_s": result.simulated_time_s, **flatten(score.to_dict(), "score")}
+    return {**_base_row(case), "status": "ok", "error": "", "bag": "" if bag is None else str(bag),
+            "wall_time_s": time.perf_counter() - started, "engine_wall_time_s": result.wall_time_s,
+            "cycles": result.cycles, "simulated_time_s": result.simulated_time_s,
+            **flatten(score.to_dict(), "score")}
 
 
 def _ignore_sigint() -> None:
@@ -106,19 +125,26 @@ def run_local(cases: Sequence[Case], workers: int) -> Iterator[dict[str, Any]]:
         try:
             for future in as_completed(futures):
                 yield _row_of(future, futures[future])
-        finally:
+        except KeyboardInterrupt:
             cancelled = sum(f.cancel() for f in futures)
-            running = sum(not f.done() for f in futures)
-            if cancelled or running:
-                print(f"sweep: cancelled {cancelled} pending cases; waiting for {running} running", file=sys.stderr)
+            started = [f for f in futures if not f.done()]
+            print(f"sweep: interrupted: {cancelled} pending cases cancelled; recording the {len(started)} started "
+                  "ones as they end (Ctrl-C again to drop them)", file=sys.stderr)
+            for future in as_completed(started):
+                yield _row_of(future, futures[future])
+            raise
+        finally:
+            for future in futures:
+                future.cancel()
 
 
 def run_dask(cases: Sequence[Case], scheduler: str) -> Iterator[dict[str, Any]]:
     """Rows as the cases finish on the dask.distributed cluster at `scheduler` (e.g. tcp://host:8786)."""
-    from distributed import Client, as_completed as dask_completed
+    from distributed import Client
+    from distributed import as_completed as dask_completed
 
     try:
-        client = Client(scheduler, timeout=10)
+        client = Client(scheduler, timeout=CONNECT_TIMEOUT_S)
     except (OSError, TimeoutError, ValueError) as exc:
         raise BadInputError(f"--dask-scheduler {scheduler}: cannot connect ({exc})") from None
     with client:
@@ -148,19 +174,32 @@ def prepare_models(cases: Sequence[Case], progress: Callable[[str], None] = prin
             ensure_models(case.config, case.settings.strategy, progress=progress)
 
 
-def run_sweep(spec: SweepSpec, out_dir: Path, *, workers: int | None = None, scheduler: str | None = None,
-              retry_failed: bool = False, plot: bool = True, on_start: Callable[[int, int], None] | None = None,
-              on_row: Callable[[dict[str, Any]], None] | None = None) -> SweepOutcome:
-    """Run the spec's unfinished cases into `out_dir` (results.parquet, results.csv, summary.png).
+def _finished(store: ResultStore, case: Case, retry_failed: bool) -> bool:
+    """A row that counts: ok (or failed, unless retried), with its bag if the case asks for one."""
+    row = store.rows.get(case.case_id)
+    if row is None or (retry_failed and row["status"] != "ok"):
+        return False
+    if case.bag_dir and row["status"] == "ok":
+        return bool(row.get("bag")) and (store.out_dir / row["bag"]).is_file()
+    return True
 
-    `on_start(n_todo, n_skipped)` is called before the first case, `on_row(row)` after every finished one.
+
+def run_sweep(spec: SweepSpec, out_dir: Path, *, workers: int | None = None, scheduler: str | None = None,
+              retry_failed: bool = False, bags: bool | None = None, plot: bool = True,
+              on_start: Callable[[int, int], None] | None = None,
+              on_row: Callable[[dict[str, Any]], None] | None = None) -> SweepOutcome:
+    """Run the spec's unfinished cases into `out_dir` (results.parquet, results.csv, summary.png, bags/).
+
+    `bags` True/False overrides the spec's `bags` for every case. `on_start(n_todo, n_skipped)` is called before
+    the first case, `on_row(row)` after every finished one.
     """
     started = time.perf_counter()
-    cases = expand_cases(spec)
+    bag_root = out_dir.resolve() / "bags"
+    cases = [replace(c, bag_dir=str(bag_root / c.case_id)) if (spec.wants_bag(c) if bags is None else bags) else c
+             for c in expand_cases(spec)]
     order = [c.case_id for c in cases]
     store = ResultStore(out_dir)
-    done = store.finished(include_failed=not retry_failed)
-    todo = [c for c in cases if c.case_id not in done]
+    todo = [c for c in cases if not _finished(store, c, retry_failed)]
     prepare_models(todo)
     if on_start is not None:
         on_start(len(todo), len(cases) - len(todo))
@@ -169,6 +208,8 @@ def run_sweep(spec: SweepSpec, out_dir: Path, *, workers: int | None = None, sch
     last_write = time.monotonic()
     try:
         for row in rows:
+            if row["bag"]:  # the worker's absolute path, stored relative to the results
+                row["bag"] = os.path.relpath(row["bag"], out_dir)
             store.add(row)
             n_run += 1
             n_failed += row["status"] != "ok"

@@ -17,6 +17,7 @@ A spec is a YAML mapping:
       noise_enabled: [true]              # sensors.noise_enabled
       seed: [1, 2, 3]                    # sensors.seed
       config.plant.bridge.horizontal.frequency_hz: [15, 20]   # any config key, dotted
+    bags: false               # true: an MCAP bag per case; or {parameter: [values]}: for the matching cases
 
 A parameter that does not apply to a case is None in it (cut-off and order unless `frequency_split`; feed and
 placement for a program file; the seed without noise), and cases that become equal are dropped, so a grid
@@ -43,7 +44,7 @@ from hybridpos.config import DEFAULT_CONFIG, MachineConfig, load_config, parse_y
 from hybridpos.errors import BadInputError
 from hybridpos.programs import LEG_MM, corner_gcode, mousehole_gcode
 
-SPEC_KEYS = ("search", "samples", "random_seed", "config", "scenario", "parameters")
+SPEC_KEYS = ("search", "samples", "random_seed", "config", "scenario", "parameters", "bags")
 CONFIG_PREFIX = "config."
 DEFAULT_FEED_M_MIN = 21.0
 # result columns of a case's parameters (plus one `config.<key>` column per swept config key)
@@ -102,6 +103,12 @@ class SweepSpec:
     config_path: Path
     scenario: dict[str, Any]
     parameters: dict[str, list[Any] | Range]  # validated values (ProgramChoice for `program`)
+    bags: bool | dict[str, list[Any]] = False  # which cases get a bag: all, none, or those matching
+
+    def wants_bag(self, case: Case) -> bool:
+        if isinstance(self.bags, bool):
+            return self.bags
+        return all(case.parameters.get(name) in values for name, values in self.bags.items())
 
 
 @dataclass(frozen=True)
@@ -114,6 +121,7 @@ class Case:
     program_text: str
     settings: StrategySettings
     config: MachineConfig
+    bag_dir: str = ""  # write the program and an MCAP bag of the run here ("" = no bag)
 
 
 # --- parameter values --------------------------------------------------------------------------
@@ -244,13 +252,13 @@ def _range(where: str, raw: dict[str, Any], search: str, parse: Parser) -> Range
 def _range_values(r: Range) -> list[float | int]:
     assert r.num is not None
     values = (np.geomspace if r.log else np.linspace)(r.lo, r.hi, r.num)
-    return sorted({int(round(v)) for v in values}) if r.integer else [float(v) for v in values]
+    return sorted({round(float(v)) for v in values}) if r.integer else [float(v) for v in values]
 
 
 def _draw(r: Range, rng: np.random.Generator) -> float | int:
     u = rng.uniform(math.log(r.lo), math.log(r.hi)) if r.log else rng.uniform(r.lo, r.hi)
     value = math.exp(u) if r.log else u
-    return int(round(value)) if r.integer else float(value)
+    return round(value) if r.integer else float(value)
 
 
 # --- the spec file -----------------------------------------------------------------------------
@@ -316,9 +324,24 @@ def spec_from_dict(data: Any, path: Path) -> SweepSpec:
         else:
             kind = "a non-empty list" + (" or a range {min, max, ...}" if ranges else "")
             raise SpecError(f"{where} must be {kind}, got {raw!r}")
-    spec = SweepSpec(path, search, samples, random_seed, config_path, scenario, parameters)
+    spec = SweepSpec(path, search, samples, random_seed, config_path, scenario, parameters,
+                     _bags(data.get("bags", False), path))
     base_config(spec)
     return spec
+
+
+def _bags(raw: Any, path: Path) -> bool | dict[str, list[Any]]:
+    if isinstance(raw, bool):
+        return raw
+    if not isinstance(raw, dict):
+        raise SpecError(f"{path}: bags = {raw!r} must be true, false or a mapping parameter -> [values]")
+    for name, values in raw.items():
+        if name not in PARAMETER_COLUMNS and not str(name).startswith(CONFIG_PREFIX):
+            raise SpecError(f"{path}: bags.{name}: unknown parameter (allowed: {', '.join(PARAMETER_COLUMNS)}, "
+                            f"{CONFIG_PREFIX}<key>)")
+        if not isinstance(values, list):
+            raise SpecError(f"{path}: bags.{name} = {values!r} must be a list of values")
+    return raw
 
 
 def base_config(spec: SweepSpec) -> MachineConfig:

@@ -6,7 +6,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from compensator_node.strategies import StrategySettings
 from hybridpos import cdrread, contract, engine
 from hybridpos.bagexport import write_bag
 from hybridpos.bagio import load_recording, open_bag, stamp_gaps
@@ -15,6 +14,8 @@ from hybridpos.replay import replay
 from hybridpos.rosengine import run_ros
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
+
+from compensator_node.strategies import StrategySettings
 
 PROGRAM = PROGRAM_DIR / "corner_r5.ngc"
 STRATEGY = "frequency_split"
@@ -40,8 +41,8 @@ def commands(bag: Path, topic: contract.Topic, joints: tuple[str, ...], name: st
 
 def assert_bit_identical(a: dict, b: dict) -> None:
     assert a.keys() == b.keys()
-    for key in a:
-        x, y = np.asarray(a[key]), np.asarray(b[key])
+    for key, value in a.items():
+        x, y = np.asarray(value), np.asarray(b[key])
         assert x.shape == y.shape, key
         np.testing.assert_array_equal(x.view(np.int64), y.view(np.int64), err_msg=key)
 

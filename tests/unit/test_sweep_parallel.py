@@ -7,7 +7,6 @@ from pathlib import Path
 import pandas as pd
 import pytest
 import yaml
-
 from hybridpos.sweep import run_sweep
 from hybridpos.sweep_spec import SweepSpec, load_spec
 
@@ -48,15 +47,19 @@ def test_a_dask_cluster_gives_the_same_rows_as_the_local_pool(spec: SweepSpec, p
                                                               tmp_path: Path) -> None:
     from distributed import LocalCluster
 
-    with LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=":0") as cluster:
+    # threads (processes=False) start fast; the pool above already runs the cases in other processes
+    with LocalCluster(n_workers=2, processes=False, threads_per_worker=1, dashboard_address=":0") as cluster:
         out = run_sweep(spec, tmp_path, scheduler=cluster.scheduler_address, plot=False)
     assert out.n_run == 3
     assert_same_rows(out.results, pooled)
     assert_same_rows(pd.read_parquet(tmp_path / "results.parquet"), pooled)
 
 
-def test_an_unreachable_scheduler_is_bad_input(spec: SweepSpec, tmp_path: Path) -> None:
+def test_an_unreachable_scheduler_is_bad_input(spec: SweepSpec, tmp_path: Path,
+                                               monkeypatch: pytest.MonkeyPatch) -> None:
+    from hybridpos import sweep
     from hybridpos.errors import BadInputError
 
+    monkeypatch.setattr(sweep, "CONNECT_TIMEOUT_S", 1.0)
     with pytest.raises(BadInputError, match="--dask-scheduler tcp://127.0.0.1:9: cannot connect"):
         run_sweep(spec, tmp_path, scheduler="tcp://127.0.0.1:9", plot=False)

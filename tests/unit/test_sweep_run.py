@@ -9,13 +9,13 @@ from typing import Any
 import pandas as pd
 import pytest
 import yaml
-
 from hybridpos import engine
 from hybridpos.cli import main
 from hybridpos.scoring import score_recording
 from hybridpos.sweep import run_sweep
 from hybridpos.sweep_spec import expand_cases, load_spec
 from hybridpos.sweep_store import ResultStore
+
 from trajectory_node.gcode import parse_program
 
 # a corner with 10 mm legs: ~250 cycles, ~0.3 s per batch run
@@ -119,3 +119,20 @@ def test_cli_sweep_writes_the_tables_and_refuses_a_bad_spec(tmp_path: Path, caps
     bad = write_spec(tmp_path, {"parameters": {"strategy": ["fast"]}}, "bad.yaml")
     assert main(["sweep", str(bad), "--out", str(tmp_path / "bad")]) == 2
     assert "parameters.strategy[0] = 'fast' is not a strategy" in capsys.readouterr().err
+
+
+def test_bags_are_written_for_the_selected_cases_and_score_like_the_row(tmp_path: Path) -> None:
+    from hybridpos.bagio import load_recording
+
+    data = {**THREE_CASES, "bags": {"cutoff_frequency_hz": [5.0]}}
+    spec = load_spec(write_spec(tmp_path, data))
+    out = run_sweep(spec, tmp_path / "out", workers=1, plot=False)
+    with_bag = out.results[out.results["bag"] != ""]
+    assert list(with_bag["cutoff_frequency_hz"]) == [5.0]
+    row = with_bag.iloc[0]
+    bag = tmp_path / "out" / row["bag"]
+    assert bag.name == f"{row['case_id']}.mcap"
+    assert score_recording(load_recording(bag)).contour.max_m == row["score.contour.max_m"]
+    again = run_sweep(spec, tmp_path / "out", workers=1, plot=False, bags=True)  # the other two now want bags
+    assert (again.n_skipped, again.n_run) == (1, 2)
+    assert all((tmp_path / "out" / b).is_file() for b in again.results["bag"])

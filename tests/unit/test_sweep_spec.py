@@ -7,7 +7,6 @@ from typing import Any
 
 import pytest
 import yaml
-
 from hybridpos.errors import BadInputError
 from hybridpos.programs import corner_gcode
 from hybridpos.sweep_spec import expand_cases, load_spec
@@ -43,8 +42,8 @@ def test_case_ids_are_stable_and_change_with_what_determines_the_result(tmp_path
     assert [c.case_id for c in cases_of(tmp_path, reordered)] == ids
     assert len(set(ids)) == 2
     other_feed = {"parameters": {"program": [CORNER], "feed_m_min": [15, 22]}}
-    assert [c.case_id for c in cases_of(tmp_path, other_feed)][0] == ids[0]
-    assert [c.case_id for c in cases_of(tmp_path, other_feed)][1] != ids[1]
+    other_ids = [c.case_id for c in cases_of(tmp_path, other_feed)]
+    assert other_ids[0] == ids[0] and other_ids[1] != ids[1]
     scenario = {**base, "scenario": {"timing": {"settle_time_s": 0.1}}}
     assert not set(ids) & {c.case_id for c in cases_of(tmp_path, scenario)}
 
@@ -109,8 +108,8 @@ def test_file_program_is_read_relative_to_the_spec(tmp_path: Path) -> None:
     ({"parameters": {"feed_m_min": [21, -1]}}, "parameters.feed_m_min[1] = -1 must be > 0"),
     ({"parameters": {"filter_order": [3]}}, "parameters.filter_order[0] = 3 must be 1 or 2"),
     ({"parameters": {"feed_m_min": []}}, "parameters.feed_m_min must be a non-empty list"),
-    ({"parameters": {"cutoff_frequency_hz": {"min": 1, "max": 2}}}, "parameters.cutoff_frequency_hz: a range for "
-                                                                    "grid search needs 'num'"),
+    ({"parameters": {"cutoff_frequency_hz": {"min": 1, "max": 2}}},
+     "parameters.cutoff_frequency_hz: a range for grid search needs 'num'"),
     ({"parameters": {"strategy": {"min": 1, "max": 2, "num": 2}}}, "parameters.strategy must be a non-empty list"),
     ({"search": "random", "parameters": {}}, "random search needs 'samples'"),
     ({"search": "random", "samples": 3, "parameters": {"feed_m_min": {"min": 1, "max": 2, "num": 2}}},
@@ -123,6 +122,8 @@ def test_file_program_is_read_relative_to_the_spec(tmp_path: Path) -> None:
     ({"parameters": {"config.timing.settle_time_s": [100.0]}}, "'timing.settle_time_s' = 100.0 is out of range"),
     ({"parameters": {"config.plant.nope": [1]}}, "unknown key 'plant.nope'"),
     ({"scenario": {"timing": {"mode": "fast"}}}, "'timing.mode' = 'fast' is not one of"),
+    ({"bags": 3}, "bags = 3 must be true, false or a mapping"),
+    ({"bags": {"speed": [1]}}, "bags.speed: unknown parameter"),
 ])
 def test_bad_specs_are_refused_naming_file_and_key(tmp_path: Path, data: dict[str, Any], message: str) -> None:
     path = write_spec(tmp_path, data)

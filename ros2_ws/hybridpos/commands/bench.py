@@ -10,7 +10,7 @@ from typing import Any
 
 # benchmark name -> (module, function); each function returns a flat-ish dict of measured figures
 BENCHMARKS = {
-    "graph": ("hybridpos.bench_graph", "bench_graph"),
+    "graph": ("hybridpos.bench_graph", "bench_graph_and_batch"),
     "plant": ("sim_node.bench", "bench_plant"),
     "gcode": ("trajectory_node.bench", "bench_gcode"),
     "compensator": ("compensator_node.bench", "bench_compensator"),

@@ -36,6 +36,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--dask-scheduler", metavar="ADDRESS", help="run on a dask.distributed cluster instead "
                    "(e.g. tcp://host:8786); its workers need hybridpos installed")
     p.add_argument("--retry-failed", action="store_true", help="run again the cases that failed before")
+    p.add_argument("--bags", action="store_true", help="write an MCAP bag of every case to <out>/bags/ (default: "
+                   "the spec's `bags`); finished cases without one are run again")
     p.set_defaults(func=handle)
 
 
@@ -65,7 +67,8 @@ def handle(args: argparse.Namespace) -> int:
 
     try:
         outcome = run_sweep(spec, out, workers=args.workers, scheduler=args.dask_scheduler,
-                            retry_failed=args.retry_failed, on_start=start, on_row=row)
+                            retry_failed=args.retry_failed, bags=True if args.bags else None, on_start=start,
+                            on_row=row)
     except KeyboardInterrupt:
         print(f"sweep interrupted: the finished cases are in {out}/results.parquet; run the same command to "
               "resume", file=sys.stderr)

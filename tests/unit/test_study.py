@@ -1,0 +1,53 @@
+"""`hybridpos study paper`: parallel runs equal direct ones; a reduced study writes its figures and report."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hybridpos.config import load_config
+from hybridpos.study import Case, paper_cases, run_all, run_case, study_paper
+
+SPLIT_R18 = [Case("13", "corner", "frequency_split", radius_mm=18.0, cutoff_frequency_hz=f) for f in (1.0, 3.0, 10.0)]
+
+
+def test_parallel_runs_equal_the_same_runs_in_this_process() -> None:
+    config = load_config()
+    cases = [Case("x", "corner", "frequency_split", feed_m_min=50.0, radius_mm=r) for r in (5.0, 20.0)]
+    results, friction = run_all(cases, config, friction_speeds_m_min=(), jobs=2)
+    assert friction == []
+    for case in cases:
+        direct = run_case(case, config)
+        assert results[case.key].max_m == direct.max_m
+        np.testing.assert_array_equal(results[case.key].tcp_actual_m, direct.tcp_actual_m)
+
+
+def test_paper_cases_cover_every_figure_once() -> None:
+    cases = paper_cases()
+    assert len({c.key for c in cases}) == len(cases) == 18
+    assert {c.figure for c in cases} == {"12", "13", "14", "15", "16", "17"}
+
+
+def test_reduced_study_writes_table_1_a_figure_and_the_report(tmp_path: Path) -> None:
+    study = study_paper(tmp_path, load_config(), cases=SPLIT_R18, friction_speeds_m_min=(0.0, 13.0),
+                        show_progress=False, log=lambda _: None)
+    assert [p.speed_m_min for p in study.friction] == [0.0, 13.0]
+    assert [p.force_n for p in study.friction] == pytest.approx([650.0, 567.6], rel=5e-3)
+    names = sorted(p.name for p in study.files)
+    assert names == ["fig13_split_cutoffs.png", "report.md", "table1_friction.png"]
+    one_hz, three_hz = study.results[SPLIT_R18[0].key], study.results[SPLIT_R18[1].key]
+    assert one_hz.saturation_s > 0.0 and three_hz.saturation_s == 0.0  # the 1 Hz lag exceeds the ±20 mm field
+    report = (tmp_path / "report.md").read_text()
+    assert "| Table 1 friction at 13 m/min | 567.6 N | " in report
+    assert "frequency separation 1 Hz" in report and "![Fig. 13" in report
+    assert (tmp_path / "programs" / f"{SPLIT_R18[0].key}.ngc").read_text().startswith("( hybridpos right-angle")
+
+
+@pytest.mark.slow
+def test_full_study_writes_every_figure(tmp_path: Path) -> None:
+    study = study_paper(tmp_path, load_config(), show_progress=False)
+    pngs = sorted(p.name for p in study.files if p.suffix == ".png")
+    assert len(pngs) == 7
+    report = (tmp_path / "report.md").read_text()
+    for paper_number in ("2.5 mm", "870 µm", "60 µm (Fig. 16), 19 µm (Fig. 17)", "190 µm (Fig. 17)", "1019.4 N"):
+        assert paper_number in report
