@@ -24,17 +24,22 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-
-from compensator_node.model_cache import (SCHEDULE_Y_M, copy_model, identify_timings, model_dir_for,
-                                          schedule_timing_path)
-from compensator_node.statespace import model_stem
-from compensator_node.strategies import StrategySettings
-from compensator_node.timing import save_timings
 from hybridpos.config import MachineConfig, load_config
 from hybridpos.contract import AXES
 from hybridpos.engine import run
 from hybridpos.programs import corner_gcode, mousehole_gcode
 from hybridpos.scoring import score_recording
+
+from compensator_node.model_cache import (
+    SCHEDULE_Y_M,
+    copy_model,
+    identify_timings,
+    model_dir_for,
+    schedule_timing_path,
+)
+from compensator_node.statespace import model_stem
+from compensator_node.strategies import StrategySettings
+from compensator_node.timing import save_timings
 from trajectory_node.gcode import Program, parse_program
 
 ROW_Y_M = (-0.8, 0.8)

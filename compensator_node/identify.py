@@ -64,6 +64,8 @@ class IdentificationSettings:
     friction_hold_s: float = 0.25
     friction_acceleration_m_s2: float = 4.0
     seed: int = 1
+    # the v column's DC gain from the ±v0 runs' means (constrain_velocity_dc_gain); off = as fitted
+    velocity_dc_from_both_runs: bool = False
 
 
 @dataclass(frozen=True)
@@ -185,8 +187,17 @@ def identify_axis(plant: PlantProtocol, config: MachineConfig, axis: int, signal
         rows = driver.run(profile, axis)
         runs[name] = _signals(rows[profile.excitation], axis, signal, stribeck, drive.motor_constant_n_a)
     model, fits = _fit_model(runs["identification"], runs["validation"], T, signal, settings, progress)
+    ident, valid = runs["identification"], runs["validation"]
+    extra: dict[str, Any] = {"validation_output_means": valid.y.mean(axis=0).tolist(),
+                             "validation_input_mean": valid.u.mean(axis=0).tolist()}
+    if settings.velocity_dc_from_both_runs:
+        target = (ident.y.mean(axis=0) - valid.y.mean(axis=0)) / (ident.u[:, 1].mean() - valid.u[:, 1].mean())
+        model = constrain_velocity_dc_gain(model, target)
+        fits = _fits(model, ident, valid, settings.block_rows, OUTPUT_NAMES[signal])
+        progress(f"  v DC gain set from the ±v0 means: validation fit {np.mean(list(fits['validation'].values())):.2f} %")
+        extra.update(velocity_dc_gain_target=target.tolist())
     driver.move(axis, 0.0)
-    meta = {"axis": AXES[axis], "signal": signal, "plant_config_hash": config.config_hash(),
+    meta = {**extra, "axis": AXES[axis], "signal": signal, "plant_config_hash": config.config_hash(),
             "at_y_m": at_y_m, "fit_percent": fits,
             "output_means": runs["identification"].y.mean(axis=0).tolist(),
             "input_mean": runs["identification"].u.mean(axis=0).tolist(),
@@ -244,10 +255,36 @@ def _fit_model(ident: AxisRecord, valid: AxisRecord, period_s: float, signal: st
     if validation_fit(refined) > scores[order]:
         model = refined
     progress(f"  after PEM: validation fit {validation_fit(model):.2f} %")
-    fits = {"identification": dict(zip(names, nrmse_fit_percent(y_i[burn:], model.simulate(u_i)[burn:]).tolist())),
-            "validation": dict(zip(names, nrmse_fit_percent(y_v[burn:], model.simulate(u_v)[burn:]).tolist()))}
+    fits = _fits(model, ident, valid, burn, names)
     meta = {"order": order, "singular_values": moesp.singular_values[:2 * settings.max_order].tolist()}
     return model.with_metadata(**meta), fits
+
+
+def _fits(model: StateSpaceModel, ident: AxisRecord, valid: AxisRecord, burn: int,
+          names: tuple[str, ...]) -> dict[str, dict[str, float]]:
+    """NRMSE fit % per output on both runs (means removed, the first `burn` samples skipped)."""
+    out = {}
+    for name, r in (("identification", ident), ("validation", valid)):
+        u, y = r.u - r.u.mean(axis=0), r.y - r.y.mean(axis=0)
+        out[name] = dict(zip(names, nrmse_fit_percent(y[burn:], model.simulate(u)[burn:]).tolist()))
+    return out
+
+
+def constrain_velocity_dc_gain(model: StateSpaceModel, target: np.ndarray, input_name: str = "v_cmd",
+                               ) -> StateSpaceModel:
+    """The model with the DC gain of input `v_cmd` set to `target` (one value per output) by the smallest
+    change of its B column:  b_v ← b_v + M⁺ (g* − M b_v),  M = C (I − A)⁻¹  (G(1) = M b_v + d_v).
+
+    Why: each run holds one velocity (+v0 or −v0) and its means are removed, so the records say almost
+    nothing about the gain at DC; the fitted models put slow poles there at will (on the x axis at y = −0.8 m
+    anything from −600 to +360 µm/(m/s) on y_err − y_lin, depending on the order). The two runs' means differ
+    by the DC response to 2 v0, which fixes it: g* = (ȳ(+v0) − ȳ(−v0)) / (2 v0)."""
+    j = model.input_names.index(input_name)
+    M = model.C @ np.linalg.inv(np.eye(model.order) - model.A)
+    B = model.B.copy()
+    B[:, j] += np.linalg.pinv(M) @ (np.asarray(target, dtype=float) - M @ B[:, j] - model.D[:, j])
+    return StateSpaceModel(model.A, B, model.C, model.D, model.period_s, model.input_names, model.output_names,
+                           {**model.metadata, "velocity_dc_constrained": True})
 
 
 def identify_sensor_timing(plant: PlantProtocol, config: MachineConfig, axis: int, signal: str,

@@ -12,12 +12,12 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-
-from compensator_node.identify import identify_axis, identify_sensor_timing
-from compensator_node.timing import SensorTiming, save_timings
-from compensator_node.statespace import ModelFileError, default_model_dir, load_model, model_stem, save_model
 from hybridpos.config import MachineConfig
 from hybridpos.contract import AXES
+
+from compensator_node.identify import IdentificationSettings, identify_axis, identify_sensor_timing
+from compensator_node.statespace import ModelFileError, default_model_dir, load_model, model_stem, save_model
+from compensator_node.timing import SensorTiming, save_timings
 
 SIGNAL_OF_STRATEGY = {"kalman_acc": "acc", "kalman_current": "current",
                       "kalman_acc_scheduled": "acc", "kalman_current_scheduled": "current"}
@@ -39,14 +39,16 @@ def model_dir_for(config: MachineConfig, model_dir: Path | None) -> Path:
 
 
 def identify_models(config: MachineConfig, signal: str, axes: Sequence[str] = AXES, *, model_dir: Path | None = None,
-                    at_y_m: float | None = None, progress: Callable[[str], None] = print) -> list[IdentifiedAxis]:
+                    at_y_m: float | None = None, progress: Callable[[str], None] = print,
+                    settings: IdentificationSettings = IdentificationSettings()) -> list[IdentifiedAxis]:
     """Identify and store the models of `axes` for `signal` (each on a fresh plant)."""
     from sim_node.plant import Plant
 
     directory = model_dir_for(config, model_dir)
     rows = []
     for name in axes:
-        result = identify_axis(Plant(config), config, AXES.index(name), signal, at_y_m=at_y_m, progress=progress)
+        result = identify_axis(Plant(config), config, AXES.index(name), signal, settings, at_y_m=at_y_m,
+                               progress=progress)
         path = save_model(result.model, directory, model_stem(name, signal, at_y_m))
         rows.append(IdentifiedAxis(name, result.model.order, result.fit_percent, path,
                                    None if result.stribeck is None else result.stribeck.as_dict()))
@@ -54,14 +56,17 @@ def identify_models(config: MachineConfig, signal: str, axes: Sequence[str] = AX
 
 
 def missing_axes(config: MachineConfig, signal: str, model_dir: Path | None = None,
-                 at_y_m: float | None = None) -> list[str]:
-    """Axes whose model for `signal` is absent or unusable in the cache."""
+                 at_y_m: float | None = None, require: Sequence[str] = ()) -> list[str]:
+    """Axes whose model for `signal` is absent or unusable in the cache (or lacks a `require`d metadata flag)."""
     directory = model_dir_for(config, model_dir)
     missing = []
     for axis in AXES:
         try:
-            load_model(directory / f"{model_stem(axis, signal, at_y_m)}.npz", period_s=config.timing.control_period_s,
-                       axis=axis, signal=signal, config_hash=config.config_hash())
+            model = load_model(directory / f"{model_stem(axis, signal, at_y_m)}.npz",
+                               period_s=config.timing.control_period_s, axis=axis, signal=signal,
+                               config_hash=config.config_hash())
+            if not all(model.metadata.get(flag) for flag in require):
+                missing.append(axis)
         except ModelFileError:
             missing.append(axis)
     return missing
@@ -72,23 +77,25 @@ def schedule_timing_path(directory: Path, signal: str) -> Path:
     return directory / f"sensor_timing_{signal}.yaml"
 
 
+SCHEDULE_IDENTIFICATION = IdentificationSettings(velocity_dc_from_both_runs=True)
+SCHEDULE_FLAGS = ("velocity_dc_constrained",)  # metadata a grid model must carry
+
+
 def identify_schedule(config: MachineConfig, signal: str, grid_m: Sequence[float] = SCHEDULE_Y_M, *,
                       model_dir: Path | None = None, progress: Callable[[str], None] = print,
                       ) -> list[IdentifiedAxis]:
     """Identify the models of every axis at every grid y that the cache lacks, and the sensor timing.
 
-    The centre model of the fixed strategies (made at y = 0) is reused for y = 0 when it is present."""
+    Grid models are identified with the v column's DC gain from both runs (SCHEDULE_IDENTIFICATION), so the
+    centre model of the fixed strategies (made without) is not reused for y = 0."""
     directory = model_dir_for(config, model_dir)
     rows = []
     for y in grid_m:
-        missing = missing_axes(config, signal, model_dir, at_y_m=y)
-        reusable = [] if y != 0.0 else [a for a in missing if a not in missing_axes(config, signal, model_dir)]
-        for axis in reusable:
-            copy_model(directory, model_stem(axis, signal), model_stem(axis, signal, 0.0), at_y_m=0.0)
-        todo = [a for a in missing if a not in reusable]
+        todo = missing_axes(config, signal, model_dir, at_y_m=y, require=SCHEDULE_FLAGS)
         if todo:
             progress(f"schedule y = {y:+.3f} m: identifying axis {', '.join(todo)} for signal {signal}")
-            rows += identify_models(config, signal, todo, model_dir=model_dir, at_y_m=y, progress=progress)
+            rows += identify_models(config, signal, todo, model_dir=model_dir, at_y_m=y, progress=progress,
+                                    settings=SCHEDULE_IDENTIFICATION)
     timing_path = schedule_timing_path(directory, signal)
     if not timing_path.is_file():
         progress(f"sensor timing of {signal}: identifying (short excitation per axis)")
@@ -121,7 +128,7 @@ def copy_model(directory: Path, source_stem: str, target_stem: str, target_dir: 
 def missing_schedule(config: MachineConfig, signal: str, model_dir: Path | None = None,
                      grid_m: Sequence[float] = SCHEDULE_Y_M) -> list[tuple[float, str]]:
     """(y, axis) of the grid models absent or unusable, plus (nan, 'timing') if the timing file is absent."""
-    missing = [(y, a) for y in grid_m for a in missing_axes(config, signal, model_dir, at_y_m=y)]
+    missing = [(y, a) for y in grid_m for a in missing_axes(config, signal, model_dir, at_y_m=y, require=SCHEDULE_FLAGS)]
     if not schedule_timing_path(model_dir_for(config, model_dir), signal).is_file():
         missing.append((float("nan"), "timing"))
     return missing

@@ -114,7 +114,7 @@ class KalmanScheduled(KalmanEstimation):
 
     def __init__(self, config: MachineConfig, bank: dict[float, dict[int, StateSpaceModel]],
                  max_hold_cycles: int = 5, tuning: KalmanTuning = KalmanTuning(), mode: str = "blend",
-                 lag_correction_s: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
+                 lag_correction_s: Sequence[float] | np.ndarray = (0.0, 0.0, 0.0)) -> None:
         if mode not in SCHEDULE_MODES:
             raise ValueError(f"schedule mode {mode!r} is not one of {SCHEDULE_MODES}")
         self.grid_m = tuple(sorted(bank))

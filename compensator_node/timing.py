@@ -32,10 +32,9 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from hybridpos.errors import BadInputError
 from scipy.optimize import least_squares
 from scipy.signal import lfilter
-
-from hybridpos.errors import BadInputError
 
 
 @dataclass(frozen=True)

@@ -3,8 +3,9 @@
 The same `n_cases` mousehole cases (frequency_split at different cut-offs, no bags) run twice from scratch:
 with `workers=1` (in this process) and on the local pool with every core. Wall times are of the whole
 `run_sweep` (expansion, pool start-up with its spawned imports, cases, tables; no plot), so the pool figure
-includes its start-up cost; `case_wall_time_s` is the mean time of one case inside its worker. The machine
-may be shared: the 1-minute load average before and after is reported with the figures.
+includes its start-up cost; `case_wall_time_s` and `case_cpu_time_s` are the mean wall and CPU time of one
+case inside its worker (wall >> CPU means the cores were shared: the 1-minute load average before and after
+is reported with the figures).
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ def _spec_text(n_cases: int) -> str:
             f"  cutoff_frequency_hz: [{cutoffs}]\n")
 
 
-def bench_sweep(n_cases: int = 8) -> dict[str, Any]:
+def bench_sweep(n_cases: int = 16) -> dict[str, Any]:
     workers = os.cpu_count() or 1
     out: dict[str, Any] = {"program": "mousehole", "strategy": "frequency_split", "n_cases": n_cases,
                            "pool_workers": workers, "load_average_1min_before": round(os.getloadavg()[0], 2)}
@@ -42,7 +43,8 @@ def bench_sweep(n_cases: int = 8) -> dict[str, Any]:
                 raise RuntimeError(f"bench sweep: {result.n_failed} of {result.n_run} cases failed")
             out[name] = {"wall_time_s": round(result.wall_time_s, 3),
                          "cases_per_min": round(n_cases / result.wall_time_s * S_PER_MIN, 2),
-                         "case_wall_time_s": round(float(result.results["wall_time_s"].mean()), 3)}
+                         "case_wall_time_s": round(float(result.results["wall_time_s"].mean()), 3),
+                         "case_cpu_time_s": round(float(result.results["cpu_time_s"].mean()), 3)}
     out["speedup"] = round(out["one_process"]["wall_time_s"] / out["pool"]["wall_time_s"], 3)
     out["load_average_1min_after"] = round(os.getloadavg()[0], 2)
     return out

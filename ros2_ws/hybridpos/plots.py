@@ -24,13 +24,23 @@ from matplotlib.figure import Figure
 from hybridpos.contract import NS_PER_S
 from hybridpos.geometry import Segment
 from hybridpos.recording import FineSeries, Recording
-from hybridpos.scoring import SPEED_WINDOW_S, attached_cutting_moves, attached_field_half_width_m, cutting_window_ns
+from hybridpos.scoring import (
+    SPEED_WINDOW_S,
+    attached_cutting_moves,
+    attached_field_half_width_m,
+    cutting_window_ns,
+)
 
 PROGRAMMED: dict[str, Any] = {"color": "black", "linestyle": ":", "linewidth": 1.4, "label": "programmed"}
 MACHINE: dict[str, Any] = {"color": "tab:red", "linestyle": "--", "linewidth": 1.1, "label": "machine (tcp_true)"}
 TCP: dict[str, Any] = {"color": "tab:blue", "linestyle": "-", "linewidth": 1.1, "label": "TCP (tcp_actual)"}
 MM, UM = 1e3, 1e6
 DPI = 130
+
+
+def error_text(value_m: float) -> str:
+    """An error as text: µm below 1 mm, else mm."""
+    return f"{value_m * UM:.1f} µm" if value_m < 1e-3 else f"{value_m * MM:.2f} mm"
 
 
 def sample_path_m(segments: Sequence[Segment], step_m: float = 2e-5) -> np.ndarray:
@@ -109,8 +119,11 @@ def plot_recording(recording: Recording, out_dir: Path, stem: str) -> list[Path]
 
 def _path_png(path: Path, name: str, strategy: str, programmed: np.ndarray, actual: FineSeries, true: FineSeries,
               err_a: np.ndarray, err_t: np.ndarray) -> Path:
-    fig = Figure(figsize=(16, 5.2), layout="constrained")
-    axes = fig.subplots(1, 3, width_ratios=(2, 1, 1))
+    extent = np.ptp(programmed[:, :2], axis=0) + 0.01  # 5 mm around the cut
+    top_in = float(np.clip(13.0 * extent[1] / extent[0], 2.0, 7.0))
+    fig = Figure(figsize=(14, top_in + 6.5), layout="constrained")
+    grid = fig.add_gridspec(2, 2, height_ratios=(top_in, 5.5))
+    axes = [fig.add_subplot(grid[0, :]), fig.add_subplot(grid[1, 0]), fig.add_subplot(grid[1, 1])]
     curves = [(true.points_m, MACHINE), (actual.points_m, TCP)]
     draw_paths(axes[0], programmed, curves, title=f"{name}, {strategy}: the cut")
     i_t, i_a = int(np.argmax(err_t)), int(np.argmax(err_a))

@@ -17,12 +17,22 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from hybridpos.config import MachineConfig
-from hybridpos.plots import DPI, MACHINE, MM, TCP, UM, contour_error_m, draw_paths, sample_path_m
-from hybridpos.study import (CUTOFFS_HZ, FEEDS_M_MIN, M_MIN, RADII_MM, TABLE_1, Case, CaseResult, StudyResult,
-                             case_program)
+from hybridpos.plots import DPI, MACHINE, MM, TCP, UM, contour_error_m, draw_paths, error_text, sample_path_m
+from hybridpos.study import (
+    CUTOFFS_HZ,
+    FEEDS_M_MIN,
+    M_MIN,
+    RADII_MM,
+    TABLE_1,
+    Case,
+    CaseResult,
+    StudyResult,
+    case_program,
+)
 
 Limits = tuple[tuple[float, float], tuple[float, float]]
 SPLIT_COLOR, KALMAN_COLOR, CURRENT_COLOR = "goldenrod", "tab:blue", "tab:green"
+PANEL_LABELS = {"radius_mm": "r [mm]", "cutoff_frequency_hz": "cut-off [Hz]", "feed_m_min": "feed [m/min]"}
 
 
 def corner_limits(radius_mm: float, margin_mm: float) -> Limits:
@@ -41,7 +51,7 @@ def _programmed_m(case: Case, config: MachineConfig) -> np.ndarray:
 
 def _trajectory_panel(ax: Axes, result: CaseResult, config: MachineConfig, title: str, limits: Limits | None,
                       legend: bool) -> None:
-    text = (f"{title}\nTCP max {result.max_m * UM:.1f} µm, machine max {result.max_true_m * MM:.2f} mm"
+    text = (f"{title}\nTCP max {error_text(result.max_m)}, machine max {error_text(result.max_true_m)}"
             + (f"\nscanner saturated {result.saturation_s * 1e3:.0f} ms" if result.saturation_s > 0 else ""))
     draw_paths(ax, _programmed_m(result.case, config), [(result.tcp_true_m, MACHINE), (result.tcp_actual_m, TCP)],
                limits=limits, title=text, legend=legend)
@@ -107,16 +117,18 @@ def friction_figure(study: StudyResult, config: MachineConfig, path: Path) -> Pa
 def _mousehole_figure(path: Path, title: str, lines: Sequence[tuple[CaseResult, str, str, str | None]],
                       config: MachineConfig, limits: Limits) -> Path:
     """Mousehole: (result, label, colour, machine linestyle or None: not drawn) per strategy."""
-    fig = Figure(figsize=(12, 9), layout="constrained")
-    top, bottom = fig.subplots(2, 1, height_ratios=(2.2, 1))
+    (x0, x1), (y0, y1) = limits
+    fig = Figure(figsize=(12, 3.5 + 11.0 * (y1 - y0) / (x1 - x0)), layout="constrained")
+    top, bottom = fig.subplots(2, 1, height_ratios=(11.0 * (y1 - y0) / (x1 - x0), 3.0))
     curves = []
     for result, label, color, machine_style in lines:
         if machine_style is not None:
             curves.append((result.tcp_true_m, {
                 "color": color if machine_style != "-." else MACHINE["color"], "linestyle": machine_style,
-                "linewidth": 1.0, "label": f"{label}: machine (tcp_true), max {result.max_true_m * MM:.2f} mm"}))
+                "linewidth": 1.0, "label": f"{'machine (tcp_true), the same for both' if machine_style == '-.' else label + ': machine (tcp_true)'}, "
+                         f"max {error_text(result.max_true_m)}"}))
         curves.append((result.tcp_actual_m, {"color": color, "linestyle": "-", "linewidth": 1.2,
-                                             "label": f"{label}: TCP, max {result.max_m * UM:.0f} µm"}))
+                                             "label": f"{label}: TCP, max {error_text(result.max_m)}"}))
     draw_paths(top, _programmed_m(lines[0][0].case, config), curves, limits=limits, title=title)
     _error_panel(bottom, [(r, {"color": c, "linewidth": 0.9, "label": f"{label}: TCP"}) for r, label, c, _ in lines],
                  config, along="x")
@@ -134,8 +146,7 @@ def write_figures(study: StudyResult, config: MachineConfig, out_dir: Path) -> l
         cases = [Case(figure, "corner", strategy, **{**fixed, attr: v}) for v in values]
         found = _find(res, cases)
         if found is not None:
-            labels = [f"{attr.split('_')[0]} = {v:g} {'mm' if attr == 'radius_mm' else 'Hz' if 'cutoff' in attr else 'm/min'}"
-                      for v in values]
+            labels = [f"{PANEL_LABELS[attr]} = {v:g}" for v in values]
             files.append(_panels(out_dir / name, title, list(zip(found, labels)), config))
 
     corners("12", "frequency_split", RADII_MM, "radius_mm", "fig12_split_radii.png",

@@ -1,9 +1,11 @@
 """Parameter sweeps (`hybridpos sweep`): the cases of a spec run on the batch engine, one result row each.
 
 A case is run by `run_case`: parse the program (within the case's travel), `engine.run`, `score_recording`;
-its row holds the case's parameters, `status` ("ok" | "error"), `error` (the exception, for a failing case),
-`wall_time_s` (the case in its worker: parse + run + score) and every figure of `Score.to_dict()` flattened
-as `score.<key>` (`score.contour.max_m`, `score.scanner.max_abs_m.x`, `score.segments.0.rms_m`, ...).
+its row holds the case's parameters, `config_hash`, `status` ("ok" | "error"), `error` (the exception, for a
+failing case), `bag` (its path relative to the results, or ""), `wall_time_s` and `cpu_time_s` (the case in its
+worker: parse + run + score + bag), the engine's `cycles`, `simulated_time_s` and `engine_wall_time_s`, and
+every figure of `Score.to_dict()` flattened as `score.<key>` (`score.contour.max_m`,
+`score.scanner.max_abs_m.x`, `score.segments.0.rms_m`, ...).
 
 Cases run on a local process pool (spawned workers that ignore SIGINT; `workers=1` runs them in this process)
 or on a dask.distributed cluster. Finished cases (found in the output directory by case id) are skipped, so a
@@ -19,23 +21,25 @@ import signal
 import sys
 import time
 import traceback
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Generator, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
-
-import pandas as pd
+from typing import TYPE_CHECKING, Any
 
 from hybridpos.errors import BadInputError, HybridposError
 from hybridpos.recording import Recording
 from hybridpos.sweep_spec import Case, SweepSpec, expand_cases
-from hybridpos.sweep_store import ResultStore
+
+if TYPE_CHECKING:  # pandas only in the parent: a spawned worker starts ~0.5 s faster without it
+    import pandas as pd
+
+    from hybridpos.sweep_store import ResultStore
 
 TABLE_EVERY_S = 5.0  # rewrite Parquet/CSV at most this often while running (and always at the end)
 AXIS_SUFFIXES = ("x", "y", "z")
-KALMAN_STRATEGIES = ("kalman_acc", "kalman_current")
 CONNECT_TIMEOUT_S = 10.0  # to the dask scheduler
+TIMING_COLUMNS = ("wall_time_s", "cpu_time_s", "engine_wall_time_s")  # the only columns that vary between runs
 
 
 @dataclass(frozen=True)
@@ -90,7 +94,7 @@ def run_case(case: Case) -> dict[str, Any]:
     from hybridpos.scoring import score_recording
     from trajectory_node.gcode import parse_program
 
-    started = time.perf_counter()
+    started, cpu_started = time.perf_counter(), time.process_time()
     try:
         program = parse_program(case.program_text, case.program_name, travel=case.config.travel)
         result = engine.run(program, case.settings, case.config)
@@ -100,7 +104,8 @@ def run_case(case: Case) -> dict[str, Any]:
         where = "" if isinstance(exc, HybridposError) else f" (at {traceback.extract_tb(exc.__traceback__)[-1]})"
         return error_row(case, f"{type(exc).__name__}: {exc}{where}", time.perf_counter() - started)
     return {**_base_row(case), "status": "ok", "error": "", "bag": "" if bag is None else str(bag),
-            "wall_time_s": time.perf_counter() - started, "engine_wall_time_s": result.wall_time_s,
+            "wall_time_s": time.perf_counter() - started, "cpu_time_s": time.process_time() - cpu_started,
+            "engine_wall_time_s": result.wall_time_s,
             "cycles": result.cycles, "simulated_time_s": result.simulated_time_s,
             **flatten(score.to_dict(), "score")}
 
@@ -114,7 +119,7 @@ def _row_of(future: Future[dict[str, Any]], case: Case) -> dict[str, Any]:
     return future.result() if exc is None else error_row(case, f"worker failed: {type(exc).__name__}: {exc}")
 
 
-def run_local(cases: Sequence[Case], workers: int) -> Iterator[dict[str, Any]]:
+def run_local(cases: Sequence[Case], workers: int) -> Generator[dict[str, Any], None, None]:
     """Rows as the cases finish, on `workers` spawned processes (in this process for 1)."""
     if workers <= 1 or len(cases) <= 1:
         yield from map(run_case, cases)
@@ -138,7 +143,7 @@ def run_local(cases: Sequence[Case], workers: int) -> Iterator[dict[str, Any]]:
                 future.cancel()
 
 
-def run_dask(cases: Sequence[Case], scheduler: str) -> Iterator[dict[str, Any]]:
+def run_dask(cases: Sequence[Case], scheduler: str) -> Generator[dict[str, Any], None, None]:
     """Rows as the cases finish on the dask.distributed cluster at `scheduler` (e.g. tcp://host:8786)."""
     from distributed import Client
     from distributed import as_completed as dask_completed
@@ -154,8 +159,8 @@ def run_dask(cases: Sequence[Case], scheduler: str) -> Iterator[dict[str, Any]]:
             for future in dask_completed(futures):
                 case = case_of[future.key]
                 if future.status == "error":
-                    exc = future.exception()
-                    yield error_row(case, f"worker failed: {type(exc).__name__}: {exc}")
+                    failure = future.exception()
+                    yield error_row(case, f"worker failed: {type(failure).__name__}: {failure}")
                 else:
                     yield future.result()
         finally:
@@ -164,12 +169,12 @@ def run_dask(cases: Sequence[Case], scheduler: str) -> Iterator[dict[str, Any]]:
 
 def prepare_models(cases: Sequence[Case], progress: Callable[[str], None] = print) -> None:
     """Identify, once in this process, the Kalman models the cases need and the cache lacks."""
-    from compensator_node.model_cache import ensure_models
+    from compensator_node.model_cache import SIGNAL_OF_STRATEGY, ensure_models
 
     seen: set[tuple[str, str]] = set()
     for case in cases:
         key = (case.config.config_hash(), case.settings.strategy)
-        if case.settings.strategy in KALMAN_STRATEGIES and key not in seen:
+        if case.settings.strategy in SIGNAL_OF_STRATEGY and key not in seen:
             seen.add(key)
             ensure_models(case.config, case.settings.strategy, progress=progress)
 
@@ -193,6 +198,8 @@ def run_sweep(spec: SweepSpec, out_dir: Path, *, workers: int | None = None, sch
     `bags` True/False overrides the spec's `bags` for every case. `on_start(n_todo, n_skipped)` is called before
     the first case, `on_row(row)` after every finished one.
     """
+    from hybridpos.sweep_store import ResultStore
+
     started = time.perf_counter()
     bag_root = out_dir.resolve() / "bags"
     cases = [replace(c, bag_dir=str(bag_root / c.case_id)) if (spec.wants_bag(c) if bags is None else bags) else c

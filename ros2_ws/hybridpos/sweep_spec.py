@@ -113,7 +113,7 @@ class SweepSpec:
 
 @dataclass(frozen=True)
 class Case:
-    """One run of a sweep; picklable, self-contained (no file access needed where it runs)."""
+    """One run of a sweep; picklable and self-contained (where it runs, it only writes its bag, if asked)."""
 
     case_id: str
     parameters: dict[str, Any]  # result column -> value; None where it does not apply
@@ -388,48 +388,62 @@ def _canonical(value: Any) -> str:
     return json.dumps(value, sort_keys=True, separators=(",", ":"), default=repr)
 
 
+def _case_parameters(choice: dict[str, Any], base: MachineConfig) -> dict[str, Any]:
+    """The result columns of one choice: defaults filled in, None where a parameter does not apply."""
+    strategy = choice.get("strategy", "none")
+    program: ProgramChoice = choice.get("program", ProgramChoice("mousehole"))
+    generated = program.kind != "file"
+    at = choice.get("at_mm", (0.0, 0.0))
+    split = strategy == "frequency_split"
+    noise = choice.get("noise_enabled", base.sensors.noise_enabled)
+    params = {
+        "strategy": strategy, "program": program.label, "program_kind": program.kind,
+        "corner_radius_mm": program.radius_mm, "leg_mm": program.leg_mm,
+        "feed_m_min": float(choice.get("feed_m_min", DEFAULT_FEED_M_MIN)) if generated else None,
+        "at_x_mm": float(at[0]) if generated else None, "at_y_mm": float(at[1]) if generated else None,
+        "cutoff_frequency_hz": float(choice.get("cutoff_frequency_hz", StrategySettings.cutoff_frequency_hz))
+        if split else None,
+        "filter_order": int(choice.get("filter_order", StrategySettings.filter_order)) if split else None,
+        "noise_enabled": noise, "seed": choice.get("seed", base.sensors.seed) if noise else None,
+        **{name: value for name, value in choice.items() if name.startswith(CONFIG_PREFIX)},
+    }
+    assert tuple(params)[: len(PARAMETER_COLUMNS)] == PARAMETER_COLUMNS
+    return params
+
+
+def _config_overrides(params: dict[str, Any]) -> dict[str, Any]:
+    """The case's config overrides: noise, seed (where noise is on) and the `config.<key>` parameters."""
+    overrides = _nested("sensors.noise_enabled", params["noise_enabled"])
+    if params["noise_enabled"]:
+        overrides = _merge(overrides, _nested("sensors.seed", params["seed"]))
+    for name, value in params.items():
+        if name.startswith(CONFIG_PREFIX):
+            overrides = _merge(overrides, _nested(name[len(CONFIG_PREFIX):], value))
+    return overrides
+
+
 def expand_cases(spec: SweepSpec) -> list[Case]:
     """The spec's cases in grid (or draw) order, duplicates after normalisation dropped."""
     base = base_config(spec)
     configs: dict[str, MachineConfig] = {}
     cases: dict[str, Case] = {}
     for choice in _choices(spec):
-        strategy = choice.get("strategy", "none")
-        program: ProgramChoice = choice.get("program", ProgramChoice("mousehole"))
-        generated = program.kind != "file"
-        feed = float(choice.get("feed_m_min", DEFAULT_FEED_M_MIN)) if generated else None
-        at = tuple(choice.get("at_mm", (0.0, 0.0))) if generated else None
-        split = strategy == "frequency_split"
-        noise = choice.get("noise_enabled", base.sensors.noise_enabled)
-        params: dict[str, Any] = {
-            "strategy": strategy, "program": program.label, "program_kind": program.kind,
-            "corner_radius_mm": program.radius_mm, "leg_mm": program.leg_mm, "feed_m_min": feed,
-            "at_x_mm": None if at is None else at[0], "at_y_mm": None if at is None else at[1],
-            "cutoff_frequency_hz": float(choice.get("cutoff_frequency_hz", StrategySettings.cutoff_frequency_hz))
-            if split else None,
-            "filter_order": int(choice.get("filter_order", StrategySettings.filter_order)) if split else None,
-            "noise_enabled": noise, "seed": choice.get("seed", base.sensors.seed) if noise else None,
-        }
-        overrides = _nested("sensors.noise_enabled", noise)
-        if noise:
-            overrides = _merge(overrides, _nested("sensors.seed", params["seed"]))
-        for name, value in choice.items():
-            if name.startswith(CONFIG_PREFIX):
-                params[name] = value
-                overrides = _merge(overrides, _nested(name[len(CONFIG_PREFIX):], value))
-        merged = _merge(spec.scenario, overrides)
+        params = _case_parameters(choice, base)
+        merged = _merge(spec.scenario, _config_overrides(params))
         key = _canonical(merged)
         if key not in configs:
             configs[key] = load_config(spec.config_path, overrides=merged,
                                        overrides_source=f"{spec.path}: 'scenario' + 'parameters'")
         config = configs[key]
-        text = program.gcode(feed, at)  # type: ignore[arg-type]
+        program: ProgramChoice = choice.get("program", ProgramChoice("mousehole"))
+        at = None if params["at_x_mm"] is None else (params["at_x_mm"], params["at_y_mm"])
+        text = program.gcode(params["feed_m_min"], at)
         case_id = hashlib.sha256(_canonical({
             "parameters": params, "config_hash": config.config_hash(),
             "program_sha256": hashlib.sha256(text.encode()).hexdigest()}).encode()).hexdigest()[:16]
         if case_id not in cases:
-            settings = StrategySettings(strategy, params["filter_order"] or StrategySettings.filter_order,
+            settings = StrategySettings(params["strategy"], params["filter_order"] or StrategySettings.filter_order,
                                         params["cutoff_frequency_hz"] or StrategySettings.cutoff_frequency_hz)
-            cases[case_id] = Case(case_id, params, f"{program.label}.ngc" if generated else program.name, text,
-                                  settings, config)
+            name = program.name if program.kind == "file" else f"{program.label}.ngc"
+            cases[case_id] = Case(case_id, params, name, text, settings, config)
     return list(cases.values())

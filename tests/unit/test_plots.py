@@ -4,8 +4,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from compensator_node.strategies import StrategySettings
 from hybridpos import engine
 from hybridpos.cli import main
 from hybridpos.config import load_config
@@ -13,6 +11,8 @@ from hybridpos.geometry import Arc, Line
 from hybridpos.plots import contour_error_m, path_speed_m_s, sample_path_m
 from hybridpos.programs import corner_gcode
 from hybridpos.recording import FineSeries
+
+from compensator_node.strategies import StrategySettings
 from trajectory_node.gcode import parse_program
 
 
@@ -54,3 +54,22 @@ def test_a_run_gives_four_pngs(tmp_path: Path) -> None:
 def test_plot_of_a_missing_bag_is_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["plot", str(tmp_path / "nope.mcap"), "--out-dir", str(tmp_path)]) == 2
     assert "no such bag file" in capsys.readouterr().err
+
+
+def test_foxglove_layout_shows_the_contract_topics_in_its_panels() -> None:
+    import json
+
+    from hybridpos import contract
+    from hybridpos.config import CONFIG_DIR
+
+    layout = json.loads((CONFIG_DIR / "foxglove_layout.json").read_text())
+    panels = layout["configById"]
+
+    def leaves(node: object) -> list[str]:
+        return [node] if isinstance(node, str) else leaves(node["first"]) + leaves(node["second"])  # type: ignore[index]
+
+    assert sorted(leaves(layout["layout"])) == sorted(panels)
+    assert set(panels["3D!paths"]["topics"]) == {"/trajectory/path", "/tcp/actual", "/machine/tcp_true"}
+    plotted = {p["value"].split(".")[0] for key, cfg in panels.items() if key.startswith("Plot!") for p in cfg["paths"]}
+    assert {"/tcp/error", "/scanner/state"} <= plotted
+    assert plotted | set(panels["3D!paths"]["topics"]) <= set(contract.TOPICS_BY_NAME)

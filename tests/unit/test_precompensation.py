@@ -4,12 +4,12 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
-
-from compensator_node.precompensation import Precompensated, ScannerInverse
-from compensator_node.strategies import SensorFrame, StrategySettings, make_strategy
 from hybridpos.config import load_config
 from hybridpos.errors import BadInputError
 from hybridpos.pva import Pva, PvaSegment
+
+from compensator_node.precompensation import Precompensated, ScannerInverse
+from compensator_node.strategies import SensorFrame, StrategySettings, make_strategy
 from scanner_node.scanner import Scanner
 
 T_S = 1e-3
@@ -50,7 +50,7 @@ def test_inverse_cancels_the_lag_of_a_20_hz_vibration_compensation() -> None:
 
 def test_inverse_is_exact_on_cubic_motion() -> None:
     rate = np.array([0.1, -0.05, 0.002])
-    cubic = lambda t: Pva(rate * (t + 3 * t**2 + 40 * t**3), rate * (1 + 6 * t + 120 * t**2),  # noqa: E731
+    cubic = lambda t: Pva(rate * (t + 3 * t**2 + 40 * t**3), rate * (1 + 6 * t + 120 * t**2),
                           rate * (6 + 240 * t))
     assert tracking_error(cubic, True).max() < 1e-10
     assert tracking_error(cubic, False).max() > 3e-5
@@ -81,7 +81,7 @@ def test_wrapper_changes_only_the_scanner_command() -> None:
     inverse = ScannerInverse(config.scanner)
     for k in range(5):
         t0, t1 = k * T_S, (k + 1) * T_S
-        p = lambda t: Pva(np.array([0.35 * t, 0.0, 0.0]), np.array([0.35, 0.0, 0.0]), np.zeros(3))  # noqa: E731
+        p = lambda t: Pva(np.array([0.35 * t, 0.0, 0.0]), np.array([0.35, 0.0, 0.0]), np.zeros(3))
         setpoint = PvaSegment(k * 1_000_000, T_S, p(t0), p(t1))
         axes_a, scan_a = plain.step(setpoint, frame)
         axes_b, scan_b = wrapped.step(setpoint, frame)

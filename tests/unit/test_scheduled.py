@@ -62,21 +62,28 @@ def test_scheduled_strategies_are_known_names():
     assert {"kalman_acc_scheduled", "kalman_current_scheduled"} <= set(STRATEGIES)
 
 
-def test_at_a_grid_point_the_bank_equals_the_fixed_strategy_on_that_model():
-    """Each estimator of the bank runs exactly as the fixed one; at y on the grid only that one is output."""
+def test_at_a_grid_point_the_bank_outputs_that_models_estimator_alone():
     bank = {-0.8: {a: SOFT for a in range(3)}, 0.0: {a: STIFF for a in range(3)}}
-    fixed = _scanner_p0(KalmanAcc(CONFIG, {a: SOFT for a in range(3)}), _frames(300, -0.8))
+    alone = _scanner_p0(KalmanAccScheduled(CONFIG, {-0.8: bank[-0.8]}), _frames(300, -0.8))
     sched = _scanner_p0(KalmanAccScheduled(CONFIG, bank), _frames(300, -0.8))
-    assert np.abs(fixed).max() > 1e-6
-    np.testing.assert_allclose(sched, fixed, rtol=0, atol=1e-15)
+    assert np.abs(alone).max() > 1e-6
+    np.testing.assert_allclose(sched, alone, rtol=0, atol=1e-15)
 
 
-def test_between_grid_points_the_output_is_the_blend_of_the_fixed_estimates():
+def test_between_grid_points_the_output_is_the_blend_of_the_single_model_estimates():
     bank = {-0.8: {a: SOFT for a in range(3)}, 0.0: {a: STIFF for a in range(3)}}
-    soft = _scanner_p0(KalmanAcc(CONFIG, {a: SOFT for a in range(3)}), _frames(200, -0.2))
-    stiff = _scanner_p0(KalmanAcc(CONFIG, {a: STIFF for a in range(3)}), _frames(200, -0.2))
+    soft = _scanner_p0(KalmanAccScheduled(CONFIG, {-0.8: bank[-0.8]}), _frames(200, -0.2))
+    stiff = _scanner_p0(KalmanAccScheduled(CONFIG, {0.0: bank[0.0]}), _frames(200, -0.2))
     sched = _scanner_p0(KalmanAccScheduled(CONFIG, bank), _frames(200, -0.2))
     np.testing.assert_allclose(sched, 0.25 * soft + 0.75 * stiff, rtol=0, atol=1e-15)
+
+
+def test_a_single_model_bank_is_the_fixed_strategy_once_the_start_has_decayed():
+    """Same estimator as kalman_acc; only the start differs (settled instead of a model state of 0)."""
+    fixed = _scanner_p0(KalmanAcc(CONFIG, {a: SOFT for a in range(3)}), _frames(600, -0.8))
+    single = _scanner_p0(KalmanAccScheduled(CONFIG, {-0.8: {a: SOFT for a in range(3)}}), _frames(600, -0.8))
+    assert np.abs(fixed[:5] - single[:5]).max() > 1e-7
+    np.testing.assert_allclose(single[500:], fixed[500:], rtol=0, atol=1e-9)  # d and β are slow
 
 
 def test_blending_is_bumpless_while_y_sweeps_and_switching_steps():
@@ -89,3 +96,50 @@ def test_blending_is_bumpless_while_y_sweeps_and_switching_steps():
     assert step_blend < 1.1 * step_still
     jump = np.abs(np.diff(switch[195:206], axis=0)).max()  # the switch at y = -0.4 (k = 200)
     assert jump > 1.5 * step_still
+
+
+def test_dc_constraint_sets_the_velocity_gain_and_keeps_the_poles():
+    from compensator_node.identify import constrain_velocity_dc_gain
+
+    target = np.array([1e-6, 0.0, -3e-6])
+    fixed = constrain_velocity_dc_gain(SOFT, target)
+    g = fixed.frequency_response(np.array([0.0]))[0][:, 1].real
+    np.testing.assert_allclose(g, target, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(fixed.A, SOFT.A)
+    np.testing.assert_array_equal(fixed.B[:, 0], SOFT.B[:, 0])
+    assert fixed.metadata["velocity_dc_constrained"] is True
+
+
+def test_the_bank_starts_settled_at_rest():
+    """At rest with an input away from the identification mean, the estimate is the model's steady state
+    from the first cycle on (no transient through the model's slow poles)."""
+    model = SOFT
+    u_dev = -np.asarray(model.metadata["input_mean"])
+    x_ss = np.linalg.solve(np.eye(model.order) - model.A, model.B @ u_dev)
+    y = model.C @ x_ss + np.asarray(model.metadata["output_means"])
+    strategy = KalmanAccScheduled(CONFIG, {0.0: {a: model for a in range(3)}})
+    p = np.array([0.1, 0.0, 0.05])
+    sp = PvaSegment.hold(0, T, p)
+    frame = SensorFrame(0, p + y[0], np.zeros(3), np.array([y[1], y[1], y[1] + GRAVITY_M_S2]), np.zeros(3))
+    estimates = np.array([-strategy.step(PvaSegment(k * 1_000_000, T, sp.start, sp.end),
+                                         SensorFrame(k * 1_000_000, *[getattr(frame, f) for f in
+                                                                      ("scale_position_m", "scale_velocity_m_s",
+                                                                       "specific_force_m_s2", "drive_current_a")])
+                                         )[1].start.p for k in range(100)])
+    np.testing.assert_allclose(estimates, y[2], rtol=0, atol=1e-12)
+
+
+def test_scheduled_strategy_loads_its_grid_from_a_model_directory(tmp_path):
+    from compensator_node.model_cache import SCHEDULE_Y_M
+    from compensator_node.statespace import ModelFileError, model_stem, save_model
+    from compensator_node.strategies import StrategySettings, make_strategy
+
+    settings = StrategySettings(strategy="kalman_acc_scheduled", model_dir=str(tmp_path))
+    with pytest.raises(ModelFileError, match="not found"):
+        make_strategy(settings, CONFIG)
+    for y in SCHEDULE_Y_M:
+        for axis in "xyz":
+            meta = {"axis": axis, "signal": "acc", "plant_config_hash": CONFIG.config_hash(), "at_y_m": y}
+            save_model(SOFT.with_metadata(**meta), tmp_path, model_stem(axis, "acc", y))
+    strategy = make_strategy(settings, CONFIG)
+    assert strategy.name == "kalman_acc_scheduled" and strategy.grid_m == tuple(SCHEDULE_Y_M)

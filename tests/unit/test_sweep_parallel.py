@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 import pytest
 import yaml
-from hybridpos.sweep import run_sweep
+from hybridpos.sweep import TIMING_COLUMNS, run_sweep
 from hybridpos.sweep_spec import SweepSpec, load_spec
 
 # three short corners (10 mm legs, ~0.3 s each): none, and frequency_split at two cut-offs
@@ -31,9 +32,9 @@ def pooled(spec: SweepSpec, tmp_path_factory: pytest.TempPathFactory) -> pd.Data
 
 
 def assert_same_rows(a: pd.DataFrame, b: pd.DataFrame) -> None:
-    """Equal parameters and score figures, bit for bit; only the wall times may differ."""
+    """Equal parameters and score figures, bit for bit; only the timings may differ."""
     assert list(a.columns) == list(b.columns)
-    keep = [c for c in a.columns if "wall_time" not in c]
+    keep = [c for c in a.columns if c not in TIMING_COLUMNS]
     assert any(c.startswith("score.") for c in keep)
     pd.testing.assert_frame_equal(a[keep], b[keep], check_exact=True)
 
@@ -48,9 +49,15 @@ def test_a_dask_cluster_gives_the_same_rows_as_the_local_pool(spec: SweepSpec, p
     from distributed import LocalCluster
 
     # threads (processes=False) start fast; the pool above already runs the cases in other processes
+    def interrupt(row: dict[str, Any]) -> None:
+        raise KeyboardInterrupt
+
     with LocalCluster(n_workers=2, processes=False, threads_per_worker=1, dashboard_address=":0") as cluster:
+        with pytest.raises(KeyboardInterrupt):
+            run_sweep(spec, tmp_path, scheduler=cluster.scheduler_address, on_row=interrupt)
+        assert len(pd.read_parquet(tmp_path / "results.parquet")) == 1
         out = run_sweep(spec, tmp_path, scheduler=cluster.scheduler_address, plot=False)
-    assert out.n_run == 3
+    assert (out.n_skipped, out.n_run) == (1, 2)
     assert_same_rows(out.results, pooled)
     assert_same_rows(pd.read_parquet(tmp_path / "results.parquet"), pooled)
 

@@ -136,3 +136,20 @@ def test_bags_are_written_for_the_selected_cases_and_score_like_the_row(tmp_path
     again = run_sweep(spec, tmp_path / "out", workers=1, plot=False, bags=True)  # the other two now want bags
     assert (again.n_skipped, again.n_run) == (1, 2)
     assert all((tmp_path / "out" / b).is_file() for b in again.results["bag"])
+
+
+def test_kalman_models_are_prepared_once_per_plant_and_strategy(tmp_path: Path,
+                                                                monkeypatch: pytest.MonkeyPatch) -> None:
+    from hybridpos.sweep import prepare_models
+
+    from compensator_node import model_cache
+
+    calls: list[tuple[str, str]] = []
+    monkeypatch.setattr(model_cache, "ensure_models",
+                        lambda config, strategy, progress: calls.append((config.config_hash(), strategy)))
+    spec = load_spec(write_spec(tmp_path, {"parameters": {
+        "strategy": ["none", "kalman_acc", "kalman_current"], "program": [CORNER], "feed_m_min": [15, 21],
+        "config.plant.bridge.horizontal.frequency_hz": [15.0, 20.0]}}))
+    prepare_models(expand_cases(spec))
+    assert len(calls) == len(set(calls)) == 2 * 2  # (2 plants) x (kalman_acc, kalman_current); feed is no plant
+    assert {s for _, s in calls} == {"kalman_acc", "kalman_current"}

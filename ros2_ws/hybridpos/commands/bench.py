@@ -1,4 +1,4 @@
-"""`hybridpos bench graph|plant|gcode|compensator`: speed figures as a table and JSON."""
+"""`hybridpos bench graph|plant|gcode|compensator|sweep|accuracy`: figures as a table and JSON."""
 
 from __future__ import annotations
 
@@ -14,6 +14,7 @@ BENCHMARKS = {
     "plant": ("sim_node.bench", "bench_plant"),
     "gcode": ("trajectory_node.bench", "bench_gcode"),
     "compensator": ("compensator_node.bench", "bench_compensator"),
+    "sweep": ("hybridpos.bench_sweep", "bench_sweep"),
 }
 
 

@@ -30,11 +30,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "case to results.parquet and results.csv, plus summary.png. Finished cases "
                                    "are skipped, so a re-run resumes; Ctrl-C keeps the results so far.")
     p.add_argument("spec", type=Path, help="sweep spec (YAML)")
-    p.add_argument("--out", type=Path, help="output directory (default: reports/sweep/<spec name>)")
-    p.add_argument("--workers", type=_workers, help=f"local worker processes (default: all {os.cpu_count()} cores; "
+    p.add_argument("--out", type=Path, metavar="DIR", help="output directory (default: reports/sweep/<spec name>)")
+    p.add_argument("--workers", type=_workers, metavar="N", help=f"local worker processes (default: all {os.cpu_count()} cores; "
                    "1 runs in this process)")
     p.add_argument("--dask-scheduler", metavar="ADDRESS", help="run on a dask.distributed cluster instead "
-                   "(e.g. tcp://host:8786); its workers need hybridpos installed")
+                   "(e.g. tcp://host:8786); its workers need hybridpos installed, and for bags and Kalman "
+                   "models the same file system")
     p.add_argument("--retry-failed", action="store_true", help="run again the cases that failed before")
     p.add_argument("--bags", action="store_true", help="write an MCAP bag of every case to <out>/bags/ (default: "
                    "the spec's `bags`); finished cases without one are run again")
@@ -58,7 +59,7 @@ def handle(args: argparse.Namespace) -> int:
             f"{min(args.workers or os.cpu_count() or 1, max(n_todo, 1))} local worker(s)"
         print(f"sweep {args.spec}: {n_todo + n_skipped} cases, {n_skipped} finished before, {n_todo} to run "
               f"on {where}; results in {out}/")
-        bar.append(tqdm(total=n_todo, unit="case", file=sys.stderr))
+        bar.append(tqdm(total=n_todo, unit="case", file=sys.stderr, disable=None))  # no bar off a terminal
 
     def row(r: dict[str, Any]) -> None:
         if r["status"] != "ok":

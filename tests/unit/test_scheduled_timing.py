@@ -1,0 +1,64 @@
+"""Sensor timing: identification of delay and bandwidth, lag compensation, timing files."""
+
+import math
+
+import numpy as np
+import pytest
+from hybridpos.errors import BadInputError
+
+from compensator_node.timing import (
+    LagCorrector,
+    SensorTiming,
+    fit_sensor_timing,
+    lag_advance_weights,
+    load_timings,
+    save_timings,
+    sensor_response,
+)
+
+T = 1e-3
+
+
+def test_lag_advance_weights_extrapolate_quadratics_exactly():
+    t = np.arange(3) * -T  # samples k, k−1, k−2
+    c = lag_advance_weights(37e-6, T)
+    signal = lambda x: 0.3 - 2.0 * x + 5e3 * x * x
+    assert c @ signal(t) == pytest.approx(signal(37e-6), abs=1e-12)
+    np.testing.assert_allclose(lag_advance_weights(0.0, T), [1.0, 0.0, 0.0], atol=0)
+
+
+def test_lag_corrector_removes_a_50_us_delay_of_a_30_hz_signal():
+    w = 2 * math.pi * 30.0
+    t = np.arange(200) * T
+    delayed = np.sin(w * (t - 50e-6))
+    corrector = LagCorrector(np.array([50e-6, 0.0, -50e-6]), T)
+    out = np.array([corrector.step(np.array([d, d, d])) for d in delayed])
+    assert np.abs(out[10:, 0] - np.sin(w * t[10:])).max() < 2e-4  # uncorrected: 9.4e-3
+    np.testing.assert_array_equal(out[:, 1], delayed)
+    assert np.abs(out[10:, 2] - np.sin(w * (t[10:] - 100e-6))).max() < 2e-4
+
+
+def test_fit_recovers_the_delay_and_bandwidth_of_a_first_order_sensor():
+    rng = np.random.default_rng(7)
+    dt = 1e-4
+    fine_t = np.arange(20000) * dt
+    steps = np.repeat(rng.choice([-1.0, 1.0], 200), 100)  # 10 ms random steps, smoothed over 3 ms
+    reference = 5.0 * np.convolve(steps, np.ones(30) / 30, mode="same")
+    sample_t = fine_t[::10][5:]
+    measured = 0.98 * sensor_response(fine_t, reference, sample_t, 100e-6, 1000.0) + 0.02
+    measured += 0.005 * rng.standard_normal(len(sample_t))
+    fit = fit_sensor_timing(fine_t, reference, sample_t, measured)
+    assert fit.lag_s == pytest.approx(100e-6 + 1 / (2 * math.pi * 1000.0), abs=2e-6)
+    assert fit.delay_s == pytest.approx(100e-6, abs=15e-6)
+    assert fit.bandwidth_hz == pytest.approx(1000.0, rel=0.15)
+    assert fit.gain == pytest.approx(0.98, abs=2e-3)
+
+
+def test_timing_files_round_trip_and_refuse_another_signal(tmp_path):
+    timings = {"x": SensorTiming(1e-4, 1000.0, 1.0, 0.01), "y": SensorTiming(2e-4, 800.0, 0.9, 0.02)}
+    path = save_timings(tmp_path / "t.yaml", "acc", timings)
+    assert load_timings(path, "acc") == timings
+    with pytest.raises(BadInputError, match="signal 'current'"):
+        load_timings(path, "current")
+    with pytest.raises(BadInputError, match="not found"):
+        load_timings(tmp_path / "missing.yaml", "acc")
