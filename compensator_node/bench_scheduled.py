@@ -8,9 +8,11 @@ corner at 50 m/min. Fixed = `kalman_acc` (models identified at the bridge centre
 
 Ablations (one source removed at a time) for the residual budget:
   noise   sensors.noise_enabled: false (the same models, relabelled for that configuration);
-  model   the fixed strategy with the models identified at the row's own y ("exact model");
+  model   the estimator on the one model identified at the row's own y ("exact model");
   both    noise off and exact model: what is left is neither (the estimator's structure, friction, the
-          two-point PVA of the scanner command).
+          two-point PVA of the scanner command);
+  timing  `timing_study`: the accelerometer's lag changed by ±50 µs after identification, before and after
+          the identified timing is compensated.
 Model files are keyed by the configuration hash, so the ablation configurations get copies of the cached
 models relabelled for them (`study_model_dir`); only sensor keys may differ from the cached configuration.
 """
@@ -25,19 +27,16 @@ from typing import Any
 
 import yaml
 from hybridpos.config import MachineConfig, load_config
-from hybridpos.contract import AXES
 from hybridpos.engine import run
 from hybridpos.programs import corner_gcode, mousehole_gcode
 from hybridpos.scoring import score_recording
 
 from compensator_node.model_cache import (
-    SCHEDULE_Y_M,
     copy_model,
     identify_timings,
     model_dir_for,
     schedule_timing_path,
 )
-from compensator_node.statespace import model_stem
 from compensator_node.strategies import StrategySettings
 from compensator_node.timing import save_timings
 from trajectory_node.gcode import Program, parse_program
@@ -73,23 +72,16 @@ def _plant_side(config: MachineConfig) -> dict[str, Any]:
 
 
 def study_model_dir(config: MachineConfig, signal: str, directory: Path, source: MachineConfig | None = None,
-                    source_dir: Path | None = None, centre_from_y_m: float | None = None) -> Path:
-    """Copies of the cached models of `source` (default: the reference config) relabelled for `config`.
-
-    The schedule's grid models and the centre models are copied; `centre_from_y_m` puts the models made at
-    that y in place of the centre ones (the fixed strategy with the exact model). Refuses configurations whose
-    plant differs (then the models do not describe it)."""
+                    source_dir: Path | None = None) -> Path:
+    """Copies of every cached model for `signal` of `source` (default: the reference config), and its sensor
+    timing file, relabelled for `config`. Refuses configurations whose plant differs (the models would not
+    describe it)."""
     source = load_config() if source is None else source
     if _plant_side(source) != _plant_side(config):
         raise ValueError("the study configuration changes more than the sensors: identify for it instead")
     src = model_dir_for(source, source_dir)
-    directory.mkdir(parents=True, exist_ok=True)
-    relabel = {"plant_config_hash": config.config_hash()}
-    for axis in AXES:
-        for y in SCHEDULE_Y_M:
-            copy_model(src, model_stem(axis, signal, y), model_stem(axis, signal, y), directory, **relabel)
-        centre = model_stem(axis, signal, centre_from_y_m) if centre_from_y_m is not None else model_stem(axis, signal)
-        copy_model(src, centre, model_stem(axis, signal), directory, **relabel)
+    for npz in sorted(src.glob(f"axis_*_{signal}*.npz")):
+        copy_model(src, npz.stem, npz.stem, directory, plant_config_hash=config.config_hash())
     timing = schedule_timing_path(src, signal)
     if timing.is_file():
         schedule_timing_path(directory, signal).write_text(timing.read_text())
@@ -116,25 +108,48 @@ def accuracy_rows_scheduled(y_values_m: Sequence[float] = ROW_Y_M) -> list[dict[
 
 
 def residual_budget_rows(y_values_m: Sequence[float] = ROW_Y_M) -> list[dict[str, Any]]:
-    """Per row: the error, and with noise off / exact model / both (ablations in the module doc), µm."""
+    """Per row: the error, and with noise off / exact model / both (ablations in the module doc), µm.
+
+    The exact model is the scheduled estimator on the one grid model identified at the row's y."""
     base = load_config()
     quiet = load_config(overrides={"sensors": {"noise_enabled": False}})
     rows = []
     with tempfile.TemporaryDirectory(prefix="hybridpos_budget_") as tmp:
+        quiet_dir = study_model_dir(quiet, "acc", Path(tmp) / "quiet")
         for y in y_values_m:
-            exact = {name: study_model_dir(cfg, "acc", Path(tmp) / f"{name}_{y:+.2f}", centre_from_y_m=y)
-                     for name, cfg in (("base", base), ("quiet", quiet))}
-            quiet_dir = study_model_dir(quiet, "acc", Path(tmp) / f"quiet_sched_{y:+.2f}")
+            exact = {"schedule_y_m": (y,)}
             for case in CASES:
                 program = case_program(case, y, base)
+                model = max_contour_um(program, _settings("kalman_acc_scheduled", None, **exact), base)[0]
+                both = max_contour_um(program, _settings("kalman_acc_scheduled", quiet_dir, **exact), quiet)[0]
                 for strategy in ("kalman_acc", "kalman_acc_scheduled"):
                     full = max_contour_um(program, _settings(strategy, None), base)[0]
                     noise_off = max_contour_um(program, _settings(strategy, quiet_dir), quiet)[0]
-                    model = max_contour_um(program, _settings("kalman_acc", exact["base"]), base)[0]
-                    both = max_contour_um(program, _settings("kalman_acc", exact["quiet"]), quiet)[0]
                     rows.append({"case": case, "y_m": y, "strategy": strategy, "max_contour_um": round(full, 2),
                                  "noise_off_um": round(noise_off, 2), "exact_model_um": round(model, 2),
                                  "noise_off_exact_model_um": round(both, 2)})
+    return rows
+
+
+DESIGN_CASES = (("mousehole 21 m/min", -0.8), ("mousehole 21 m/min", -0.6), ("r18 corner 50 m/min", -0.8),
+                ("r18 corner 50 m/min", 0.8))
+DESIGN_VARIANTS = {"fixed (centre model)": ("kalman_acc", {}),
+                   "3-point blend": ("kalman_acc_scheduled", {"schedule_y_m": (-0.8, 0.0, 0.8)}),
+                   "5-point blend": ("kalman_acc_scheduled", {}),
+                   "5-point switch": ("kalman_acc_scheduled", {"schedule_mode": "switch"})}
+
+
+def schedule_design_rows(cases: Sequence[tuple[str, float]] = DESIGN_CASES) -> list[dict[str, Any]]:
+    """The scheduling variants side by side, with the model identified at the case's own y ("exact") beside."""
+    config = load_config()
+    rows = []
+    for case, y in cases:
+        program = case_program(case, y, config)
+        row: dict[str, Any] = {"case": case, "y_m": y}
+        variants = {**DESIGN_VARIANTS, "exact (model made at y)": ("kalman_acc_scheduled", {"schedule_y_m": (y,)})}
+        for name, (strategy, extra) in variants.items():
+            row[name] = round(max_contour_um(program, _settings(strategy, None, **extra), config)[0], 2)
+        rows.append(row)
     return rows
 
 

@@ -60,12 +60,16 @@ class IdentificationSettings:
     dwell_s: tuple[float, float] = (0.02, 0.15)
     current_fraction: float = 0.4  # peak current / limit < 0.5
     travel_margin_m: float = 0.02
-    friction_speeds: int = 8
-    friction_hold_s: float = 0.25
-    friction_acceleration_m_s2: float = 4.0
+    friction_speeds: int = 10
+    friction_min_speed_m_s: float = 0.003
+    friction_hold_s: float = 0.3  # constant-velocity time per speed and direction
+    friction_min_pass_s: float = 0.1  # the shortest hold of one pass (the travel limits the top speed)
+    friction_ramp_s: float = 0.15  # shortest ramp to and from each speed
+    friction_acceleration_m_s2: float = 20.0  # highest ramp acceleration (capped by the current budget)
     seed: int = 1
     # the v column's DC gain from the ±v0 runs' means (constrain_velocity_dc_gain); off = as fitted
     velocity_dc_from_both_runs: bool = False
+    refine_pem: bool = True  # PEM after MOESP (kept only if validation improves)
 
 
 @dataclass(frozen=True)
@@ -167,10 +171,11 @@ def identify_axis(plant: PlantProtocol, config: MachineConfig, axis: int, signal
     if at_y_m is not None and axis != 1:
         driver.move(1, at_y_m)
     stribeck = None
+    a_max = settings.current_fraction * (drive.motor_constant_n_a * drive.current_limit_a - friction_cap_n) / mass_kg
     if signal == "current":
         progress(f"axis {AXES[axis]}: constant-velocity runs for the friction curve")
-        stribeck = _friction_runs(driver, axis, low, high, drive.motor_constant_n_a, friction_cap_n, settings)
-    a_max = settings.current_fraction * (drive.motor_constant_n_a * drive.current_limit_a - friction_cap_n) / mass_kg
+        stribeck = _friction_runs(driver, axis, low, high, drive.motor_constant_n_a, friction_cap_n,
+                                  min(a_max, settings.friction_acceleration_m_s2), settings)
     runs = {}
     for name, duration, seed, sign in (("identification", settings.excitation_s, settings.seed, 1.0),
                                        ("validation", settings.validation_s, None, -1.0)):
@@ -208,26 +213,52 @@ def identify_axis(plant: PlantProtocol, config: MachineConfig, axis: int, signal
 
 
 def _friction_runs(driver: _Driver, axis: int, low: float, high: float, motor_constant_n_a: float,
-                   friction_cap_n: float, settings: IdentificationSettings) -> StribeckParams:
-    T, a = driver.period_s, settings.friction_acceleration_m_s2
-    usable = 0.8 * (high - low)
-    hold = settings.friction_hold_s
-    # v·hold + v²·1.875/a <= usable: the largest speed that fits the travel
-    v_max = min(1.0, (-hold + np.sqrt(hold * hold + 4 * 1.875 / a * usable)) / (2 * 1.875 / a))
-    speeds = np.geomspace(0.003, v_max, settings.friction_speeds)
-    forces = []
+                   friction_cap_n: float, acceleration_m_s2: float, settings: IdentificationSettings,
+                   ) -> StribeckParams:
+    """Friction forces at `friction_speeds` speeds up to 1 m/s (as far as the travel allows), fitted by Eq. (4).
+
+    Each speed: out-and-back pairs at ±v (each pair ends where it started), together `friction_hold_s` of
+    constant velocity per direction, split into as many pairs as the travel needs. The ramps last at least
+    `friction_ramp_s` (several periods of the lowest structural mode, so they leave it nearly at rest) and peak
+    at most at `acceleration_m_s2`. Per hold, the current and the scale velocity are averaged with a Hann
+    window (what still rings of the structure, and the velocity loop's settling, leak far less into a tapered
+    mean than into a plain one); F(v) = K_M (ī(+v) − ī(−v)) / 2 at v = (v̄(+v) − v̄(−v)) / 2.
+    """
+    T, usable = driver.period_s, 0.8 * (high - low)
+    v_max = next(v for v in np.linspace(1.0, 1e-3, 1000)
+                 if _friction_pass(v, usable, acceleration_m_s2, settings) is not None)
+    speeds = np.geomspace(settings.friction_min_speed_m_s, v_max, settings.friction_speeds)
+    forces, velocities = [], []
     driver.move(axis, low)
     for v in speeds:
-        currents = []
-        for sign in (1.0, -1.0):  # out and back: each pair ends where it started
-            profile = constant_velocity_run(T, driver.position_m[axis], sign * v, a, hold, 0.05)
-            rows = driver.run(profile, axis)
-            hold_rows = rows[profile.excitation]
-            late = hold_rows[len(hold_rows) // 2:]
-            currents.append(np.mean([o.drive_current_a[axis] for _, o in late]))
-        forces.append(motor_constant_n_a * (currents[0] - currents[1]) / 2)
-    return fit_stribeck(speeds, np.array(forces), max_force_n=4 * friction_cap_n, max_speed_m_s=2 * v_max,
-                        seed=settings.seed)
+        plan = _friction_pass(v, usable, acceleration_m_s2, settings)
+        assert plan is not None
+        acceleration, hold, pairs = plan
+        sums = np.zeros((2, 3))  # per direction: Σ w i, Σ w v, Σ w
+        for _ in range(pairs):
+            for d, sign in enumerate((1.0, -1.0)):
+                profile = constant_velocity_run(T, driver.position_m[axis], sign * v, acceleration, hold, 0.02)
+                rows = driver.run(profile, axis)[profile.excitation]
+                w = np.hanning(len(rows) + 2)[1:-1]
+                sums[d] += (w @ np.array([o.drive_current_a[axis] for _, o in rows]),
+                            w @ np.array([o.scale_velocity_m_s[axis] for _, o in rows]), w.sum())
+        current, velocity = sums[:, 0] / sums[:, 2], sums[:, 1] / sums[:, 2]
+        forces.append(motor_constant_n_a * (current[0] - current[1]) / 2)
+        velocities.append((velocity[0] - velocity[1]) / 2)
+    return fit_stribeck(np.array(velocities), np.array(forces), max_force_n=4 * friction_cap_n,
+                        max_speed_m_s=2 * v_max, seed=settings.seed)
+
+
+def _friction_pass(v: float, usable_m: float, acceleration_m_s2: float, settings: IdentificationSettings,
+                   ) -> tuple[float, float, int] | None:
+    """(ramp peak acceleration, hold per pass, pairs) for speed v, or None when not even
+    `friction_min_pass_s` of hold fits: ramps of t_r = max(1.875 v / a, friction_ramp_s) cover v t_r together."""
+    ramp_s = max(1.875 * v / acceleration_m_s2, settings.friction_ramp_s)
+    room_s = (usable_m - v * ramp_s) / v
+    if room_s < settings.friction_min_pass_s:
+        return None
+    pairs = int(np.ceil(settings.friction_hold_s / room_s))
+    return 1.875 * v / ramp_s, settings.friction_hold_s / pairs, pairs
 
 
 def _fit_model(ident: AxisRecord, valid: AxisRecord, period_s: float, signal: str,
@@ -251,10 +282,11 @@ def _fit_model(ident: AxisRecord, valid: AxisRecord, period_s: float, signal: st
     model = candidates[order]
     progress(f"  MOESP order {order} (singular-value suggestion {moesp.suggested_order(settings.max_order)}), "
              f"validation fit {scores[order]:.2f} %")
-    refined = pem_refine(model, u_i, y_i, burn_in=burn)
-    if validation_fit(refined) > scores[order]:
-        model = refined
-    progress(f"  after PEM: validation fit {validation_fit(model):.2f} %")
+    if settings.refine_pem:
+        refined = pem_refine(model, u_i, y_i, burn_in=burn)
+        if validation_fit(refined) > scores[order]:
+            model = refined
+        progress(f"  after PEM: validation fit {validation_fit(model):.2f} %")
     fits = _fits(model, ident, valid, burn, names)
     meta = {"order": order, "singular_values": moesp.singular_values[:2 * settings.max_order].tolist()}
     return model.with_metadata(**meta), fits

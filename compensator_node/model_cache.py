@@ -77,7 +77,8 @@ def schedule_timing_path(directory: Path, signal: str) -> Path:
     return directory / f"sensor_timing_{signal}.yaml"
 
 
-SCHEDULE_IDENTIFICATION = IdentificationSettings(velocity_dc_from_both_runs=True)
+# PEM off: on the reference plant it changed the validation fit by < 0.05 % on x and y (it takes minutes)
+SCHEDULE_IDENTIFICATION = IdentificationSettings(velocity_dc_from_both_runs=True, refine_pem=False)
 SCHEDULE_FLAGS = ("velocity_dc_constrained",)  # metadata a grid model must carry
 
 

@@ -7,8 +7,12 @@ Parameterisation (minimal for the first input, stable by construction): the real
 pair λ = r e^{±jθ}, r = exp(−e^ρ) < 1, is the block [[r cos θ, r sin θ], [−r sin θ, r cos θ]] and a real pole
 λ = tanh φ a 1×1 block; the first input's
 B rows of each block are fixed to (1, 0) resp. 1 (this removes the similarity freedom), the other B rows, C and
-(optionally) D are free. Each block is simulated as a recursive filter: for a 2×2 block with input column b,
-    C (zI − A_b)^{-1} b = (C b z^{-1} + C (A_b − tr A_b I) b z^{-2}) / (1 − tr A_b z^{-1} + det A_b z^{-2}).
+(optionally) D are free. Each block's states are a recursive filter of g = B_b u: for a 2×2 block,
+    x_b = adj(zI − A_b) g / det(zI − A_b),  adj(zI − A_b) = z I − (tr A_b I − A_b)   (Cayley–Hamilton),
+i.e. x_b,k = h_k−1 − (tr A_b I − A_b) h_k−2 with h = g / (1 − tr A_b z^{-1} + det A_b z^{-2}).
+The output ŷ = X Cᵀ + U Dᵀ is linear in C and D, so they are eliminated by linear least squares inside the
+criterion (variable projection, Golub & Pereyra 1973): the nonlinear search runs over the poles and the free
+B rows only (2n parameters for two inputs instead of 5n), by Levenberg–Marquardt (MINPACK, `method="lm"`).
 """
 
 from __future__ import annotations
@@ -62,7 +66,8 @@ def _modal_form(model: StateSpaceModel) -> tuple[np.ndarray, np.ndarray, np.ndar
     return wr.real, B.real, C.real, blocks
 
 
-def _pack(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, lay: _Layout) -> np.ndarray:
+def _pack_dynamics(A: np.ndarray, B: np.ndarray, lay: _Layout) -> np.ndarray:
+    """θ = (pole parameters per block, then the free B rows per block)."""
     poles, b_free, start = [], [], 0
     for size in lay.blocks:
         if size == 1:
@@ -72,76 +77,94 @@ def _pack(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, lay: _Layo
             poles += [np.log(-np.log(min(abs(lam), 1 - 1e-9))), np.angle(lam)]
         b_free += list(B[start:start + size, 1:].ravel())
         start += size
-    parts = [np.array(poles), np.array(b_free), C.ravel()] + ([D.ravel()] if lay.feedthrough else [])
-    return np.concatenate(parts)
+    return np.concatenate([np.array(poles), np.array(b_free)])
 
 
-def _unpack(theta: np.ndarray, lay: _Layout) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    n, m, l = lay.n, lay.m, lay.l
+def _unpack_dynamics(theta: np.ndarray, lay: _Layout) -> tuple[np.ndarray, np.ndarray]:
+    n, m = lay.n, lay.m
     A, B = np.zeros((n, n)), np.zeros((n, m))
     i = start = 0
     for size in lay.blocks:
         if size == 1:
             A[start, start] = np.tanh(theta[i])
-            B[start, 0] = 1.0
             i += 1
         else:
             r, th = np.exp(-np.exp(theta[i])), theta[i + 1]
             A[start:start + 2, start:start + 2] = [[r * np.cos(th), r * np.sin(th)], [-r * np.sin(th), r * np.cos(th)]]
-            B[start, 0] = 1.0
             i += 2
+        B[start, 0] = 1.0
         start += size
     start = 0
     for size in lay.blocks:
         B[start:start + size, 1:] = theta[i:i + size * (m - 1)].reshape(size, m - 1)
         i += size * (m - 1)
         start += size
-    C = theta[i:i + l * n].reshape(l, n)
-    i += l * n
-    D = theta[i:i + l * m].reshape(l, m) if lay.feedthrough else np.zeros((l, m))
-    return A, B, C, D
+    return A, B
+
+
+def modal_states(A: np.ndarray, B: np.ndarray, blocks: tuple[int, ...], u: np.ndarray) -> np.ndarray:
+    """State trajectories X (N × n) of a real block-diagonal model from x_0 = 0, block by block."""
+    X = np.zeros((len(u), A.shape[0]))
+    start = 0
+    for size in blocks:
+        sl = slice(start, start + size)
+        Ab, g = A[sl, sl], u @ B[sl].T
+        if size == 1:
+            X[:, sl] = lfilter([0.0, 1.0], [1.0, -Ab[0, 0]], g, axis=0)
+        else:
+            tr = np.trace(Ab)
+            h = lfilter([1.0], [1.0, -tr, np.linalg.det(Ab)], g, axis=0)
+            X[1:, sl] = h[:-1]
+            X[2:, sl] -= h[:-2] @ (tr * np.eye(2) - Ab).T
+        start += size
+    return X
 
 
 def modal_simulate(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, blocks: tuple[int, ...],
                    u: np.ndarray) -> np.ndarray:
-    """Outputs of a real block-diagonal model from x_0 = 0, block by block with recursive filters."""
-    m = u.shape[1]
-    y = u @ D.T
-    start = 0
-    for size in blocks:
-        sl = slice(start, start + size)
-        Ab, Bb, Cb = A[sl, sl], B[sl], C[:, sl]
-        if size == 1:
-            w = lfilter([0.0, 1.0], [1.0, -Ab[0, 0]], u, axis=0)
-            y += w @ (Cb @ Bb).T
-        else:
-            tr, det = np.trace(Ab), np.linalg.det(Ab)
-            w = lfilter([1.0], [1.0, -tr, det], u, axis=0)
-            w1 = np.vstack([np.zeros((1, m)), w[:-1]])
-            w2 = np.vstack([np.zeros((2, m)), w[:-2]])
-            y += w1 @ (Cb @ Bb).T + w2 @ (Cb @ (Ab - tr * np.eye(2)) @ Bb).T
-        start += size
-    return y
+    """Outputs of a real block-diagonal model from x_0 = 0."""
+    return modal_states(A, B, blocks, u) @ C.T + u @ D.T
+
+
+def _least_squares(R: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    """argmin ‖R Θ − Y‖ by the column-scaled normal equations (R is tall and thin: a few states)."""
+    scale = np.sqrt(np.einsum("ij,ij->j", R, R))
+    scale[scale == 0] = 1.0
+    Rs = R / scale
+    return np.linalg.lstsq(Rs.T @ Rs, Rs.T @ Y, rcond=1e-12)[0] / scale[:, None]
 
 
 def pem_refine(model: StateSpaceModel, u: np.ndarray, y: np.ndarray, burn_in: int = 0,
-               feedthrough: bool = False, max_evaluations: int = 100) -> StateSpaceModel:
+               feedthrough: bool = False, max_evaluations: int = 50) -> StateSpaceModel:
     """The model minimising the output-error criterion V(θ), started from `model`; same names and period.
 
-    `max_evaluations` bounds the criterion evaluations of the trust-region steps (the finite-difference
-    Jacobian's are not counted by least_squares)."""
+    At most `max_evaluations` evaluations of the criterion by the Levenberg–Marquardt steps (each step's
+    finite-difference Jacobian costs another 2n, not counted)."""
     u = np.asarray(u, dtype=float).reshape(len(u), -1)
     y = np.asarray(y, dtype=float).reshape(len(y), -1)
     A, B, C, blocks = _modal_form(model)
     lay = _Layout(blocks, model.order, u.shape[1], y.shape[1], feedthrough)
     weight = 1.0 / np.where(y.std(axis=0) > 0, y.std(axis=0), 1.0)
+    target = y[burn_in:] * weight
+
+    def regressors(theta: np.ndarray) -> np.ndarray:
+        Ai, Bi = _unpack_dynamics(theta, lay)
+        X = modal_states(Ai, Bi, blocks, u)
+        return np.hstack([X, u]) if feedthrough else X
+
+    def output_matrices(theta: np.ndarray) -> np.ndarray:
+        """[C D]ᵀ (weighted outputs) by least squares for the dynamics θ."""
+        return _least_squares(regressors(theta)[burn_in:], target)
 
     def residual(theta: np.ndarray) -> np.ndarray:
-        Ai, Bi, Ci, Di = _unpack(theta, lay)
-        return ((modal_simulate(Ai, Bi, Ci, Di, blocks, u) - y)[burn_in:] * weight).ravel()
+        R = regressors(theta)[burn_in:]
+        return (R @ _least_squares(R, target) - target).ravel()
 
-    theta0 = _pack(A, B, C, model.D if feedthrough else np.zeros_like(model.D), lay)
-    result = least_squares(residual, theta0, method="trf", x_scale="jac", max_nfev=max_evaluations)
-    Ar, Br, Cr, Dr = _unpack(result.x, lay)
+    theta0 = _pack_dynamics(A, B, lay)
+    result = least_squares(residual, theta0, method="lm", x_scale="jac",
+                           max_nfev=max_evaluations)
+    Ar, Br = _unpack_dynamics(result.x, lay)
+    CD = output_matrices(result.x).T / weight[:, None]
+    Cr, Dr = CD[:, :lay.n], (CD[:, lay.n:] if feedthrough else np.zeros((lay.l, lay.m)))
     return StateSpaceModel(Ar, Br, Cr, Dr, model.period_s, model.input_names, model.output_names,
                            {**model.metadata, "modal_blocks": list(blocks)})

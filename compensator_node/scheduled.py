@@ -172,5 +172,6 @@ def make_scheduled(settings: StrategySettings, config: MachineConfig) -> KalmanS
     model_dir = Path(settings.model_dir) if settings.model_dir else None
     lag = (lag_correction_s(config, cls.signal, model_dir, Path(settings.timing_file)) if settings.timing_file
            else np.zeros(3))
-    return cls(config, load_schedule(config, cls.signal, model_dir), max_hold_cycles=settings.max_hold_cycles,
+    grid = settings.schedule_y_m or None
+    return cls(config, load_schedule(config, cls.signal, model_dir, grid), max_hold_cycles=settings.max_hold_cycles,
                mode=settings.schedule_mode, lag_correction_s=lag)

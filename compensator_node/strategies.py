@@ -41,6 +41,7 @@ class StrategySettings:
     scanner_precompensation: bool = False  # scanner command through the inverse dynamic scanner model
     schedule_mode: str = "blend"  # scheduled Kalman: "blend" (interpolate on y) or "switch" (nearest model)
     timing_file: str = ""  # scheduled Kalman: the sensor timing identified now; "" = as the models were made
+    schedule_y_m: tuple[float, ...] = ()  # scheduled Kalman: grid of model positions; () = the default grid
 
 
 class Strategy(Protocol):

@@ -174,7 +174,7 @@ def run_all(cases: Sequence[Case], config: MachineConfig, *, friction_speeds_m_m
             if progress is not None:
                 progress(1)
     friction.sort(key=lambda p: p.speed_m_min)
-    return results, friction
+    return {case.key: results[case.key] for case in cases}, friction  # in the order of `cases`
 
 
 def study_paper(out_dir: Path, config: MachineConfig, *, cases: Sequence[Case] | None = None,

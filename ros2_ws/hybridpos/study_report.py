@@ -120,7 +120,8 @@ def write_report(study: StudyResult, config: MachineConfig, out_dir: Path, *, jo
     rerun = ("- Each case can be re-run through the ROS graph from this directory (the study writes its "
              "programs to `programs/`), e.g.:")
     lines += ["", "## Notes", "", shared, rerun, ""]
-    lines += [f"      {r.case.run_command()}" for r in list(study.results.values())[:3]]
+    one_per_strategy = {r.case.strategy: r.case for r in reversed(list(study.results.values()))}
+    lines += [f"      {case.run_command()}" for case in reversed(one_per_strategy.values())]
     path = out_dir / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path
