@@ -3,8 +3,8 @@
 Per axis (the other axes rest; y at `at_y_m`), on one plant instance (`Plant(config)`, `initial_output()`,
 `step(PvaSegment) -> PlantOutput`):
  1. friction (signal `current` only): constant-velocity runs at ± v_i; F(v_i) = K_M (ī(+v_i) − ī(−v_i)) / 2
-    (the mean currents over the second half of each hold; gravity and offsets cancel), fitted with
-    compensator_node.stribeck_fit;
+    (Hann-weighted mean currents over each hold after ramps of at least `friction_ramp_s`; gravity and
+    offsets cancel; see `_friction_runs`), fitted with compensator_node.stribeck_fit;
  2. an identification run (smoothed steps at PRBS times, +v0) and a validation run (equal dwell times, −v0);
     step heights for a peak commanded acceleration a_max = `current_fraction` · (K_M I_max − F_S) / m, m the
     drives' feed-forward mass, so the current stays below 50 % of its limit;
@@ -21,7 +21,10 @@ Per axis (the other axes rest; y at `at_y_m`), on one plant instance (`Plant(con
  4. PO-MOESP (compensator_node.subspace) with `block_rows`; every order up to `max_order` is realised and
     simulated on the validation run; the smallest order within `order_tolerance_percent` of the best mean fit
     is kept, then refined by PEM (compensator_node.pem) and kept if validation improves;
- 5. NRMSE fit % per output on the validation run (and on the identification run) go to the metadata.
+ 5. NRMSE fit % per output on the validation run, on the identification run and on the mousehole go to the
+    metadata (`fit_percent`). The mousehole (21 m/min, at x = z = 0 and the model's y, DESIGN §5) is the
+    planned path driven on the same plant as the command, strategy `none`; x and y move together, so the
+    per-axis model meets the cross-coupling it leaves out. z does not move on it (no mousehole fit).
 Disturbance model for the Kalman filter (kalman_strategy): a quasi-static force, d metres of displacement of
 carriage and TCP together (columns on y_lin and y_err), and a bias on the second output.
 """
@@ -35,7 +38,11 @@ from typing import Any, Protocol
 import numpy as np
 from hybridpos.config import MachineConfig
 from hybridpos.contract import AXES, GRAVITY_M_S2
-from hybridpos.pva import PvaSegment
+from hybridpos.programs import mousehole_gcode
+from hybridpos.pva import Pva, PvaSegment
+from trajectory_node.gcode import parse_program
+from trajectory_node.planner import plan_path
+from trajectory_node.stream import setpoint_segment
 
 from compensator_node.excitation import AxisProfile, axis_excitation, constant_velocity_run, step_height_for
 from compensator_node.pem import pem_refine
@@ -114,6 +121,19 @@ class _Driver:
             self.last = self.plant.step(seg)
             self.k += 1
         self.position_m[axis] = profile.p_m[-1]
+        return out
+
+    def run_path(self, segments: list[PvaSegment]) -> list[tuple[PvaSegment, Any]]:
+        """(segment k, sensors at t_k) for 3-axis command segments relative to the rest position."""
+        out = []
+        for seg in segments:
+            seg = PvaSegment(round(self.k * self.period_s * 1e9), seg.duration_s,
+                             Pva(seg.start.p + self.position_m, seg.start.v, seg.start.a),
+                             Pva(seg.end.p + self.position_m, seg.end.v, seg.end.a))
+            out.append((seg, self.last))
+            self.last = self.plant.step(seg)
+            self.k += 1
+        self.position_m = np.array(out[-1][0].end.p, dtype=float)
         return out
 
     def move(self, axis: int, target_m: float, speed_m_s: float = 0.5) -> None:
@@ -196,11 +216,12 @@ def identify_axis(plant: PlantProtocol, config: MachineConfig, axis: int, signal
     extra: dict[str, Any] = {"validation_output_means": valid.y.mean(axis=0).tolist(),
                              "validation_input_mean": valid.u.mean(axis=0).tolist()}
     if settings.velocity_dc_from_both_runs:
-        target = (ident.y.mean(axis=0) - valid.y.mean(axis=0)) / (ident.u[:, 1].mean() - valid.u[:, 1].mean())
-        model = constrain_velocity_dc_gain(model, target)
-        fits = _fits(model, ident, valid, settings.block_rows, OUTPUT_NAMES[signal])
-        progress(f"  v DC gain set from the ±v0 means: validation fit {np.mean(list(fits['validation'].values())):.2f} %")
-        extra.update(velocity_dc_gain_target=target.tolist())
+        extra.update(velocity_dc_gain_target=velocity_dc_target(ident, valid).tolist())
+    mousehole = _mousehole_fit(driver, config, axis, signal, stribeck, drive.motor_constant_n_a, model,
+                               settings.block_rows, at_y_m)
+    if mousehole is not None:
+        fits["mousehole"] = mousehole
+        progress("  mousehole fit: " + ", ".join(f"{k} {v:.2f} %" for k, v in mousehole.items()))
     driver.move(axis, 0.0)
     meta = {**extra, "axis": AXES[axis], "signal": signal, "plant_config_hash": config.config_hash(),
             "at_y_m": at_y_m, "fit_percent": fits,
@@ -210,6 +231,23 @@ def identify_axis(plant: PlantProtocol, config: MachineConfig, axis: int, signal
     if stribeck is not None:
         meta.update(stribeck=stribeck.as_dict(), motor_constant_n_a=drive.motor_constant_n_a)
     return AxisIdentification(model.with_metadata(**meta), stribeck, fits["validation"])
+
+
+def _mousehole_fit(driver: _Driver, config: MachineConfig, axis: int, signal: str, stribeck: StribeckParams | None,
+                   motor_constant_n_a: float, model: StateSpaceModel, burn: int, at_y_m: float | None,
+                   ) -> dict[str, float] | None:
+    """NRMSE fit % per output on the mousehole at 21 m/min (module doc, step 5); None for an axis it leaves."""
+    T, period_ns = config.timing.control_period_s, config.timing.control_period_ns
+    path = plan_path(parse_program(mousehole_gcode(21.0), "mousehole.ngc", travel=config.travel), config.path_limits)
+    n = int(np.ceil(round((path.duration_s + config.timing.settle_time_s) / T, 9)))
+    segments = [setpoint_segment(path, k, period_ns) for k in range(n)]
+    if max(abs(s.end.v[axis]) for s in segments) == 0.0:
+        return None
+    for i, rest in enumerate((0.0, 0.0 if at_y_m is None else at_y_m, 0.0)):
+        driver.move(i, rest)
+    record = _signals(driver.run_path(segments), axis, signal, stribeck, motor_constant_n_a)
+    u, y = record.u - record.u.mean(axis=0), record.y - record.y.mean(axis=0)
+    return dict(zip(model.output_names, nrmse_fit_percent(y[burn:], model.simulate(u)[burn:]).tolist()))
 
 
 def _friction_runs(driver: _Driver, axis: int, low: float, high: float, motor_constant_n_a: float,
@@ -275,7 +313,12 @@ def _fit_model(ident: AxisRecord, valid: AxisRecord, period_s: float, signal: st
             return -np.inf
         return float(np.mean(nrmse_fit_percent(y_v[burn:], model.simulate(u_v)[burn:])))
 
-    candidates = {n: moesp.model(n, period_s, INPUT_NAMES, names) for n in range(1, settings.max_order + 1)}
+    target = velocity_dc_target(ident, valid) if settings.velocity_dc_from_both_runs else None
+
+    def shaped(model: StateSpaceModel) -> StateSpaceModel:  # every candidate under the DC constraint, if set
+        return model if target is None else constrain_velocity_dc_gain(model, target)
+
+    candidates = {n: shaped(moesp.model(n, period_s, INPUT_NAMES, names)) for n in range(1, settings.max_order + 1)}
     scores = {n: validation_fit(m) for n, m in candidates.items()}
     best = max(scores.values())
     order = min(n for n, s in scores.items() if s >= best - settings.order_tolerance_percent)
@@ -283,7 +326,7 @@ def _fit_model(ident: AxisRecord, valid: AxisRecord, period_s: float, signal: st
     progress(f"  MOESP order {order} (singular-value suggestion {moesp.suggested_order(settings.max_order)}), "
              f"validation fit {scores[order]:.2f} %")
     if settings.refine_pem:
-        refined = pem_refine(model, u_i, y_i, burn_in=burn)
+        refined = shaped(pem_refine(model, u_i, y_i, burn_in=burn))
         if validation_fit(refined) > scores[order]:
             model = refined
         progress(f"  after PEM: validation fit {validation_fit(model):.2f} %")
@@ -300,6 +343,11 @@ def _fits(model: StateSpaceModel, ident: AxisRecord, valid: AxisRecord, burn: in
         u, y = r.u - r.u.mean(axis=0), r.y - r.y.mean(axis=0)
         out[name] = dict(zip(names, nrmse_fit_percent(y[burn:], model.simulate(u)[burn:]).tolist()))
     return out
+
+
+def velocity_dc_target(ident: AxisRecord, valid: AxisRecord) -> np.ndarray:
+    """g* = (ȳ(+v0) − ȳ(−v0)) / (v̄(+v0) − v̄(−v0)): the DC gain of v per output from the two runs' means."""
+    return (ident.y.mean(axis=0) - valid.y.mean(axis=0)) / (ident.u[:, 1].mean() - valid.u[:, 1].mean())
 
 
 def constrain_velocity_dc_gain(model: StateSpaceModel, target: np.ndarray, input_name: str = "v_cmd",

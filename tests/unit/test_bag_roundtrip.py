@@ -75,7 +75,7 @@ def test_rosbags_reads_the_mcap_file_directly(bag_file: Path, messages) -> None:
         assert counts[c.TCP_ACTUAL.name] == CYCLES and counts[c.PATH.name] == 1
         qos = {conn.topic: conn.ext.offered_qos_profiles[0] for conn in reader.connections}
         assert qos[c.PATH.name].durability.name == "TRANSIENT_LOCAL" and qos[c.PATH.name].depth == 1
-        assert qos[c.SETPOINT.name].reliability.name == "RELIABLE" and qos[c.SETPOINT.name].depth == 100
+        assert qos[c.SETPOINT.name].reliability.name == "RELIABLE" and qos[c.SETPOINT.name].depth == c.SETPOINT.qos.depth
         setpoints = [store.deserialize_cdr(raw, conn.msgtype) for conn, _t, raw in reader.messages()
                      if conn.topic == c.SETPOINT.name]
     assert len(setpoints) == CYCLES

@@ -48,3 +48,27 @@ def test_pem_keeps_names_period_and_metadata() -> None:
     assert (refined.period_s, refined.input_names, refined.output_names) == (
         TRUE.period_s, TRUE.input_names, TRUE.output_names)
     assert refined.metadata["axis"] == "x" and refined.metadata["modal_blocks"] == [2, 2]
+
+
+def _two_input_system() -> StateSpaceModel:
+    s = two_mass_drive()
+    m = s.model
+    return StateSpaceModel(m.A, np.column_stack([m.B[:, 0], s.disturbance_b]), m.C,
+                           np.column_stack([m.D[:, 0], s.disturbance_d]), m.period_s, ("r", "f"), m.output_names)
+
+
+def test_pem_with_two_inputs_recovers_frequencies_and_the_second_input_path() -> None:
+    # the identification's case: (a*, v*) are two inputs; C is eliminated by least squares (variable projection)
+    true = _two_input_system()
+    rng = np.random.default_rng(4)
+    u = np.column_stack([np.repeat(rng.choice([-1e-3, 1e-3], 500), 10), np.repeat(rng.choice([-200.0, 200.0], 500), 10)])
+    y_clean = true.simulate(u)
+    y = y_clean + rng.normal(0.0, 1.0, y_clean.shape) * y_clean.std(axis=0) * 0.01
+    T = true.period_s
+    start = StateSpaceModel(expm(logm(true.A).real * 1.03), true.B, true.C, true.D, T, true.input_names,
+                            true.output_names)
+    refined = pem_refine(start, u, y)
+    assert refined.natural_frequencies_hz() == pytest.approx(true.natural_frequencies_hz(), rel=5e-4)  # 1.3e-4
+    only_force = np.column_stack([np.zeros(len(u)), u[:, 1]])
+    assert np.all(nrmse_fit_percent(true.simulate(only_force), refined.simulate(only_force)) > 99.5)
+    assert np.all(nrmse_fit_percent(y_clean, refined.simulate(u)) > 99.9)
