@@ -24,7 +24,7 @@ test-slow: $(STAMP)
 	$(BIN)/python -m pytest -q -m slow
 
 bench: $(STAMP)
-	$(BIN)/hybridpos bench graph
+	for b in graph plant gcode compensator sweep accuracy; do $(BIN)/hybridpos bench $$b || exit 1; done
 
 clean:
 	rm -rf $(VENV) build *.egg-info

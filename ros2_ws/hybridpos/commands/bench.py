@@ -15,6 +15,7 @@ BENCHMARKS = {
     "gcode": ("trajectory_node.bench", "bench_gcode"),
     "compensator": ("compensator_node.bench", "bench_compensator"),
     "sweep": ("hybridpos.bench_sweep", "bench_sweep"),
+    "accuracy": ("hybridpos.bench_accuracy", "bench_accuracy"),
 }
 
 
@@ -36,18 +37,22 @@ def _rows(value: Any, prefix: str = "") -> list[tuple[str, str]]:
 
 
 def handle(args: argparse.Namespace) -> int:
-    module, function = BENCHMARKS[args.name]
-    result = getattr(importlib.import_module(module), function)()
+    module_name, function = BENCHMARKS[args.name]
+    module = importlib.import_module(module_name)
+    result = getattr(module, function)()
     args.out_dir.mkdir(parents=True, exist_ok=True)
     out = args.out_dir / f"{args.name}.json"
     out.write_text(json.dumps(result, indent=2) + "\n")
     if args.json:
         print(json.dumps(result, indent=2))
         return 0
-    rows = _rows(result)
-    width = max(len(k) for k, _ in rows)
     print(f"bench {args.name}")
-    for key, value in rows:
-        print(f"  {key:<{width}}  {value}")
+    if hasattr(module, "render"):  # a benchmark with tables renders itself
+        print(module.render(result))
+    else:
+        rows = _rows(result)
+        width = max(len(k) for k, _ in rows)
+        for key, value in rows:
+            print(f"  {key:<{width}}  {value}")
     print(f"(JSON: {out})")
     return 0
