@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from hybridpos.config import MachineConfig
 from hybridpos.contract import NS_PER_S
-from hybridpos.pva import PvaSegment
+from hybridpos.pva import PvaSegment, positions_from_coefficients
 
 from scanner_node.galvo import GalvoDynamics
 
@@ -63,9 +63,10 @@ class Scanner:
         if self.mode == "dynamic":
             return self._step_dynamic(command, tcp_time_s, tcp_true_m)
         limit = self.field_half_width_m
-        commanded = command.positions(self._tau)
+        c = command.coefficients()
+        commanded = positions_from_coefficients(c, self._tau)
         saturated = np.any(np.abs(commanded) > limit, axis=1)
-        deflection = np.clip(command.positions(tcp_time_s + self.period_s), -limit, limit)
+        deflection = np.clip(positions_from_coefficients(c, tcp_time_s + self.period_s), -limit, limit)
         state = np.clip(commanded[-1], -limit, limit)
         return ScannerOutput(state, tcp_true_m + deflection, float(np.count_nonzero(saturated)) * self._dt,
                              np.max(np.abs(commanded), axis=0), self._onsets(saturated))
