@@ -16,15 +16,14 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from compensator_node.model_cache import ensure_models
+from compensator_node.strategies import StrategySettings
 from hybridpos import engine
 from hybridpos.config import MachineConfig, load_config
 from hybridpos.programs import corner_gcode, mousehole_gcode
 from hybridpos.scoring import Score, score_recording
 from trajectory_node.gcode import Program, parse_program
 from trajectory_node.planner import plan_path
-
-from compensator_node.model_cache import ensure_models
-from compensator_node.strategies import StrategySettings
 
 UM = 1e-6
 
@@ -160,6 +159,6 @@ def render_accuracy(rows: list[dict[str, Any]]) -> str:
         return "  ".join(c.rjust(w) if i in right else c.ljust(w) for i, (c, w) in enumerate(zip(cells, widths)))
 
     out = [line(head), "  ".join("-" * w for w in widths), *(line(b) for b in body)]
-    notes = [f"{i + 1}. {r['case']}, {r['strategy']}: {r['note']}" for i, r in enumerate(rows) if r["note"]]
+    notes = [f"row {i + 1} ({r['case']}, {r['strategy']}): {r['note']}" for i, r in enumerate(rows) if r["note"]]
     return "\n".join(out + ([""] + notes if notes else [])) + "\n"
 

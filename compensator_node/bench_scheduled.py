@@ -26,10 +26,6 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from hybridpos.config import MachineConfig, load_config
-from hybridpos.engine import run
-from hybridpos.programs import corner_gcode, mousehole_gcode
-from hybridpos.scoring import score_recording
 
 from compensator_node.model_cache import (
     copy_model,
@@ -39,6 +35,10 @@ from compensator_node.model_cache import (
 )
 from compensator_node.strategies import StrategySettings
 from compensator_node.timing import save_timings
+from hybridpos.config import MachineConfig, load_config
+from hybridpos.engine import run
+from hybridpos.programs import corner_gcode, mousehole_gcode
+from hybridpos.scoring import score_recording
 from trajectory_node.gcode import Program, parse_program
 
 ROW_Y_M = (-0.8, 0.8)

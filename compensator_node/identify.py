@@ -36,13 +36,6 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
-from hybridpos.config import MachineConfig
-from hybridpos.contract import AXES, GRAVITY_M_S2
-from hybridpos.programs import mousehole_gcode
-from hybridpos.pva import Pva, PvaSegment
-from trajectory_node.gcode import parse_program
-from trajectory_node.planner import plan_path
-from trajectory_node.stream import setpoint_segment
 
 from compensator_node.excitation import AxisProfile, axis_excitation, constant_velocity_run, step_height_for
 from compensator_node.pem import pem_refine
@@ -50,6 +43,13 @@ from compensator_node.statespace import StateSpaceModel
 from compensator_node.stribeck_fit import StribeckParams, fit_stribeck, stribeck_force_n
 from compensator_node.subspace import Moesp, nrmse_fit_percent
 from compensator_node.timing import SensorTiming, fit_sensor_timing
+from hybridpos.config import MachineConfig
+from hybridpos.contract import AXES, GRAVITY_M_S2
+from hybridpos.programs import mousehole_gcode
+from hybridpos.pva import Pva, PvaSegment
+from trajectory_node.gcode import parse_program
+from trajectory_node.planner import plan_path
+from trajectory_node.stream import setpoint_segment
 
 SIGNALS = ("acc", "current")
 OUTPUT_NAMES = {"acc": ("lin", "acc", "err"), "current": ("lin", "cur", "err")}
@@ -372,10 +372,11 @@ def identify_sensor_timing(plant: PlantProtocol, config: MachineConfig, axis: in
                            duration_s: float = 1.0) -> SensorTiming:
     """Delay and bandwidth of the accelerometer (`acc`) or drive current (`current`) on one axis.
 
-    A short excitation of the identification kind (smoothed steps around +v0, at y = 0); the reference is the
-    focal point's acceleration from tcp_true (second differences at the physics rate, the external measuring
-    system), fitted by compensator_node.timing.fit_sensor_timing. For the current the gain absorbs m/K_M and
-    the fitted timing is the current's relative to the TCP acceleration (drive and structure included).
+    A short excitation of the identification kind (smoothed steps around +v0, at y = 0), fitted by
+    compensator_node.timing.fit_sensor_timing. Reference for the accelerometer: the focal point's acceleration
+    from tcp_true (second differences at the physics rate, the external measuring system). For the current:
+    the carriage's acceleration from its linear scale (the gain absorbs m/K_M; the timing is the current's
+    relative to the carriage motion, current loop and guide reactions included).
     """
     T = config.timing.control_period_s
     drive = config.plant.drives.axes()[axis]
@@ -393,12 +394,14 @@ def identify_sensor_timing(plant: PlantProtocol, config: MachineConfig, axis: in
                               settings.seed)
     rows = driver.run(profile, axis)[profile.excitation]
     outputs = [o for _, o in rows]
-    fine_t = np.concatenate([s.t0_ns * 1e-9 + o.tcp_time_s for s, o in rows[1:]])
-    fine_p = np.concatenate([o.tcp_true_m[:, axis] for o in outputs[1:]])
-    fine_a = np.diff(fine_p, 2) / config.timing.physics_period_s**2  # central, at fine_t[1:-1]
     sample_t = np.array([s.t0_ns * 1e-9 for s, _ in rows[2:]])
     if signal == "acc":
+        fine_t = np.concatenate([s.t0_ns * 1e-9 + o.tcp_time_s for s, o in rows[1:]])
+        fine_p = np.concatenate([o.tcp_true_m[:, axis] for o in outputs[1:]])
+        fine_a = np.diff(fine_p, 2) / config.timing.physics_period_s**2  # central, at fine_t[1:-1]
         measured = np.array([o.specific_force_m_s2[axis] for o in outputs[2:]])
-    else:
+    else:  # the carriage's acceleration from its scale (central differences at the control rate)
+        fine_t = np.array([s.t0_ns * 1e-9 for s, _ in rows])
+        fine_a = np.diff([o.scale_position_m[axis] for o in outputs], 2) / T**2
         measured = np.array([o.drive_current_a[axis] for o in outputs[2:]])
     return fit_sensor_timing(fine_t[1:-1], fine_a, sample_t, measured)

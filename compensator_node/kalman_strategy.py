@@ -21,15 +21,15 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from hybridpos import contract
-from hybridpos.config import MachineConfig
-from hybridpos.errors import RunFailed
-from hybridpos.pva import Pva, PvaSegment
 
 from compensator_node.kalman import NoiseModel, SteadyStateEstimator, augment
 from compensator_node.statespace import StateSpaceModel, default_model_dir, load_model, model_stem
 from compensator_node.strategies import SensorFrame
 from compensator_node.stribeck_fit import StribeckParams, stribeck_force_n
+from hybridpos import contract
+from hybridpos.config import MachineConfig
+from hybridpos.errors import RunFailed
+from hybridpos.pva import Pva, PvaSegment
 
 
 class SensorFault(RunFailed):
@@ -45,12 +45,18 @@ class KalmanTuning:
     12.8 / 13.6 … / 18.3 µm; (2e-3, 2e-7, 1e-4): mousehole 49 µm; (1e-3, 5e-8, 1e-4): mousehole 51 µm.
     kalman_current, mousehole / corner r2 / r18 at 50 m/min with q_β (current) = 0.005 A: 64.8 / 109 / 113 µm;
     0.05 A: 118 / 214 / 218 µm; 0.001 A: 83 / 139 / 133 µm (at rest in stiction the current says little).
+    kalman_current has its own (σ_u, q_d) (models of the variable-projection PEM, mousehole / corner r2 /
+    r18 at 50 m/min): the shared (5e-4, 2e-7) gave 65.6 / 110 / 111 µm, (2e-4, 5e-7) 43.7 / 85 / 92 µm
+    (sensor seeds 1, 2: 43.7, 43.3 µm); σ_u = 1e-4 / 1.5e-4 / 3e-4 with q_d = 2e-7: 62.6 / 56.3 / 48.6 µm; with
+    (2e-4, 5e-7) R of the current ×0.3 / ×3: not better (72 / 80 µm at the shared values).
     """
 
     input_std_m_s2: float = 0.0005  # model error, as noise on the commanded acceleration
     force_step_std_m: float = 2e-7  # increments of the quasi-static force displacement d
     acc_bias_step_std_m_s2: float = 1e-4
     current_bias_step_std_a: float = 0.005
+    current_input_std_m_s2: float = 0.0002  # σ_u and q_d of kalman_current
+    current_force_step_std_m: float = 5e-7
 
 
 def measurement_std(config: MachineConfig, signal: str) -> tuple[float, float]:
@@ -70,9 +76,13 @@ class _AxisFilter:
         names = model.output_names
         d_cols = np.zeros(len(names))
         d_cols[[model.output_index("lin"), model.output_index("err")]] = 1.0
-        bias_step = tuning.acc_bias_step_std_m_s2 if signal == "acc" else tuning.current_bias_step_std_a
-        noise = NoiseModel(measurement_std(config, signal), tuning.input_std_m_s2, tuning.force_step_std_m,
-                           bias_step)
+        if signal == "acc":
+            input_std, force_step, bias_step = (tuning.input_std_m_s2, tuning.force_step_std_m,
+                                                tuning.acc_bias_step_std_m_s2)
+        else:
+            input_std, force_step, bias_step = (tuning.current_input_std_m_s2, tuning.current_force_step_std_m,
+                                                tuning.current_bias_step_std_a)
+        noise = NoiseModel(measurement_std(config, signal), input_std, force_step, bias_step)
         system = augment(model, names[:2], "err", np.zeros(model.order), noise, d_cols, names[1])
         self.estimator = SteadyStateEstimator(system)
         means = np.asarray(model.metadata["output_means"], dtype=float)

@@ -12,12 +12,12 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-from hybridpos.config import MachineConfig
-from hybridpos.contract import AXES
 
 from compensator_node.identify import IdentificationSettings, identify_axis, identify_sensor_timing
 from compensator_node.statespace import ModelFileError, default_model_dir, load_model, model_stem, save_model
 from compensator_node.timing import SensorTiming, save_timings
+from hybridpos.config import MachineConfig
+from hybridpos.contract import AXES
 
 SIGNAL_OF_STRATEGY = {"kalman_acc": "acc", "kalman_current": "current",
                       "kalman_acc_scheduled": "acc", "kalman_current_scheduled": "current"}
@@ -129,7 +129,8 @@ def copy_model(directory: Path, source_stem: str, target_stem: str, target_dir: 
 def missing_schedule(config: MachineConfig, signal: str, model_dir: Path | None = None,
                      grid_m: Sequence[float] = SCHEDULE_Y_M) -> list[tuple[float, str]]:
     """(y, axis) of the grid models absent or unusable, plus (nan, 'timing') if the timing file is absent."""
-    missing = [(y, a) for y in grid_m for a in missing_axes(config, signal, model_dir, at_y_m=y, require=SCHEDULE_FLAGS)]
+    missing = [(y, a) for y in grid_m
+               for a in missing_axes(config, signal, model_dir, at_y_m=y, require=SCHEDULE_FLAGS)]
     if not schedule_timing_path(model_dir_for(config, model_dir), signal).is_file():
         missing.append((float("nan"), "timing"))
     return missing

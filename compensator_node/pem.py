@@ -142,7 +142,7 @@ def pem_refine(model: StateSpaceModel, u: np.ndarray, y: np.ndarray, burn_in: in
     finite-difference Jacobian costs another 2n, not counted)."""
     u = np.asarray(u, dtype=float).reshape(len(u), -1)
     y = np.asarray(y, dtype=float).reshape(len(y), -1)
-    A, B, C, blocks = _modal_form(model)
+    A, B, _, blocks = _modal_form(model)
     lay = _Layout(blocks, model.order, u.shape[1], y.shape[1], feedthrough)
     weight = 1.0 / np.where(y.std(axis=0) > 0, y.std(axis=0), 1.0)
     target = y[burn_in:] * weight

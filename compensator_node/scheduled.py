@@ -18,6 +18,22 @@ identifications have unrelated state coordinates, so the matrices themselves are
 Sensor timing (compensator_node.timing): the models hold the sensor timing they were identified with; when the
 machine's sensor was re-identified with another lag (`timing_file`), the second measurement is shifted by the
 difference before it reaches the estimators.
+
+Start: every estimator starts settled (`settled_start`): model state at rest under the first input, disturbances
+explaining the first measurement.
+
+Choice, measured (batch engine, noise on, max contour error µm; `bench_scheduled.schedule_design_rows`, grid
+models from `identify --schedule`):
+    case (y)                      fixed   3-pt blend  5-pt blend  5-pt switch  model made at y
+    mousehole 21 m/min (−0.8)     405.6     16.3        16.3        16.3          16.3
+    mousehole 21 m/min (−0.6)     283.3     72.7        15.4       148.4          11.6
+    r18 corner 50 m/min (−0.8)   1284.9     56.1        46.0        85.7          85.7   (y runs to −0.7)
+    r18 corner 50 m/min (+0.8)   1356.4     41.6        41.6        41.6          41.6   (y runs to +0.9)
+Blending on the 5-point grid −0.8, −0.4, 0, 0.4, 0.8 m (SCHEDULE_Y_M) is the default: switching steps the output
+when y crosses a midpoint (148 µm at −0.6), 3 points interpolate too coarsely (73 µm), and along a path that
+moves in y the blend beats any single model (46 vs 86 µm on the corner). An LPV model (interpolating the
+matrices) needs a common state basis; the separately identified black-box models have none (orders 6–12
+differ between positions), so it was not built, and nothing here shows it would be better.
 """
 
 from __future__ import annotations
@@ -27,15 +43,15 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-from hybridpos.config import MachineConfig
-from hybridpos.contract import AXES
-from hybridpos.pva import PvaSegment
 
 from compensator_node.kalman_strategy import KalmanEstimation, KalmanTuning, _AxisFilter
 from compensator_node.model_cache import SCHEDULE_Y_M, model_dir_for, schedule_timing_path
 from compensator_node.statespace import StateSpaceModel
 from compensator_node.strategies import SensorFrame, StrategySettings
 from compensator_node.timing import LagCorrector, load_timings
+from hybridpos.config import MachineConfig
+from hybridpos.contract import AXES
+from hybridpos.pva import PvaSegment
 
 SCHEDULE_MODES = ("blend", "switch")
 
@@ -60,21 +76,51 @@ def schedule_weights(y_m: float, grid_m: Sequence[float], mode: str = "blend") -
 
 
 class _BankEstimator:
-    """The estimators of one axis' grid models stepped together; outputs blended with the current weights."""
+    """The estimators of one axis' grid models stepped together as one block matrix product per cycle.
+
+    Estimator i folds update and predictions into W_i (kalman.SteadyStateEstimator): (z_i⁺, ê_i) = W_i (z_i,
+    y − ȳ_i, u − ū_i). Stacked: (z⁺, ê) = W (z, y, u) + c with c_i = −W_i,y ȳ_i − W_i,u ū_i (+ the error
+    mean on the output rows); the output is Σ_i w_i ê_i with the current weights."""
 
     def __init__(self, filters: list[_AxisFilter]) -> None:
         self.filters = filters
         self.weights = np.full(len(filters), 1.0 / len(filters))
+        dims = [f.estimator.system.dim for f in filters]
+        self._n_state, p, m = sum(dims), 2, 2
+        rows, cols = self._n_state + 3 * len(filters), self._n_state + p + m
+        self._W, self._W_hold = np.zeros((rows, cols)), np.zeros((rows, cols))
+        self._c, self._c_hold = np.zeros(rows), np.zeros(rows)
+        start = 0
+        for i, (f, dim) in enumerate(zip(filters, dims)):
+            out = slice(self._n_state + 3 * i, self._n_state + 3 * i + 3)
+            for W, c, gain in ((self._W, self._c, f.estimator.gain),
+                               (self._W_hold, self._c_hold, np.zeros_like(f.estimator.gain))):
+                Wi = f.estimator._folded(gain)  # the estimator's own folding (same floats as the fixed filter)
+                for target, source in ((slice(start, start + dim), slice(0, dim)), (out, slice(dim, dim + 3))):
+                    W[target, start:start + dim] = Wi[source, :dim]
+                    W[target, self._n_state:] = Wi[source, dim:]
+                    c[target] = -Wi[source, dim:dim + p] @ f.meas_mean - Wi[source, dim + p:] @ f.u_mean
+                c[out] += f.err_mean
+            start += dim
+        self._buf = np.zeros(cols)
 
-    def _blend(self, outs: list[tuple[float, float, float]]) -> tuple[float, float, float]:
-        e = self.weights @ np.array([np.array(o) + f.err_mean for o, f in zip(outs, self.filters)])
+    def load_states(self) -> None:
+        """Take the priors z_k|k−1 of the member estimators (e.g. after their start)."""
+        self._buf[:self._n_state] = np.concatenate([f.estimator.state for f in self.filters])
+
+    def _advance(self, W: np.ndarray, c: np.ndarray, y: np.ndarray, u: np.ndarray) -> tuple[float, float, float]:
+        buf, n = self._buf, self._n_state
+        buf[n:n + 2], buf[n + 2:] = y, u
+        out = W @ buf + c
+        buf[:n] = out[:n]
+        e = self.weights @ out[n:].reshape(len(self.filters), 3)
         return float(e[0]), float(e[1]), float(e[2])
 
     def step(self, y: np.ndarray, u: np.ndarray) -> tuple[float, float, float]:
-        return self._blend([f.estimator.step(y - f.meas_mean, u - f.u_mean) for f in self.filters])
+        return self._advance(self._W, self._c, y, u)
 
     def hold(self, u: np.ndarray) -> tuple[float, float, float]:
-        return self._blend([f.estimator.hold(u - f.u_mean) for f in self.filters])
+        return self._advance(self._W_hold, self._c_hold, np.zeros(2), u)
 
 
 def settled_start(f: _AxisFilter, y: np.ndarray, u: np.ndarray) -> None:
@@ -106,6 +152,7 @@ class _ScheduledAxisFilter:
     def start(self, y: np.ndarray) -> None:
         for f in self.estimator.filters:
             settled_start(f, y, self.first_input)
+        self.estimator.load_states()
         self.started = True
 
 
@@ -121,24 +168,26 @@ class KalmanScheduled(KalmanEstimation):
         centre = bank[min(self.grid_m, key=abs)]
         super().__init__(config, centre, max_hold_cycles, tuning)
         self.mode = mode
-        self._filters = {a: _ScheduledAxisFilter([_AxisFilter(bank[y][a], self.signal, config, tuning)
-                                                  for y in self.grid_m]) for a in self._axes}
+        self._banks = {a: _ScheduledAxisFilter([_AxisFilter(bank[y][a], self.signal, config, tuning)
+                                                for y in self.grid_m]) for a in self._axes}
+        self._filters = self._banks  # type: ignore[assignment]  # KalmanEstimation.step drives the banks
         self._lag = LagCorrector(np.asarray(lag_correction_s, dtype=float), config.timing.control_period_s)
         self.schedule_y_m = 0.0
 
     def step(self, setpoint: PvaSegment, sensors: SensorFrame) -> tuple[PvaSegment, PvaSegment]:
-        for axis, f in self._filters.items():
+        for axis, f in self._banks.items():
             if not f.started:
                 f.first_input = np.array([setpoint.end.a[axis], setpoint.end.v[axis]])
         y = float(sensors.scale_position_m[1])
         if np.isfinite(y):
             self.schedule_y_m = y
             w = schedule_weights(y, self.grid_m, self.mode)
-            for f in self._filters.values():
+            for f in self._banks.values():
                 f.estimator.weights = w
-        if self._lag.active:
-            field = "specific_force_m_s2" if self.signal == "acc" else "drive_current_a"
-            sensors = dataclasses.replace(sensors, **{field: self._lag.step(getattr(sensors, field))})
+        if self._lag.active and self.signal == "acc":
+            sensors = dataclasses.replace(sensors, specific_force_m_s2=self._lag.step(sensors.specific_force_m_s2))
+        elif self._lag.active:
+            sensors = dataclasses.replace(sensors, drive_current_a=self._lag.step(sensors.drive_current_a))
         return super().step(setpoint, sensors)
 
 
@@ -160,10 +209,11 @@ def load_schedule(config: MachineConfig, signal: str, model_dir: Path | None = N
 
 
 def lag_correction_s(config: MachineConfig, signal: str, model_dir: Path | None, timing_file: Path) -> np.ndarray:
-    """Δ per axis = lag now (`timing_file`) − lag the models were identified with (the model directory's file)."""
+    """Δ per axis = lag now (`timing_file`) − lag the models were identified with (the model directory's file);
+    0 for an axis the timing file leaves out."""
     directory = model_dir_for(config, model_dir)
     made, now = load_timings(schedule_timing_path(directory, signal), signal), load_timings(timing_file, signal)
-    return np.array([now[a].lag_s - made[a].lag_s for a in AXES])
+    return np.array([now[a].lag_s - made[a].lag_s if a in now else 0.0 for a in AXES])
 
 
 def make_scheduled(settings: StrategySettings, config: MachineConfig) -> KalmanScheduled:

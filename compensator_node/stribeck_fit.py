@@ -5,7 +5,11 @@
 F_S breakaway force (the limit v → 0⁺), F_k kinetic friction, v_St Stribeck velocity, δ form factor,
 σ viscosity. The paper fits the four parameters besides F_S to forces from constant-velocity runs with a genetic
 algorithm; here scipy.optimize.differential_evolution (an evolutionary method of the same family) minimises
-the relative squared error Σ ((F(v_i) − F_i) / F_i)² over all five, then polishes with L-BFGS-B.
+the relative squared error Σ ((F(v_i) − F_i) / F_i)² over all five, then polishes with L-BFGS-B. The search
+runs over F_k = r F_S with 0 < r <= 1 (the Stribeck effect is a drop): with F_k free up to the force bound,
+noise-free data on 0.003 … 0.83 m/s drew the search (seed 1, population sizes 10 … 30) into F_k at that bound,
+δ = 3, σ = 0 (a cubic rise in place of the drop, parameters off by up to 900 %); with r, seeds 0, 1, 2 and
+population sizes 10 … 30 all recover Table 2 exactly.
 """
 
 from __future__ import annotations
@@ -45,20 +49,23 @@ def fit_stribeck(speed_m_s: np.ndarray, force_n: np.ndarray, max_force_n: float,
                  seed: int = 0) -> StribeckParams:
     """Parameters of Eq. (4) fitted to friction forces F_i > 0 measured at speeds v_i > 0.
 
-    Search box: forces in (0, max_force_n], v_St in (0, max_speed_m_s], δ in [0.3, 3], σ in [0, 10 max_force_n /
-    max_speed_m_s]; F_k <= F_S is not imposed (the data decide).
+    Search box: F_S in (0, max_force_n], F_k / F_S in (0, 1], v_St in (0, max_speed_m_s], δ in [0.3, 3],
+    σ in [0, 10 max_force_n / max_speed_m_s].
     """
     v = np.asarray(speed_m_s, dtype=float)
     f = np.asarray(force_n, dtype=float)
     if np.any(v <= 0) or np.any(f <= 0):
         raise ValueError("fit_stribeck needs positive speeds and friction forces")
 
+    def params(theta: np.ndarray) -> StribeckParams:
+        return StribeckParams(theta[0], theta[0] * theta[1], *theta[2:])
+
     def cost(theta: np.ndarray) -> float:
-        model = stribeck_force_n(v, StribeckParams(*theta))
+        model = stribeck_force_n(v, params(theta))
         return float(np.sum(((model - f) / f) ** 2))
 
-    bounds = [(1e-3 * max_force_n, max_force_n), (1e-3 * max_force_n, max_force_n),
+    bounds = [(1e-3 * max_force_n, max_force_n), (1e-3, 1.0),
               (1e-4 * max_speed_m_s, max_speed_m_s), (0.3, 3.0), (0.0, 10.0 * max_force_n / max_speed_m_s)]
-    result = differential_evolution(cost, bounds, seed=seed, tol=1e-12, atol=0.0, maxiter=3000, popsize=30,
+    result = differential_evolution(cost, bounds, seed=seed, tol=1e-10, atol=0.0, maxiter=3000, popsize=15,
                                     polish=True)
-    return StribeckParams(*result.x)
+    return params(result.x)

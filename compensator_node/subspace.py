@@ -16,6 +16,7 @@ Signals are scaled to unit standard deviation first and the matrices scaled back
 from __future__ import annotations
 
 import numpy as np
+from scipy.signal import fftconvolve
 
 from compensator_node.statespace import StateSpaceModel
 
@@ -69,24 +70,33 @@ class Moesp:
         return StateSpaceModel(A, B, C, D, period_s, input_names, output_names)
 
 
+def _powers(A: np.ndarray, count: int, block: int = 64) -> np.ndarray:
+    """A^k for k = 0 … count−1, (count, n, n): `block` powers serially, then whole blocks by one product each."""
+    n = A.shape[0]
+    first = np.empty((block, n, n))
+    first[0] = np.eye(n)
+    for k in range(1, block):
+        first[k] = first[k - 1] @ A
+    step, out, P = first[-1] @ A, [], np.eye(n)
+    for _ in range(-(-count // block)):
+        out.append(first @ P)
+        P = P @ step
+    return np.concatenate(out)[:count]
+
+
 def _input_matrices(A: np.ndarray, C: np.ndarray, u: np.ndarray, y: np.ndarray,
                     feedthrough: bool) -> tuple[np.ndarray, np.ndarray]:
-    """B and D (and x_0, discarded) by least squares: y = Φ_x0 x_0 + Σ_r,j Φ_rj B_rj + u D."""
+    """B and D (and x_0, discarded) by least squares: y = Φ_x0 x_0 + Σ_r,j Φ_rj B_rj + u D.
+
+    Φ_x0 = C A^k (the free response); the forced response to u_j entering state r is the convolution
+    Σ_{i<k} C A^{k−1−i} e_r u_i,j of u_j with the free response, one step later (by FFT)."""
     N, m = u.shape
     n, l = A.shape[0], C.shape[0]
-    columns = []
-    X = np.eye(n)  # free response: C A^k
-    free = np.empty((N, l, n))
-    for k in range(N):
-        free[k] = C @ X
-        X = A @ X
-    columns.append(free.reshape(N * l, n))
-    for j in range(m):  # forced response to u_j entering state r: x_{k+1} = A x_k + e_r u_j,k
-        Xj = np.zeros((n, n))
-        forced = np.empty((N, l, n))
-        for k in range(N):
-            forced[k] = C @ Xj
-            Xj = A @ Xj + np.eye(n) * u[k, j]
+    free = C @ _powers(A, N)  # (N, l, n)
+    columns = [free.reshape(N * l, n)]
+    for j in range(m):
+        forced = np.zeros((N, l, n))
+        forced[1:] = fftconvolve(u[:-1, j][:, None, None], free[:-1], axes=0)[:N - 1]
         columns.append(forced.reshape(N * l, n))
     if feedthrough:
         for j in range(m):

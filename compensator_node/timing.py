@@ -32,9 +32,10 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-from hybridpos.errors import BadInputError
 from scipy.optimize import least_squares
 from scipy.signal import lfilter
+
+from hybridpos.errors import BadInputError
 
 
 @dataclass(frozen=True)
@@ -72,13 +73,11 @@ def fit_sensor_timing(fine_t_s: np.ndarray, reference: np.ndarray, sample_t_s: n
         model = gain * sensor_response(fine_t_s, reference, sample_t_s, tau, math.exp(log_f)) + bias
         return (model - measured) / scale
 
-    best = None
-    for tau0 in (0.0, 2e-4):
-        theta0 = np.array([tau0, math.log(bandwidth_guess_hz), 1.0, float(np.mean(measured - reference.mean()))])
-        fit = least_squares(residual, theta0, bounds=([-2e-3, math.log(5.0), 0.1, -np.inf],
-                                                      [5e-3, math.log(1e5), 10.0, np.inf]), x_scale=[1e-4, 1, 1, 1])
-        if best is None or fit.cost < best.cost:
-            best = fit
+    lower, upper = [-2e-3, math.log(5.0), 0.1, -np.inf], [5e-3, math.log(1e5), 10.0, np.inf]
+    fits = [least_squares(residual, np.array([tau0, math.log(bandwidth_guess_hz), 1.0,
+                                              float(np.mean(measured - reference.mean()))]),
+                          bounds=(lower, upper), x_scale=[1e-4, 1, 1, 1]) for tau0 in (0.0, 2e-4)]
+    best = min(fits, key=lambda fit: fit.cost)
     tau, log_f, gain, _ = best.x
     return SensorTiming(float(tau), float(math.exp(log_f)), float(gain),
                         float(np.sqrt(np.mean(best.fun**2)) * scale))

@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
-from hybridpos.config import load_config
 
 from compensator_node.identify import IdentificationSettings, _Driver, _friction_pass, _friction_runs
 from compensator_node.stribeck_fit import StribeckParams
+from hybridpos.config import load_config
 
 TABLE_2 = StribeckParams(650.0, 360.2932, 0.1637, 1.0555, 608.2003)
 SETTINGS = IdentificationSettings()

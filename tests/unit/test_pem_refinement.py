@@ -61,7 +61,8 @@ def test_pem_with_two_inputs_recovers_frequencies_and_the_second_input_path() ->
     # the identification's case: (a*, v*) are two inputs; C is eliminated by least squares (variable projection)
     true = _two_input_system()
     rng = np.random.default_rng(4)
-    u = np.column_stack([np.repeat(rng.choice([-1e-3, 1e-3], 500), 10), np.repeat(rng.choice([-200.0, 200.0], 500), 10)])
+    u = np.column_stack([np.repeat(rng.choice([-1e-3, 1e-3], 500), 10),
+                         np.repeat(rng.choice([-200.0, 200.0], 500), 10)])
     y_clean = true.simulate(u)
     y = y_clean + rng.normal(0.0, 1.0, y_clean.shape) * y_clean.std(axis=0) * 0.01
     T = true.period_s

@@ -2,15 +2,15 @@
 
 import numpy as np
 import pytest
-from hybridpos.config import load_config
-from hybridpos.contract import GRAVITY_M_S2
-from hybridpos.pva import Pva, PvaSegment
 
 from compensator_node.kalman_strategy import KalmanAcc
 from compensator_node.scheduled import KalmanAccScheduled, schedule_weights
 from compensator_node.statespace import StateSpaceModel
 from compensator_node.strategies import STRATEGIES, SensorFrame
 from compensator_node.synthetic import two_mass_drive
+from hybridpos.config import load_config
+from hybridpos.contract import GRAVITY_M_S2
+from hybridpos.pva import Pva, PvaSegment
 
 CONFIG = load_config()
 T = CONFIG.timing.control_period_s
@@ -143,3 +143,18 @@ def test_scheduled_strategy_loads_its_grid_from_a_model_directory(tmp_path):
             save_model(SOFT.with_metadata(**meta), tmp_path, model_stem(axis, "acc", y))
     strategy = make_strategy(settings, CONFIG)
     assert strategy.name == "kalman_acc_scheduled" and strategy.grid_m == tuple(SCHEDULE_Y_M)
+
+
+@pytest.mark.slow
+def test_schedule_identification_gives_the_velocity_dc_gain_of_both_runs():
+    """x at y = −0.8 m: without the constraint the fitted v DC gain of y_err − y_lin is far off (≈ 360 µm per
+    m/s at order 9); with it, it is the ±v0 runs' value (≈ 1 µm per m/s) and y_acc has none."""
+    from compensator_node.identify import identify_axis
+    from compensator_node.model_cache import SCHEDULE_IDENTIFICATION
+    from sim_node.plant import Plant
+
+    result = identify_axis(Plant(CONFIG), CONFIG, 0, "acc", SCHEDULE_IDENTIFICATION, at_y_m=-0.8)
+    g = result.model.frequency_response(np.array([0.0]))[0][:, 1].real
+    np.testing.assert_allclose(g, result.model.metadata["velocity_dc_gain_target"], rtol=1e-9, atol=1e-12)
+    assert abs(g[2] - g[0]) < 10e-6 and abs(g[1]) < 0.05
+    assert result.fit_percent["err"] > 98.0

@@ -4,7 +4,6 @@ import math
 
 import numpy as np
 import pytest
-from hybridpos.errors import BadInputError
 
 from compensator_node.timing import (
     LagCorrector,
@@ -15,6 +14,7 @@ from compensator_node.timing import (
     save_timings,
     sensor_response,
 )
+from hybridpos.errors import BadInputError
 
 T = 1e-3
 
@@ -22,7 +22,9 @@ T = 1e-3
 def test_lag_advance_weights_extrapolate_quadratics_exactly():
     t = np.arange(3) * -T  # samples k, k−1, k−2
     c = lag_advance_weights(37e-6, T)
-    signal = lambda x: 0.3 - 2.0 * x + 5e3 * x * x
+
+    def signal(x):
+        return 0.3 - 2.0 * x + 5e3 * x * x
     assert c @ signal(t) == pytest.approx(signal(37e-6), abs=1e-12)
     np.testing.assert_allclose(lag_advance_weights(0.0, T), [1.0, 0.0, 0.0], atol=0)
 
@@ -62,3 +64,36 @@ def test_timing_files_round_trip_and_refuse_another_signal(tmp_path):
         load_timings(path, "current")
     with pytest.raises(BadInputError, match="not found"):
         load_timings(tmp_path / "missing.yaml", "acc")
+
+
+@pytest.mark.slow
+def test_the_plant_accelerometer_lag_is_identified_within_3_us():
+    """Reference plant: 1 kHz first-order low-pass and one physics step of transport delay, λ ≈ 259 µs; a
+    bandwidth changed to add 50 µs of lag is seen as +50 µs."""
+    from compensator_node.bench_scheduled import mismatched_bandwidth_hz
+    from compensator_node.identify import identify_sensor_timing
+    from hybridpos.config import load_config
+    from sim_node.plant import Plant
+
+    config = load_config()
+    expected = config.timing.physics_period_s + 1 / (2 * math.pi * config.sensors.accelerometer_bandwidth_hz)
+    nominal = identify_sensor_timing(Plant(config), config, 2, "acc")
+    assert nominal.lag_s == pytest.approx(expected, abs=3e-6)
+    slower = load_config(overrides={"sensors": {"accelerometer_bandwidth_hz": mismatched_bandwidth_hz(config)}})
+    assert identify_sensor_timing(Plant(slower), slower, 2, "acc").lag_s - nominal.lag_s == pytest.approx(
+        50e-6, abs=2e-6)
+
+
+def test_the_lag_correction_is_the_difference_to_the_models_timing(tmp_path):
+    from compensator_node.model_cache import schedule_timing_path
+    from compensator_node.scheduled import lag_correction_s
+    from hybridpos.config import load_config
+
+    config = load_config()
+    made = {a: SensorTiming(1e-4, 1000.0, 1.0, 0.0) for a in "xyz"}
+    save_timings(schedule_timing_path(tmp_path, "acc"), "acc", made)
+    now = save_timings(tmp_path / "now.yaml", "acc", {"x": SensorTiming(1.5e-4, 1000.0, 1.0, 0.0),
+                                                     "z": SensorTiming(1e-4, 2000.0, 1.0, 0.0)})
+    delta = lag_correction_s(config, "acc", tmp_path, now)
+    expected_z = 1 / (2 * math.pi * 2000.0) - 1 / (2 * math.pi * 1000.0)
+    np.testing.assert_allclose(delta, [50e-6, 0.0, expected_z], rtol=0, atol=1e-15)

@@ -31,3 +31,13 @@ def test_fit_recovers_table_2_within_2_percent(relative_noise: float) -> None:
 def test_fit_refuses_non_positive_data() -> None:
     with pytest.raises(ValueError, match="positive"):
         fit_stribeck(np.array([-0.1, 0.2]), np.array([500.0, 600.0]), 2000.0, 2.0)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_fit_on_the_z_axis_speed_range_finds_the_drop_from_any_seed(seed: int) -> None:
+    # z's travel limits the friction runs to 0.003 … 0.83 m/s; with F_k free up to the force bound the search
+    # ended at F_k = 2600 N, δ = 3, σ = 0 here
+    speeds = np.geomspace(0.003, 0.83, 10)
+    fitted = fit_stribeck(speeds, stribeck_force_n(speeds, TABLE_2), max_force_n=2600.0, max_speed_m_s=1.66,
+                          seed=seed)
+    assert np.abs(fitted.as_array() / TABLE_2.as_array() - 1.0).max() < 1e-3

@@ -1,0 +1,56 @@
+"""`hybridpos bench accuracy` rows: the issue-6 cases, scored on the batch engine, feed-reduced cases refused."""
+
+import pytest
+
+from compensator_node.bench_accuracy import AccuracyCase, _program_text, accuracy_rows, paper_cases, render_accuracy
+from compensator_node.strategies import StrategySettings
+from hybridpos.programs import shipped_programs
+
+UM = 1e-6
+
+
+def test_paper_cases_are_the_issue_table_on_the_shipped_programs() -> None:
+    cases = paper_cases()
+    assert [(c.program, c.strategy.strategy) for c in cases] == [
+        ("mousehole.ngc", "none"), ("mousehole.ngc", "frequency_split"), ("mousehole.ngc", "frequency_split"),
+        ("mousehole.ngc", "kalman_acc"), ("mousehole.ngc", "kalman_current"),
+        *[(f"corner_r{r}.ngc", "kalman_acc") for r in (2, 5, 10, 20)], ("corner_r18_f50.ngc", "kalman_acc")]
+    assert [c.strategy.filter_order for c in cases[1:3]] == [1, 2]
+    programs = shipped_programs()
+    assert all(_program_text(c.program) == programs[c.program] for c in cases)
+
+
+@pytest.fixture(scope="module")
+def rows() -> list[dict]:
+    none = StrategySettings("none")
+    cases = (
+        AccuracyCase("mousehole calibration", "mousehole.ngc", none, "2.5 mm", "calibration ±20 %", 3000 * UM, None,
+                     lower_m=2000 * UM),
+        AccuracyCase("corner r20, tight", "corner_r20.ngc", none, "-", "<= 1 µm", 1 * UM, 0.5 * UM),
+        AccuracyCase("corner r20, loose", "corner_r20.ngc", none, "-", "<= 1 m", 1.0, 0.9),
+        AccuracyCase("corner r2 at 50 m/min", "corner_r2_f50.ngc", none, "-", "<= 1 m", 1.0, 0.9),
+    )
+    return accuracy_rows(cases=cases)
+
+
+def test_rows_give_ours_beside_the_uncompensated_figure_and_judge_the_limits(rows: list[dict]) -> None:
+    calibration, tight, loose, _ = rows
+    assert calibration["ours_um"] == pytest.approx(calibration["uncompensated_um"], rel=1e-12)  # none: same run
+    assert 2000 <= calibration["ours_um"] <= 3000 and calibration["result"] == "pass"  # measured 2469 µm
+    assert tight["result"] == "FAIL" and tight["met_required"] is False
+    assert loose["result"] == "pass (stretch)" and loose["met_stretch"] is True
+    assert tight["uncompensated_um"] == pytest.approx(690.9, abs=1.0)  # r20 at 21 m/min, no compensation
+
+
+def test_a_case_whose_feed_is_reduced_is_not_scored_and_fails(rows: list[dict]) -> None:
+    reduced = rows[3]  # r = 2 mm at 50 m/min needs 347 m/s² > the 100 m/s² centripetal limit
+    assert reduced["result"] == "FAIL" and reduced["ours_um"] is None and reduced["uncompensated_um"] is None
+    assert "feed reduced" in reduced["note"] and "50 m/min reduced" in reduced["note"]
+
+
+def test_render_prints_every_row_with_both_figures_and_the_notes(rows: list[dict]) -> None:
+    text = render_accuracy(rows)
+    lines = text.splitlines()
+    assert lines[0].split()[:2] == ["case", "strategy"] and "uncomp. µm" in lines[0]
+    assert f"{rows[0]['ours_um']:.1f}" in lines[2] and "pass" in lines[2]
+    assert "row 4 (corner r2 at 50 m/min, none): not the paper's case, feed reduced" in text
