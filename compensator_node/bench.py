@@ -12,14 +12,14 @@ import time
 from collections.abc import Callable
 
 import numpy as np
-from hybridpos.config import load_config
-from hybridpos.pva import Pva, PvaSegment
 
 from compensator_node.kalman import FullEstimator, NoiseModel, SteadyStateEstimator, augment
 from compensator_node.kalman_strategy import KalmanAcc
 from compensator_node.statespace import StateSpaceModel
 from compensator_node.strategies import SensorFrame
 from compensator_node.synthetic import two_mass_drive
+from hybridpos.config import load_config
+from hybridpos.pva import Pva, PvaSegment
 
 
 def _best_mean_us(call: Callable[[], object], calls: int, repeats: int = 5) -> float:

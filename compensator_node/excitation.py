@@ -16,6 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from hybridpos.pva import Pva, PvaSegment
 
 _S1_MAX, _S2_MAX = 1.875, 10.0 / np.sqrt(3.0)  # max S′ and S″ on [0, 1]

@@ -33,7 +33,7 @@ class LowPass:
     """Filters a 3-axis PVA path period by period; the state starts at rest at `start_position_m`."""
 
     def __init__(self, order: int, cutoff_frequency_hz: float, start_position_m: np.ndarray) -> None:
-        if not 0.0 < cutoff_frequency_hz:
+        if not cutoff_frequency_hz > 0.0:
             raise BadInputError(f"cutoff_frequency_hz = {cutoff_frequency_hz} must be > 0")
         self.A, self.B, self.C = _state_space(order, cutoff_frequency_hz)
         n = len(self.B)

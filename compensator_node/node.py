@@ -7,9 +7,8 @@ the only node on the lockstep's critical path besides sim_node. It never reads /
 
 from __future__ import annotations
 
-from typing import Any
-
 import time
+from typing import Any
 
 import numpy as np
 
@@ -17,8 +16,8 @@ from compensator_node.strategies import STRATEGIES, SensorFrame, StrategySetting
 from hybridpos import contract
 from hybridpos.errors import HybridposError
 from hybridpos.lockstep import StampQueue, missing
-from hybridpos.pva import PvaSegment
 from hybridpos.nodebase import ContractNode, run_node
+from hybridpos.pva import PvaSegment
 from hybridpos.rosio import from_time, msg_to_pva, pva_to_msg
 
 

@@ -21,6 +21,7 @@ import math
 from typing import TYPE_CHECKING
 
 import numpy as np
+
 from hybridpos.config import Scanner as ScannerConfig
 from hybridpos.errors import BadInputError
 from hybridpos.pva import Pva, PvaSegment

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 import yaml
+
 from hybridpos.errors import BadInputError
 
 MODEL_FORMAT = 1

@@ -7,9 +7,8 @@ Saturation (time at the field limit and the number of entries into it, cumulativ
 
 from __future__ import annotations
 
-from typing import Any
-
 import time
+from typing import Any
 
 import numpy as np
 from geometry_msgs.msg import Vector3Stamped

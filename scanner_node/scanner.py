@@ -20,10 +20,10 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
+
 from hybridpos.config import MachineConfig
 from hybridpos.contract import NS_PER_S
 from hybridpos.pva import PvaSegment, positions_from_coefficients
-
 from scanner_node.galvo import GalvoDynamics
 
 

@@ -14,9 +14,9 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
+
 from hybridpos.config import MachineConfig, load_config
 from hybridpos.pva import Pva, PvaSegment
-
 from sim_node.friction import StribeckDrop
 from sim_node.mjcf import GantryModel
 from sim_node.plant import Plant

@@ -7,9 +7,8 @@ the latest command instead of waiting.
 
 from __future__ import annotations
 
-from typing import Any
-
 import time
+from typing import Any
 
 import numpy as np
 from rosgraph_msgs.msg import Clock
@@ -22,7 +21,6 @@ from hybridpos.nodebase import ContractNode, run_node
 from hybridpos.pva import PvaSegment
 from hybridpos.rosio import fine_to_msg, from_time, msg_to_pva, to_time
 from sim_node.plant import Plant, PlantOutput
-
 
 REALTIME_TICK_S = 0.005
 

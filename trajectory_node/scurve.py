@@ -55,7 +55,7 @@ def reach_speed(w_m_s: float, length_m: float, acceleration_m_s2: float, jerk_m_
     """The highest u >= w with ramp_distance(w, u) <= L."""
     w, L, a, j = w_m_s, max(length_m, 0.0), acceleration_m_s2, jerk_m_s3
     dv_knee = a * a / j
-    if L >= (2.0 * w + dv_knee) * a / j:  # the ramp has a constant-acceleration phase
+    if (2.0 * w + dv_knee) * a / j <= L:  # the ramp has a constant-acceleration phase
         qa, qb, qc = 1.0 / (2.0 * a), w / a + a / (2.0 * j), w * a / j - L
         return w + 2.0 * (-qc) / (qb + math.sqrt(qb * qb - 4.0 * qa * qc))  # stable root of the quadratic
     p, q = 2.0 * w, -L * math.sqrt(j)

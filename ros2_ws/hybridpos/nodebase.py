@@ -104,7 +104,7 @@ class ContractNode(Node):
                 return
             try:
                 callback(*args)
-            except Exception as exc:  # noqa: BLE001 - delivered to run_node, which reports and exits
+            except Exception as exc:
                 self.stopped.set_result(exc)
 
         return run

@@ -100,7 +100,7 @@ def run_case(case: Case) -> dict[str, Any]:
         result = engine.run(program, case.settings, case.config)
         score = score_recording(result.recording)
         bag = write_case_bag(case, result.recording) if case.bag_dir else None
-    except Exception as exc:  # noqa: BLE001 - a failing case is a row, the sweep goes on
+    except Exception as exc:
         where = "" if isinstance(exc, HybridposError) else f" (at {traceback.extract_tb(exc.__traceback__)[-1]})"
         return error_row(case, f"{type(exc).__name__}: {exc}{where}", time.perf_counter() - started)
     return {**_base_row(case), "status": "ok", "error": "", "bag": "" if bag is None else str(bag),

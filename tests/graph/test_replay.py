@@ -6,16 +6,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import Stores, get_typestore
+
+from compensator_node.strategies import StrategySettings
 from hybridpos import cdrread, contract, engine
 from hybridpos.bagexport import write_bag
 from hybridpos.bagio import load_recording, open_bag, stamp_gaps
 from hybridpos.config import PROGRAM_DIR, load_config
 from hybridpos.replay import replay
 from hybridpos.rosengine import run_ros
-from rosbags.rosbag2 import Reader
-from rosbags.typesys import Stores, get_typestore
-
-from compensator_node.strategies import StrategySettings
 
 PROGRAM = PROGRAM_DIR / "corner_r5.ngc"
 STRATEGY = "frequency_split"

@@ -8,13 +8,13 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+
+from compensator_node.strategies import StrategySettings
 from hybridpos import cli, contract, engine
 from hybridpos.bagexport import write_bag
 from hybridpos.bagio import open_bag
 from hybridpos.bagwriter import BagWriter
 from hybridpos.config import PROGRAM_DIR, load_config
-
-from compensator_node.strategies import StrategySettings
 
 PROGRAM = PROGRAM_DIR / "corner_r5.ngc"
 

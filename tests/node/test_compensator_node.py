@@ -3,10 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from hybridpos import contract
-from hybridpos.config import load_config
-from hybridpos.pva import Pva, PvaSegment
-from hybridpos.rosio import msg_to_pva, pva_to_msg, qos_profile, to_time, topic_class
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -14,6 +10,10 @@ from sensor_msgs.msg import Imu, JointState
 
 from compensator_node.node import CompensatorNode
 from compensator_node.strategies import SensorFrame, StrategySettings, make_strategy
+from hybridpos import contract
+from hybridpos.config import load_config
+from hybridpos.pva import Pva, PvaSegment
+from hybridpos.rosio import msg_to_pva, pva_to_msg, qos_profile, to_time, topic_class
 from tests.conftest import consumer_peers, spin_until
 
 T_NS = 1_000_000

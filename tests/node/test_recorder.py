@@ -10,14 +10,14 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from hybridpos import contract as c
-from hybridpos.bagio import open_bag, stamp_gaps
-from hybridpos.launcher import console_script, private_environment
-from hybridpos.rosio import qos_profile, topic_class
 from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
+from hybridpos import contract as c
+from hybridpos.bagio import open_bag, stamp_gaps
+from hybridpos.launcher import console_script, private_environment
+from hybridpos.rosio import qos_profile, topic_class
 from tests.conftest import spin_until
 from tests.unit import bag_synth
 

@@ -14,10 +14,10 @@ import time
 from pathlib import Path
 
 import pytest
+
 from hybridpos import contract as c
 from hybridpos.bagio import open_bag
 from hybridpos.launcher import console_script, private_environment
-
 from tests.node.test_recorder import DEADLINE_S, Publisher
 from tests.unit import bag_synth
 

@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hybridpos import contract
-from hybridpos.errors import HybridposError, LockstepError
-from hybridpos.pva import PvaSegment
-from hybridpos.rosio import from_time, pva_to_msg, qos_profile, topic_class
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from hybridpos import contract
+from hybridpos.errors import HybridposError, LockstepError
+from hybridpos.pva import PvaSegment
+from hybridpos.rosio import from_time, pva_to_msg, qos_profile, topic_class
 from sim_node.node import SimNode
 from tests.conftest import consumer_peers, spin_until
 

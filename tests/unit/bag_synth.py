@@ -12,7 +12,6 @@ import numpy as np
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, Vector3Stamped
-from hybridpos import contract as c
 from nav_msgs.msg import Path
 from rclpy.serialization import serialize_message
 from rosbags.typesys import Stores, get_typestore
@@ -20,6 +19,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState, PointCloud2, PointField
 from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from hybridpos import contract as c
 
 PERIOD_NS = 1_000_000
 FINE = 10  # fine samples per cycle

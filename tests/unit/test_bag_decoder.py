@@ -7,13 +7,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from sensor_msgs.msg import JointState
+
 from hybridpos import cdrread
 from hybridpos import contract as c
 from hybridpos.bagio import load_recording
 from hybridpos.bagwriter import BagWriter
 from hybridpos.errors import BagError
-from sensor_msgs.msg import JointState
-
 from tests.unit import bag_synth
 
 

@@ -7,16 +7,16 @@ import json
 from pathlib import Path
 
 import pytest
-from hybridpos import cli
-from hybridpos import contract as c
-from hybridpos.bagio import BagInfo, load_recording, open_bag
-from hybridpos.bagwriter import BagWriter
-from hybridpos.errors import BagError
 from mcap.exceptions import EndOfFile
 from mcap.reader import make_reader
 from mcap.records import Message
 from mcap.stream_reader import StreamReader
 
+from hybridpos import cli
+from hybridpos import contract as c
+from hybridpos.bagio import BagInfo, load_recording, open_bag
+from hybridpos.bagwriter import BagWriter
+from hybridpos.errors import BagError
 from tests.unit import bag_synth
 
 CYCLES = 300

@@ -7,14 +7,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hybridpos import contract as c
-from hybridpos.bagio import load_recording, open_bag
-from hybridpos.bagwriter import BagWriter, header_stamp_ns
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
+from hybridpos import contract as c
+from hybridpos.bagio import load_recording, open_bag
+from hybridpos.bagwriter import BagWriter, header_stamp_ns
 from tests.unit import bag_synth
 
 CYCLES = 50

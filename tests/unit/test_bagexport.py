@@ -7,16 +7,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import Stores, get_typestore
+
+from compensator_node.strategies import StrategySettings
 from hybridpos import cli, contract, engine
 from hybridpos.bagexport import fine_times_s, write_bag
 from hybridpos.bagio import load_recording, open_bag, stamp_gaps
 from hybridpos.config import PROGRAM_DIR, load_config
 from hybridpos.recording import FineSeries, PvaSeries, Recording, VectorSeries
 from hybridpos.scoring import score_recording
-from rosbags.rosbag2 import Reader
-from rosbags.typesys import Stores, get_typestore
-
-from compensator_node.strategies import StrategySettings
 from sim_node.plant import Plant
 
 PROGRAM = PROGRAM_DIR / "corner_r5.ngc"

@@ -13,15 +13,15 @@ import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, Vector3Stamped
-from hybridpos import cdrwrite
-from hybridpos import contract as c
-from hybridpos.pva import Pva, PvaSegment
-from hybridpos.rosio import fine_to_msg, pva_to_msg, to_time
 from nav_msgs.msg import Path
 from rosbags.typesys import Stores, get_typestore
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 
+from hybridpos import cdrwrite
+from hybridpos import contract as c
+from hybridpos.pva import Pva, PvaSegment
+from hybridpos.rosio import fine_to_msg, pva_to_msg, to_time
 from tests.unit.bag_synth import serialize
 
 STORE = get_typestore(Stores.ROS2_JAZZY)

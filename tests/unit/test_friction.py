@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-from hybridpos.config import load_config
 
+from hybridpos.config import load_config
 from sim_node.friction import StribeckDrop, stribeck_force_n
 from sim_node.friction_measure import M_MIN, breakaway_ramp, drive_force_at_constant_speed_n
 

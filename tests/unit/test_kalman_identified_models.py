@@ -3,10 +3,10 @@
 from pathlib import Path
 
 import pytest
-from hybridpos.config import load_config
 
 from compensator_node.identify import identify_axis
 from compensator_node.statespace import load_model, model_stem, save_model
+from hybridpos.config import load_config
 
 
 @pytest.mark.slow

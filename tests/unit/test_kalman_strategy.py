@@ -2,15 +2,15 @@
 
 import numpy as np
 import pytest
-from hybridpos.config import load_config
-from hybridpos.contract import GRAVITY_M_S2
-from hybridpos.pva import Pva, PvaSegment
 
 from compensator_node.kalman_strategy import KalmanAcc, KalmanCurrent, SensorFault
 from compensator_node.statespace import StateSpaceModel
 from compensator_node.strategies import SensorFrame
 from compensator_node.stribeck_fit import StribeckParams, stribeck_force_n
 from compensator_node.synthetic import two_mass_drive
+from hybridpos.config import load_config
+from hybridpos.contract import GRAVITY_M_S2
+from hybridpos.pva import Pva, PvaSegment
 
 CONFIG = load_config()
 T = CONFIG.timing.control_period_s

@@ -124,7 +124,7 @@ def test_force_budget_allows_the_paper_cases_at_constant_feed() -> None:
         )[:2]:
             needed = mass * v * v / radius_m + float(stribeck_force_n(v, friction))
             assert needed < 0.9 * drive.motor_constant_n_a * drive.current_limit_a
-    assert 0.35**2 / 0.002 == pytest.approx(61.25)
+    assert pytest.approx(61.25) == 0.35**2 / 0.002
 
 
 def test_calibrated_mousehole_error_is_the_papers_and_independent_of_the_physics_period() -> None:
@@ -138,8 +138,8 @@ def test_calibrated_mousehole_error_is_the_papers_and_independent_of_the_physics
 @pytest.mark.slow
 def test_condensed_ram_tcp_matches_three_body_ram_on_the_mousehole() -> None:
     """Both at 1 µs (what the 5e9 N·m/rad joints need): the TCPs differ by < 1 µm over the whole run."""
-    from hybridpos import engine
     from compensator_node.strategies import StrategySettings
+    from hybridpos import engine
     from sim_node.calibration import MOUSEHOLE
     from trajectory_node.gcode import load_program
 

@@ -4,6 +4,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
+from compensator_node.strategies import StrategySettings
 from hybridpos import engine
 from hybridpos.cli import main
 from hybridpos.config import load_config
@@ -11,8 +13,6 @@ from hybridpos.geometry import Arc, Line
 from hybridpos.plots import contour_error_m, path_speed_m_s, sample_path_m
 from hybridpos.programs import corner_gcode
 from hybridpos.recording import FineSeries
-
-from compensator_node.strategies import StrategySettings
 from trajectory_node.gcode import parse_program
 
 

@@ -4,12 +4,12 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
-from hybridpos.config import load_config
-from hybridpos.errors import BadInputError
-from hybridpos.pva import Pva, PvaSegment
 
 from compensator_node.precompensation import Precompensated, ScannerInverse
 from compensator_node.strategies import SensorFrame, StrategySettings, make_strategy
+from hybridpos.config import load_config
+from hybridpos.errors import BadInputError
+from hybridpos.pva import Pva, PvaSegment
 from scanner_node.scanner import Scanner
 
 T_S = 1e-3

@@ -4,9 +4,9 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
+
 from hybridpos.config import load_config
 from hybridpos.pva import Pva, PvaSegment
-
 from scanner_node.galvo import GalvoDynamics
 from scanner_node.scanner import Scanner
 

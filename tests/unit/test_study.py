@@ -4,6 +4,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from hybridpos.config import load_config
 from hybridpos.study import Case, paper_cases, run_all, run_case, study_paper
 

@@ -8,6 +8,7 @@ from typing import Any
 import pandas as pd
 import pytest
 import yaml
+
 from hybridpos.sweep import TIMING_COLUMNS, run_sweep
 from hybridpos.sweep_spec import SweepSpec, load_spec
 

@@ -9,13 +9,13 @@ from typing import Any
 import pandas as pd
 import pytest
 import yaml
+
 from hybridpos import engine
 from hybridpos.cli import main
 from hybridpos.scoring import score_recording
 from hybridpos.sweep import run_sweep
 from hybridpos.sweep_spec import expand_cases, load_spec
 from hybridpos.sweep_store import ResultStore
-
 from trajectory_node.gcode import parse_program
 
 # a corner with 10 mm legs: ~250 cycles, ~0.3 s per batch run
@@ -140,9 +140,8 @@ def test_bags_are_written_for_the_selected_cases_and_score_like_the_row(tmp_path
 
 def test_kalman_models_are_prepared_once_per_plant_and_strategy(tmp_path: Path,
                                                                 monkeypatch: pytest.MonkeyPatch) -> None:
-    from hybridpos.sweep import prepare_models
-
     from compensator_node import model_cache
+    from hybridpos.sweep import prepare_models
 
     calls: list[tuple[str, str]] = []
     monkeypatch.setattr(model_cache, "ensure_models",

@@ -7,6 +7,7 @@ from typing import Any
 
 import pytest
 import yaml
+
 from hybridpos.errors import BadInputError
 from hybridpos.programs import corner_gcode
 from hybridpos.sweep_spec import expand_cases, load_spec
