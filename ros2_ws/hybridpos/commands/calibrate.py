@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
-from hybridpos.config import DEFAULT_CONFIG, load_config, load_scenario
+from hybridpos.cli_options import add_config_options, config_from_args
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -16,8 +15,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "that the uncompensated mousehole at 21 m/min has a maximum TCP contour "
         "error of --target-mm (seed §2.5: 2.5 mm).",
     )
-    p.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="machine file (default: reference)")
-    p.add_argument("--scenario", type=Path, help="YAML of config overrides")
+    add_config_options(p)
     p.add_argument("--target-mm", type=float, default=2.5, help="maximum contour error to reach (mm)")
     p.add_argument("--tolerance", type=float, default=0.02, help="relative tolerance on the target")
     p.add_argument("--write", action="store_true", help="write the frequencies into --config in place")
@@ -27,7 +25,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def handle(args: argparse.Namespace) -> int:
     from sim_node.calibration import calibrate, write_bridge_frequencies
 
-    config = load_scenario(args.scenario, args.config) if args.scenario else load_config(args.config)
+    config = config_from_args(args)
 
     def progress(f_hz: float, error_m: float) -> None:
         print(

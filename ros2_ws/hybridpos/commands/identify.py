@@ -17,7 +17,7 @@ from pathlib import Path
 from compensator_node.identify import SIGNALS
 from compensator_node.model_cache import SCHEDULE_Y_M, identify_models, identify_schedule, identify_timings
 from compensator_node.timing import save_timings
-from hybridpos.config import DEFAULT_CONFIG, load_config, load_scenario
+from hybridpos.cli_options import add_config_options, config_from_args
 from hybridpos.contract import AXES
 from hybridpos.errors import BadInputError
 
@@ -39,13 +39,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--timing-out", type=Path, metavar="FILE",
                    help="identify only the sensor timing (delay, bandwidth per axis) into FILE (YAML)")
     p.add_argument("--model-dir", type=Path, help="output directory (default: the cache for this plant config)")
-    p.add_argument("--scenario", type=Path, help="YAML of configuration overrides (same keys as the config)")
-    p.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="machine configuration YAML")
+    add_config_options(p)
     p.set_defaults(func=handle)
 
 
 def handle(args: argparse.Namespace) -> int:
-    config = load_scenario(args.scenario, args.config) if args.scenario else load_config(args.config)
+    config = config_from_args(args)
     if args.at_y_m is not None:
         low, high = config.travel.y_m
         if not low < args.at_y_m < high:

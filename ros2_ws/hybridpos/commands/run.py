@@ -7,7 +7,7 @@ import time
 from pathlib import Path
 
 from compensator_node.strategies import STRATEGIES, StrategySettings
-from hybridpos.config import DEFAULT_CONFIG, load_config, load_scenario
+from hybridpos.cli_options import add_config_options, config_from_args
 from hybridpos.errors import BadInputError
 
 
@@ -31,8 +31,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     bag.add_argument("--no-bag", action="store_true", help="do not record")
     p.add_argument("--model-dir", type=Path, help="Kalman models (default: the cache of this plant "
                    "configuration; identified first when empty)")
-    p.add_argument("--scenario", type=Path, help="YAML of configuration overrides (same keys as the config)")
-    p.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="machine configuration YAML")
+    add_config_options(p)
     p.add_argument("--mode", choices=("lockstep", "realtime"), help="override timing.mode (ROS engine)")
     p.add_argument("--json", action="store_true", help="print the score as JSON")
     p.set_defaults(func=handle)
@@ -44,7 +43,7 @@ def handle(args: argparse.Namespace) -> int:
 
     if not args.program.is_file():
         raise BadInputError(f"{args.program}: no such program file (see ros2_ws/programs/ or `hybridpos program`)")
-    config = load_scenario(args.scenario, args.config) if args.scenario else load_config(args.config)
+    config = config_from_args(args)
     settings = StrategySettings(args.strategy, args.filter_order, args.cutoff_frequency_hz,
                                 model_dir=str(args.model_dir or ""),
                                 scanner_precompensation=args.scanner_precompensation)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from hybridpos.config import DEFAULT_CONFIG, load_config, load_scenario
+from hybridpos.cli_options import add_config_options, config_from_args
 from hybridpos.errors import BadInputError
 
 
@@ -18,8 +18,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("name", choices=("paper",), help="the study to run")
     p.add_argument("--out-dir", type=Path, default=Path("reports") / "paper", help="default: reports/paper")
     p.add_argument("--jobs", type=int, default=2, help="worker processes (default: 2)")
-    p.add_argument("--scenario", type=Path, help="YAML of configuration overrides (same keys as the config)")
-    p.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="machine configuration YAML")
+    add_config_options(p)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=handle)
 
@@ -29,7 +28,7 @@ def handle(args: argparse.Namespace) -> int:
 
     if args.jobs < 1:
         raise BadInputError(f"--jobs {args.jobs}: needs at least 1 worker process")
-    config = load_scenario(args.scenario, args.config) if args.scenario else load_config(args.config)
+    config = config_from_args(args)
     study = study_paper(args.out_dir, config, jobs=args.jobs, show_progress=not args.no_progress)
     for path in study.files:
         print(path)
