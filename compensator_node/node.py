@@ -43,7 +43,11 @@ class CompensatorNode(ContractNode):
                                          "non-finite sensor value is bridged by the prediction", lo=0, hi=1000),
             scanner_precompensation=self.declare("scanner_precompensation", defaults.scanner_precompensation,
                                                  "scanner command through the inverse of the dynamic scanner "
-                                                 "model (needs scanner.mode dynamic)"))
+                                                 "model (needs scanner.mode dynamic)"),
+            schedule_mode=self.declare("schedule_mode", defaults.schedule_mode, "scheduled Kalman: blend the "
+                                       "models on the measured y, or switch to the nearest", choices=("blend", "switch")),
+            timing_file=self.declare("timing_file", defaults.timing_file, "scheduled Kalman: sensor timing "
+                                     "identified now (YAML); empty = as when the models were made"))
         self.strategy = make_strategy(self.settings, self.config)
         self._machine = self.contract_publisher(contract.MACHINE_COMMAND)
         self._scanner = self.contract_publisher(contract.SCANNER_COMMAND)

@@ -48,7 +48,9 @@ def run_ros(program_path: str | Path, settings: StrategySettings, config: Machin
                                "cutoff_frequency_hz": float(settings.cutoff_frequency_hz),
                                "max_hold_cycles": settings.max_hold_cycles,
                                "scanner_precompensation": settings.scanner_precompensation,
-                               **({"model_dir": settings.model_dir} if settings.model_dir else {})},
+                               "schedule_mode": settings.schedule_mode,
+                               **({"model_dir": settings.model_dir} if settings.model_dir else {}),
+                               **({"timing_file": settings.timing_file} if settings.timing_file else {})},
         contract.SCANNER: common,
     }
     metadata = {"engine": "ros", "strategy": settings.strategy, "filter_order": str(settings.filter_order),
