@@ -17,6 +17,7 @@ from typing import Any
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.task import Future
@@ -211,6 +212,18 @@ def _executor(node: ContractNode) -> Any:
     return EventsExecutor()
 
 
+def spin_until_done(executor: Any, future: Future) -> None:
+    """Spin in bounded slices until `future` completes or the context shuts down (SIGINT/SIGTERM).
+    A signal can shut the context down inside a wait; rcl then raises RCLError, which here means 'stopped'."""
+    while rclpy.ok() and not future.done():
+        try:
+            executor.spin_until_future_complete(future, timeout_sec=SPIN_SLICE_S)
+        except RCLError:
+            if rclpy.ok():
+                raise
+            return
+
+
 def run_node(node_class: type[ContractNode], args: list[str] | None = None) -> None:
     """The ROS 2 demos' main(): init, spin, clean shutdown; hybridpos errors exit with their code."""
     rclpy.init(args=args)
@@ -220,8 +233,7 @@ def run_node(node_class: type[ContractNode], args: list[str] | None = None) -> N
         node = node_class()
         executor = _executor(node)
         executor.add_node(node)
-        while rclpy.ok() and not node.stopped.done():
-            executor.spin_until_future_complete(node.stopped, timeout_sec=SPIN_SLICE_S)
+        spin_until_done(executor, node.stopped)
         if node.stopped.done():
             raise node.stopped.result()
     except (KeyboardInterrupt, ExternalShutdownException):

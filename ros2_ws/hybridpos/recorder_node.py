@@ -29,10 +29,10 @@ from rclpy.task import Future
 
 from hybridpos import contract
 from hybridpos.bagwriter import PROGRAM_ATTACHMENT, PROGRAM_NAME_KEY, BagWriter, header_stamp_ns
+from hybridpos.nodebase import spin_until_done
 from hybridpos.rosio import qos_profile, topic_class
 
 NODE_NAME = "hybridpos_recorder"
-SPIN_SLICE_S = 0.2
 
 
 class RecorderNode(Node):
@@ -130,8 +130,7 @@ def main(argv: list[str] | None = None) -> int:
         node.get_logger().info(f"recording {len(contract.TOPICS)} topics to {args.out or 'nowhere (--no-write)'}"
                                + (f" until stamp {args.end_stamp_ns} ns" if args.end_stamp_ns else ""))
         # Bounded spins: EventsExecutor.spin() busy-waits and misses the shutdown (rclpy 7.1).
-        while rclpy.ok() and not node.finished.done():
-            executor.spin_until_future_complete(node.finished, timeout_sec=SPIN_SLICE_S)
+        spin_until_done(executor, node.finished)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
