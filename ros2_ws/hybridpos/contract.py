@@ -42,7 +42,8 @@ class QosSpec:
 # VOLATILE readers (Foxglove, viewers) stay compatible with these writers.
 PER_CYCLE_DEPTH = 10_000
 DEFAULT_QOS = QosSpec(reliable=True, depth=PER_CYCLE_DEPTH, transient_local=True)
-EVENT_QOS = QosSpec(reliable=True, depth=100, transient_local=False)
+EVENT_QOS = QosSpec(reliable=True, depth=100, transient_local=True)  # status/diagnostics: the first ones,
+# published before a recorder matched, still reach it (measured: the t = 0 status was missing from bags)
 LATCHED_QOS = QosSpec(reliable=True, depth=1, transient_local=True)
 
 
