@@ -99,3 +99,19 @@ def test_a_killed_node_stops_the_graph_within_5_s_and_leaves_a_closed_bag(tmp_pa
     assert not any(_child_pids(name) for name in (*contract.NODES, "hybridpos_recorder"))
     info = open_bag(bag)
     assert not info.cut and info.topics[contract.TCP_TRUE.name].count > 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("strategy", ["kalman_acc", "kalman_current", "kalman_acc_scheduled",
+                                      "kalman_current_scheduled"])
+def test_ros_and_batch_engines_agree_for_the_model_based_strategies(tmp_path: Path, config, strategy: str) -> None:
+    """Slow: needs identified models (the cache, identified first when empty, as `run` does)."""
+    from compensator_node.model_cache import ensure_models
+
+    ensure_models(config, strategy)
+    bag = tmp_path / f"{strategy}.mcap"
+    run_ros(PROGRAM, StrategySettings(strategy), config, bag_path=bag)
+    ros = load_recording(bag)
+    batch = engine.run(PROGRAM, StrategySettings(strategy), config).recording
+    assert np.max(np.abs(ros.tcp_actual.points_m - batch.tcp_actual.points_m)) <= 1e-9
+    assert score_recording(ros).to_dict() == score_recording(batch).to_dict()
