@@ -6,7 +6,7 @@ stamped t_k, and returns the axis command and the scanner command for [t_k, t_k+
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Protocol
 
@@ -42,6 +42,18 @@ class StrategySettings:
     schedule_mode: str = "blend"  # scheduled Kalman: "blend" (interpolate on y) or "switch" (nearest model)
     timing_file: str = ""  # scheduled Kalman: the sensor timing identified now; "" = as the models were made
     schedule_y_m: tuple[float, ...] = ()  # scheduled Kalman: grid of model positions; () = the default grid
+
+
+def settings_metadata(settings: StrategySettings) -> dict[str, str]:
+    """The scalar settings (the node's ROS parameters) as bag metadata strings; empty strings left out.
+    Replay restores them from these."""
+    out = {}
+    for f in fields(settings):
+        value = getattr(settings, f.name)
+        if isinstance(value, (bool, int, float, str)) and value != "":
+            out[f.name] = str(value).lower() if isinstance(value, bool) else repr(value) if isinstance(
+                value, float) else str(value)
+    return out
 
 
 class Strategy(Protocol):

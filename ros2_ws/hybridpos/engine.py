@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from compensator_node.strategies import SensorFrame, StrategySettings, make_strategy
+from compensator_node.strategies import SensorFrame, StrategySettings, make_strategy, settings_metadata
 from hybridpos import contract
 from hybridpos.config import MachineConfig
 from hybridpos.pva import PvaSegment
@@ -101,9 +101,7 @@ def run(program: Program | str | Path, settings: StrategySettings, config: Machi
     times = np.concatenate(fine_t)
     recording = Recording(
         config_yaml=config.to_yaml(), program_name=Path(program.name).name, program_text=program.text,
-        metadata={"engine": "batch", "strategy": settings.strategy, "filter_order": str(settings.filter_order),
-                  "cutoff_frequency_hz": repr(settings.cutoff_frequency_hz),
-                  "contract_version": str(contract.CONTRACT_VERSION)},
+        metadata={"engine": "batch", **settings_metadata(settings), "contract_version": str(contract.CONTRACT_VERSION)},
         control_period_ns=period_ns, setpoint=logs["setpoint"].series(), machine_command=logs["machine"].series(),
         scanner_command=logs["scanner"].series(), scale_position=VectorSeries(stamps, vectors["pos"]),
         scale_velocity=VectorSeries(stamps, vectors["vel"]), specific_force=VectorSeries(stamps, vectors["acc"]),

@@ -10,7 +10,7 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from compensator_node.strategies import StrategySettings
+from compensator_node.strategies import StrategySettings, settings_metadata
 from hybridpos import contract
 from hybridpos.config import MachineConfig
 from hybridpos.engine import last_cycle
@@ -53,8 +53,7 @@ def run_ros(program_path: str | Path, settings: StrategySettings, config: Machin
                                **({"timing_file": settings.timing_file} if settings.timing_file else {})},
         contract.SCANNER: common,
     }
-    metadata = {"engine": "ros", "strategy": settings.strategy, "filter_order": str(settings.filter_order),
-                "cutoff_frequency_hz": repr(float(settings.cutoff_frequency_hz)),
+    metadata = {"engine": "ros", **settings_metadata(settings),
                 "contract_version": str(contract.CONTRACT_VERSION), "program": program.name,
                 "config_hash": config.config_hash()}
     recorder = ["--end-stamp-ns", str(contract.stamp_ns(k_last, config.timing.control_period_ns))]
