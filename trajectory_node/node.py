@@ -20,7 +20,7 @@ from hybridpos.nodebase import ContractNode, run_node
 from hybridpos.rosio import from_time, pva_to_msg, to_time
 from trajectory_node.gcode import load_program
 from trajectory_node.planner import PathStatus, plan_path
-from trajectory_node.stream import setpoint_segment
+from trajectory_node.stream import STATUS_NAME, setpoint_segment, status_report
 
 PATH_SPACING_M = 1e-3
 
@@ -75,11 +75,9 @@ class TrajectoryNode(ContractNode):
     def _publish_status(self, stamp_ns: int, status: PathStatus) -> None:
         msg = DiagnosticArray()
         msg.header.stamp = to_time(stamp_ns)
-        values = {"program": self.program.name, "line": str(status.line), "segment_index": str(status.move_index),
-                  "laser_on": str(status.laser_on).lower(), "done": str(status.done).lower()}
-        msg.status = [DiagnosticStatus(level=bytes([0]), name="trajectory_node: status", hardware_id=self.get_name(),
-                                       message="done" if status.done else f"line {status.line}",
-                                       values=[KeyValue(key=k, value=v) for k, v in values.items()])]
+        message, values = status_report(self.program.name, status)
+        msg.status = [DiagnosticStatus(level=bytes([0]), name=STATUS_NAME, hardware_id=self.get_name(),
+                                       message=message, values=[KeyValue(key=k, value=v) for k, v in values.items()])]
         self._status.publish(msg)
 
 

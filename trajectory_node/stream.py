@@ -10,7 +10,9 @@ import numpy as np
 
 from hybridpos import contract
 from hybridpos.pva import Pva, PvaSegment
-from trajectory_node.planner import PlannedPath
+from trajectory_node.planner import PathStatus, PlannedPath
+
+STATUS_NAME = f"{contract.TRAJECTORY}: status"
 
 
 def setpoint_segment(path: PlannedPath, k: int, period_ns: int) -> PvaSegment:
@@ -18,3 +20,10 @@ def setpoint_segment(path: PlannedPath, k: int, period_ns: int) -> PvaSegment:
     t0_ns = contract.stamp_ns(k, period_ns)
     p, v, a = path.sample(np.array([t0_ns, t0_ns + period_ns]) / contract.NS_PER_S)
     return PvaSegment(t0_ns, period_ns / contract.NS_PER_S, Pva(p[0], v[0], a[0]), Pva(p[1], v[1], a[1]))
+
+
+def status_report(program_name: str, status: PathStatus) -> tuple[str, dict[str, str]]:
+    """The /trajectory/status message text and key-values of a path status (the node and batch bags)."""
+    values = {"program": program_name, "line": str(status.line), "segment_index": str(status.move_index),
+              "laser_on": str(status.laser_on).lower(), "done": str(status.done).lower()}
+    return ("done" if status.done else f"line {status.line}"), values

@@ -26,10 +26,10 @@ from hybridpos.config import MachineConfig, Timing
 from hybridpos.recording import FineSeries, PvaSeries, Recording
 from trajectory_node.gcode import load_program
 from trajectory_node.planner import PlannedPath, plan_path
+from trajectory_node.stream import STATUS_NAME, status_report
 
 CONFIG_FILE_NAME = "config.yaml"  # the name the ROS engine gives the resolved configuration it attaches
 PATH_SPACING_M = 1e-3  # trajectory_node's /trajectory/path spacing
-STATUS_NAME = f"{contract.TRAJECTORY}: status"
 
 
 def fine_times_s(timing: Timing) -> np.ndarray:
@@ -65,9 +65,7 @@ def _status_messages(path: PlannedPath, program_name: str, stamps_ns: np.ndarray
         if status == last:
             continue
         last = status
-        values = {"program": program_name, "line": str(status.line), "segment_index": str(status.move_index),
-                  "laser_on": str(status.laser_on).lower(), "done": str(status.done).lower()}
-        message = "done" if status.done else f"line {status.line}"
+        message, values = status_report(program_name, status)
         out_stamps.append(t_ns)
         out.append(cdrwrite.diagnostic_array(t_ns, [(0, STATUS_NAME, message, contract.TRAJECTORY, values)]))
     return np.array(out_stamps, dtype=np.int64), out
