@@ -1,14 +1,9 @@
-"""Identification pipeline: drive a plant with excitation commands, fit friction and one model per axis.
+"""System identification of one axis (ROS-free math): measurement signals, subspace fit, model order, fits.
 
-Per axis (the other axes rest; y at `at_y_m`), on one plant instance (`Plant(config)`, `initial_output()`,
-`step(PvaSegment) -> PlantOutput`):
- 1. friction (signal `current` only): constant-velocity runs at ± v_i; F(v_i) = K_M (ī(+v_i) − ī(−v_i)) / 2
-    (Hann-weighted mean currents over each hold after ramps of at least `friction_ramp_s`; gravity and
-    offsets cancel; see `_friction_runs`), fitted with compensator_node.stribeck_fit;
- 2. an identification run (smoothed steps at PRBS times, +v0) and a validation run (equal dwell times, −v0);
-    step heights for a peak commanded acceleration a_max = `current_fraction` · (K_M I_max − F_S) / m, m the
-    drives' feed-forward mass, so the current stays below 50 % of its limit;
- 3. signals per cycle k (command segment k covers [t_k, t_k+1]; sensors stamped t_k):
+What the identification *runs* do to a plant (excitation, friction runs, validation, the mousehole) lives in
+hybridpos.identification, which calls this module; the Kalman strategies use the same signal definitions.
+
+Signals per cycle k (command segment k covers [t_k, t_k+1]; sensors stamped t_k), `axis_record`:
       u_k = (a*(t_k+1), v*(t_k+1))                          commanded acceleration and velocity, end of
                                                             segment k
       y_lin = scale − p*(t_k);  y_acc = specific force − a*(t_k) (− g on z);
@@ -17,14 +12,11 @@ Per axis (the other axes rest; y at `at_y_m`), on one plant instance (`Plant(con
     reference; velocity is an input because the error has a part ∝ v* (a lag; the drives sampling the
     command at the start of each physics step is one candidate, not verified): on the x axis of the reference
     plant a* alone validates at 87 % on y_err, (a*, v*) at 99.5 %, (a*, F_fit(v*)) at 88 %, so it is not the
-    friction slope), means removed;
- 4. PO-MOESP (compensator_node.subspace) with `block_rows`; every order up to `max_order` is realised and
-    simulated on the validation run; the smallest order within `order_tolerance_percent` of the best mean fit
-    is kept, then refined by PEM (compensator_node.pem) and kept if validation improves;
- 5. NRMSE fit % per output on the validation run, on the identification run and on the mousehole go to the
-    metadata (`fit_percent`). The mousehole (21 m/min, at x = z = 0 and the model's y, DESIGN §5) is the
-    planned path driven on the same plant as the command, strategy `none`; x and y move together, so the
-    per-axis model meets the cross-coupling it leaves out. z does not move on it (no mousehole fit).
+    friction slope), means removed.
+Model (`fit_model`): PO-MOESP (compensator_node.subspace) with `block_rows`; every order up to `max_order` is
+realised and simulated on the validation run; the smallest order within `order_tolerance_percent` of the best
+mean fit is kept, then refined by PEM (compensator_node.pem) and kept if validation improves. NRMSE fit % per
+output on the validation and identification runs go to the metadata (`fit_percent`).
 Disturbance model for the Kalman filter (kalman_strategy): a quasi-static force, d metres of displacement of
 carriage and TCP together (columns on y_lin and y_err), and a bias on the second output.
 """
@@ -33,23 +25,16 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
-from compensator_node.excitation import AxisProfile, axis_excitation, constant_velocity_run, step_height_for
 from compensator_node.pem import pem_refine
 from compensator_node.statespace import StateSpaceModel
-from compensator_node.stribeck_fit import StribeckParams, fit_stribeck, stribeck_force_n
+from compensator_node.stribeck_fit import StribeckParams, stribeck_force_n
 from compensator_node.subspace import Moesp, nrmse_fit_percent
-from compensator_node.timing import SensorTiming, fit_sensor_timing
-from hybridpos.config import MachineConfig
 from hybridpos.contract import AXES, GRAVITY_M_S2
-from hybridpos.programs import mousehole_gcode
-from hybridpos.pva import Pva, PvaSegment
-from trajectory_node.gcode import parse_program
-from trajectory_node.planner import plan_path
-from trajectory_node.stream import setpoint_segment
+from hybridpos.pva import PvaSegment
 
 SIGNALS = ("acc", "current")
 OUTPUT_NAMES = {"acc": ("lin", "acc", "err"), "current": ("lin", "cur", "err")}
@@ -94,66 +79,7 @@ class AxisIdentification:
     fit_percent: dict[str, float]  # validation run, per output
 
 
-class PlantProtocol(Protocol):
-    """What the pipeline needs from sim_node.plant.Plant (outputs as sim_node.plant.PlantOutput)."""
-
-    def initial_output(self) -> Any: ...
-
-    def step(self, command: PvaSegment) -> Any: ...
-
-
-class _Driver:
-    """Steps one plant through command segments, keeping t_k contiguous and the last command's end."""
-
-    def __init__(self, plant: PlantProtocol, period_s: float) -> None:
-        self.plant, self.period_s = plant, period_s
-        self.k = 0
-        self.last = plant.initial_output()
-        self.position_m = np.array(self.last.scale_position_m, dtype=float).round(6)
-
-    def run(self, profile: AxisProfile, axis: int) -> list[tuple[PvaSegment, Any]]:
-        """(segment k, sensors at t_k) for every cycle of the profile; the plant ends at its end."""
-        out = []
-        for i in range(profile.cycles):
-            seg = profile.segment(i, axis, self.position_m)
-            seg = PvaSegment(round(self.k * self.period_s * 1e9), seg.duration_s, seg.start, seg.end)
-            out.append((seg, self.last))
-            self.last = self.plant.step(seg)
-            self.k += 1
-        self.position_m[axis] = profile.p_m[-1]
-        return out
-
-    def run_path(self, segments: list[PvaSegment]) -> list[tuple[PvaSegment, Any]]:
-        """(segment k, sensors at t_k) for 3-axis command segments relative to the rest position."""
-        out = []
-        for seg in segments:
-            seg = PvaSegment(round(self.k * self.period_s * 1e9), seg.duration_s,
-                             Pva(seg.start.p + self.position_m, seg.start.v, seg.start.a),
-                             Pva(seg.end.p + self.position_m, seg.end.v, seg.end.a))
-            out.append((seg, self.last))
-            self.last = self.plant.step(seg)
-            self.k += 1
-        self.position_m = np.array(out[-1][0].end.p, dtype=float)
-        return out
-
-    def move(self, axis: int, target_m: float, speed_m_s: float = 0.5) -> None:
-        """A smooth point-to-point move of one axis (rest to rest)."""
-        distance = target_m - self.position_m[axis]
-        if abs(distance) < 1e-9:
-            return
-        duration = max(abs(distance) / speed_m_s, 0.3)
-        t = np.arange(round(duration / self.period_s) + 1) * self.period_s / duration
-        s = np.clip(t, 0.0, 1.0)
-        p = self.position_m[axis] + distance * s**3 * (10 - 15 * s + 6 * s * s)
-        v = distance / duration * 30 * s * s * (1 - s) ** 2
-        a = distance / duration**2 * 60 * s * (1 - s) * (1 - 2 * s)
-        settle = np.full(round(0.1 / self.period_s), 1.0)
-        profile = AxisProfile(self.period_s, np.concatenate([p, p[-1] * settle]),
-                              np.concatenate([v, 0 * settle]), np.concatenate([a, 0 * settle]), slice(0, 0))
-        self.run(profile, axis)
-
-
-def _signals(rows: list[tuple[PvaSegment, Any]], axis: int, signal: str, stribeck: StribeckParams | None,
+def axis_record(rows: list[tuple[PvaSegment, Any]], axis: int, signal: str, stribeck: StribeckParams | None,
              motor_constant_n_a: float) -> AxisRecord:
     seg_p = np.array([s.start.p[axis] for s, _ in rows])
     seg_a = np.array([s.start.a[axis] for s, _ in rows])
@@ -171,137 +97,9 @@ def _signals(rows: list[tuple[PvaSegment, Any]], axis: int, signal: str, stribec
     return AxisRecord(u, np.column_stack([scale - seg_p, second, err]))
 
 
-def _excitation_speed(usable_m: float, duration_s: float, ramp_s: float) -> float:
-    return min(0.25, 0.8 * usable_m / (duration_s + 2 * ramp_s + 1.0))
-
-
-def identify_axis(plant: PlantProtocol, config: MachineConfig, axis: int, signal: str,
-                  settings: IdentificationSettings = IdentificationSettings(), at_y_m: float | None = None,
-                  progress: Callable[[str], None] = lambda message: None) -> AxisIdentification:
-    """Identify the model of one axis for `signal` ('acc' or 'current'); see the module doc."""
-    if signal not in SIGNALS:
-        raise ValueError(f"signal {signal!r} is not one of {SIGNALS}")
-    T = config.timing.control_period_s
-    drive = config.plant.drives.axes()[axis]
-    mass_kg = config.plant.axis_masses_kg()[axis]
-    friction_cap_n = max(f.static_n for f in config.plant.friction.axes())
-    low, high = config.travel.bounds()[axis]
-    low, high = low + settings.travel_margin_m, high - settings.travel_margin_m
-    driver = _Driver(plant, T)
-    if at_y_m is not None and axis != 1:
-        driver.move(1, at_y_m)
-    stribeck = None
-    a_max = settings.current_fraction * (drive.motor_constant_n_a * drive.current_limit_a - friction_cap_n) / mass_kg
-    if signal == "current":
-        progress(f"axis {AXES[axis]}: constant-velocity runs for the friction curve")
-        stribeck = _friction_runs(driver, axis, low, high, drive.motor_constant_n_a, friction_cap_n,
-                                  min(a_max, settings.friction_acceleration_m_s2), settings)
-    runs = {}
-    for name, duration, seed, sign in (("identification", settings.excitation_s, settings.seed, 1.0),
-                                       ("validation", settings.validation_s, None, -1.0)):
-        ramp = 0.3
-        centre = at_y_m if (axis == 1 and at_y_m is not None) else 0.5 * (low + high)
-        half = min(high - centre, centre - low)
-        v0 = _excitation_speed(2 * half, duration, ramp)
-        step = min(step_height_for(a_max, settings.rise_s), 0.5 * v0 * settings.rise_s / 1.875)
-        start = centre - sign * (0.5 * v0 * (duration + ramp + 1.0))
-        driver.move(axis, start)
-        progress(f"axis {AXES[axis]}: {name} run, v0 = {sign * v0:.3f} m/s, steps {step * 1e3:.3f} mm")
-        profile = axis_excitation(T, start, sign * v0, sign * step, settings.rise_s, ramp, 0.3, duration,
-                                  settings.dwell_s, seed)
-        rows = driver.run(profile, axis)
-        runs[name] = _signals(rows[profile.excitation], axis, signal, stribeck, drive.motor_constant_n_a)
-    model, fits = _fit_model(runs["identification"], runs["validation"], T, signal, settings, progress)
-    ident, valid = runs["identification"], runs["validation"]
-    extra: dict[str, Any] = {"validation_output_means": valid.y.mean(axis=0).tolist(),
-                             "validation_input_mean": valid.u.mean(axis=0).tolist()}
-    if settings.velocity_dc_from_both_runs:
-        extra.update(velocity_dc_gain_target=velocity_dc_target(ident, valid).tolist())
-    mousehole = _mousehole_fit(driver, config, axis, signal, stribeck, drive.motor_constant_n_a, model,
-                               settings.block_rows, at_y_m)
-    if mousehole is not None:
-        fits["mousehole"] = mousehole
-        progress("  mousehole fit: " + ", ".join(f"{k} {v:.2f} %" for k, v in mousehole.items()))
-    driver.move(axis, 0.0)
-    meta = {**extra, "axis": AXES[axis], "signal": signal, "plant_config_hash": config.config_hash(),
-            "at_y_m": at_y_m, "fit_percent": fits,
-            "output_means": runs["identification"].y.mean(axis=0).tolist(),
-            "input_mean": runs["identification"].u.mean(axis=0).tolist(),
-            "peak_command_acceleration_m_s2": float(a_max)}
-    if stribeck is not None:
-        meta.update(stribeck=stribeck.as_dict(), motor_constant_n_a=drive.motor_constant_n_a)
-    return AxisIdentification(model.with_metadata(**meta), stribeck, fits["validation"])
-
-
-def _mousehole_fit(driver: _Driver, config: MachineConfig, axis: int, signal: str, stribeck: StribeckParams | None,
-                   motor_constant_n_a: float, model: StateSpaceModel, burn: int, at_y_m: float | None,
-                   ) -> dict[str, float] | None:
-    """NRMSE fit % per output on the mousehole at 21 m/min (module doc, step 5); None for an axis it leaves."""
-    T, period_ns = config.timing.control_period_s, config.timing.control_period_ns
-    path = plan_path(parse_program(mousehole_gcode(21.0), "mousehole.ngc", travel=config.travel), config.path_limits)
-    n = int(np.ceil(round((path.duration_s + config.timing.settle_time_s) / T, 9)))
-    segments = [setpoint_segment(path, k, period_ns) for k in range(n)]
-    if max(abs(s.end.v[axis]) for s in segments) == 0.0:
-        return None
-    for i, rest in enumerate((0.0, 0.0 if at_y_m is None else at_y_m, 0.0)):
-        driver.move(i, rest)
-    record = _signals(driver.run_path(segments), axis, signal, stribeck, motor_constant_n_a)
-    u, y = record.u - record.u.mean(axis=0), record.y - record.y.mean(axis=0)
-    return dict(zip(model.output_names, nrmse_fit_percent(y[burn:], model.simulate(u)[burn:]).tolist()))
-
-
-def _friction_runs(driver: _Driver, axis: int, low: float, high: float, motor_constant_n_a: float,
-                   friction_cap_n: float, acceleration_m_s2: float, settings: IdentificationSettings,
-                   ) -> StribeckParams:
-    """Friction forces at `friction_speeds` speeds up to 1 m/s (as far as the travel allows), fitted by Eq. (4).
-
-    Each speed: out-and-back pairs at ±v (each pair ends where it started), together `friction_hold_s` of
-    constant velocity per direction, split into as many pairs as the travel needs. The ramps last at least
-    `friction_ramp_s` (several periods of the lowest structural mode, so they leave it nearly at rest) and peak
-    at most at `acceleration_m_s2`. Per hold, the current and the scale velocity are averaged with a Hann
-    window (what still rings of the structure, and the velocity loop's settling, leak far less into a tapered
-    mean than into a plain one); F(v) = K_M (ī(+v) − ī(−v)) / 2 at v = (v̄(+v) − v̄(−v)) / 2.
-    """
-    T, usable = driver.period_s, 0.8 * (high - low)
-    v_max = next(v for v in np.linspace(1.0, 1e-3, 1000)
-                 if _friction_pass(v, usable, acceleration_m_s2, settings) is not None)
-    speeds = np.geomspace(settings.friction_min_speed_m_s, v_max, settings.friction_speeds)
-    forces, velocities = [], []
-    driver.move(axis, low)
-    for v in speeds:
-        plan = _friction_pass(v, usable, acceleration_m_s2, settings)
-        assert plan is not None
-        acceleration, hold, pairs = plan
-        sums = np.zeros((2, 3))  # per direction: Σ w i, Σ w v, Σ w
-        for _ in range(pairs):
-            for d, sign in enumerate((1.0, -1.0)):
-                profile = constant_velocity_run(T, driver.position_m[axis], sign * v, acceleration, hold, 0.02)
-                rows = driver.run(profile, axis)[profile.excitation]
-                w = np.hanning(len(rows) + 2)[1:-1]
-                sums[d] += (w @ np.array([o.drive_current_a[axis] for _, o in rows]),
-                            w @ np.array([o.scale_velocity_m_s[axis] for _, o in rows]), w.sum())
-        current, velocity = sums[:, 0] / sums[:, 2], sums[:, 1] / sums[:, 2]
-        forces.append(motor_constant_n_a * (current[0] - current[1]) / 2)
-        velocities.append((velocity[0] - velocity[1]) / 2)
-    return fit_stribeck(np.array(velocities), np.array(forces), max_force_n=4 * friction_cap_n,
-                        max_speed_m_s=2 * v_max, seed=settings.seed)
-
-
-def _friction_pass(v: float, usable_m: float, acceleration_m_s2: float, settings: IdentificationSettings,
-                   ) -> tuple[float, float, int] | None:
-    """(ramp peak acceleration, hold per pass, pairs) for speed v, or None when not even
-    `friction_min_pass_s` of hold fits: ramps of t_r = max(1.875 v / a, friction_ramp_s) cover v t_r together."""
-    ramp_s = max(1.875 * v / acceleration_m_s2, settings.friction_ramp_s)
-    room_s = (usable_m - v * ramp_s) / v
-    if room_s < settings.friction_min_pass_s:
-        return None
-    pairs = int(np.ceil(settings.friction_hold_s / room_s))
-    return 1.875 * v / ramp_s, settings.friction_hold_s / pairs, pairs
-
-
-def _fit_model(ident: AxisRecord, valid: AxisRecord, period_s: float, signal: str,
-               settings: IdentificationSettings, progress: Callable[[str], None],
-               ) -> tuple[StateSpaceModel, dict[str, dict[str, float]]]:
+def fit_model(ident: AxisRecord, valid: AxisRecord, period_s: float, signal: str,
+              settings: IdentificationSettings, progress: Callable[[str], None],
+              ) -> tuple[StateSpaceModel, dict[str, dict[str, float]]]:
     names = OUTPUT_NAMES[signal]
     u_i, y_i = ident.u - ident.u.mean(axis=0), ident.y - ident.y.mean(axis=0)
     u_v, y_v = valid.u - valid.u.mean(axis=0), valid.y - valid.y.mean(axis=0)
@@ -330,13 +128,13 @@ def _fit_model(ident: AxisRecord, valid: AxisRecord, period_s: float, signal: st
         if validation_fit(refined) > scores[order]:
             model = refined
         progress(f"  after PEM: validation fit {validation_fit(model):.2f} %")
-    fits = _fits(model, ident, valid, burn, names)
+    fits = fit_percent(model, ident, valid, burn, names)
     meta = {"order": order, "singular_values": moesp.singular_values[:2 * settings.max_order].tolist()}
     return model.with_metadata(**meta), fits
 
 
-def _fits(model: StateSpaceModel, ident: AxisRecord, valid: AxisRecord, burn: int,
-          names: tuple[str, ...]) -> dict[str, dict[str, float]]:
+def fit_percent(model: StateSpaceModel, ident: AxisRecord, valid: AxisRecord, burn: int,
+                names: tuple[str, ...]) -> dict[str, dict[str, float]]:
     """NRMSE fit % per output on both runs (means removed, the first `burn` samples skipped)."""
     out = {}
     for name, r in (("identification", ident), ("validation", valid)):
@@ -365,43 +163,3 @@ def constrain_velocity_dc_gain(model: StateSpaceModel, target: np.ndarray, input
     B[:, j] += np.linalg.pinv(M) @ (np.asarray(target, dtype=float) - M @ B[:, j] - model.D[:, j])
     return StateSpaceModel(model.A, B, model.C, model.D, model.period_s, model.input_names, model.output_names,
                            {**model.metadata, "velocity_dc_constrained": True})
-
-
-def identify_sensor_timing(plant: PlantProtocol, config: MachineConfig, axis: int, signal: str,
-                           settings: IdentificationSettings = IdentificationSettings(),
-                           duration_s: float = 1.0) -> SensorTiming:
-    """Delay and bandwidth of the accelerometer (`acc`) or drive current (`current`) on one axis.
-
-    A short excitation of the identification kind (smoothed steps around +v0, at y = 0), fitted by
-    compensator_node.timing.fit_sensor_timing. Reference for the accelerometer: the focal point's acceleration
-    from tcp_true (second differences at the physics rate, the external measuring system). For the current:
-    the carriage's acceleration from its linear scale (the gain absorbs m/K_M; the timing is the current's
-    relative to the carriage motion, current loop and guide reactions included).
-    """
-    T = config.timing.control_period_s
-    drive = config.plant.drives.axes()[axis]
-    low, high = config.travel.bounds()[axis]
-    low, high = low + settings.travel_margin_m, high - settings.travel_margin_m
-    a_max = settings.current_fraction * (drive.motor_constant_n_a * drive.current_limit_a
-                                         - max(f.static_n for f in config.plant.friction.axes()))
-    a_max /= config.plant.axis_masses_kg()[axis]
-    v0 = _excitation_speed(high - low, duration_s, 0.3)
-    step = min(step_height_for(a_max, settings.rise_s), 0.5 * v0 * settings.rise_s / 1.875)
-    start = 0.5 * (low + high) - 0.5 * v0 * (duration_s + 1.3)
-    driver = _Driver(plant, T)
-    driver.move(axis, start)
-    profile = axis_excitation(T, start, v0, step, settings.rise_s, 0.3, 0.3, duration_s, settings.dwell_s,
-                              settings.seed)
-    rows = driver.run(profile, axis)[profile.excitation]
-    outputs = [o for _, o in rows]
-    sample_t = np.array([s.t0_ns * 1e-9 for s, _ in rows[2:]])
-    if signal == "acc":
-        fine_t = np.concatenate([s.t0_ns * 1e-9 + o.tcp_time_s for s, o in rows[1:]])
-        fine_p = np.concatenate([o.tcp_true_m[:, axis] for o in outputs[1:]])
-        fine_a = np.diff(fine_p, 2) / config.timing.physics_period_s**2  # central, at fine_t[1:-1]
-        measured = np.array([o.specific_force_m_s2[axis] for o in outputs[2:]])
-    else:  # the carriage's acceleration from its scale (central differences at the control rate)
-        fine_t = np.array([s.t0_ns * 1e-9 for s, _ in rows])
-        fine_a = np.diff([o.scale_position_m[axis] for o in outputs], 2) / T**2
-        measured = np.array([o.drive_current_a[axis] for o in outputs[2:]])
-    return fit_sensor_timing(fine_t[1:-1], fine_a, sample_t, measured)

@@ -103,14 +103,15 @@ class SteadyStateEstimator:
     def __init__(self, system: AugmentedSystem, z0: np.ndarray | None = None) -> None:
         self.system = system
         self.gain, self.covariance = steady_state_gain(system)
-        self._W = self._folded(self.gain)
-        self._W_hold = self._folded(np.zeros_like(self.gain))
+        self._W = self.folded(self.gain)
+        self._W_hold = self.folded(np.zeros_like(self.gain))
         dim, p, m = system.dim, system.H.shape[0], system.G.shape[1]
         self._buf = np.zeros(dim + p + m)
         self._buf[:dim] = np.zeros(dim) if z0 is None else z0
         self._dim, self._p = dim, p
 
-    def _folded(self, K: np.ndarray) -> np.ndarray:
+    def folded(self, K: np.ndarray) -> np.ndarray:
+        """The one-cycle map (z_k|k−1, y_k, u_k) → (z_k+1|k, ê_k, ê_k+1, ê_k+2) for gain K (K = 0: no update)."""
         s = self.system
         dim, p, m = s.dim, s.H.shape[0], s.G.shape[1]
         post = np.hstack([np.eye(dim) - K @ s.H, K, np.zeros((dim, m))])

@@ -18,13 +18,12 @@ then `SensorFault` names the topic and stamp. The strategy never sees tcp_true.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from compensator_node.kalman import NoiseModel, SteadyStateEstimator, augment
-from compensator_node.statespace import StateSpaceModel, default_model_dir, load_model, model_stem
-from compensator_node.strategies import SensorFrame
+from compensator_node.statespace import StateSpaceModel
+from compensator_node.strategy import SensorFrame
 from compensator_node.stribeck_fit import StribeckParams, stribeck_force_n
 from hybridpos import contract
 from hybridpos.config import MachineConfig
@@ -71,7 +70,9 @@ def measurement_std(config: MachineConfig, signal: str) -> tuple[float, float]:
     return max(float(scale), 1e-9), max(float(second), 1e-4 if signal == "acc" else 1e-3)
 
 
-class _AxisFilter:
+class AxisFilter:
+    """The steady-state estimator of one axis on its identified model, with the model's means."""
+
     def __init__(self, model: StateSpaceModel, signal: str, config: MachineConfig, tuning: KalmanTuning) -> None:
         names = model.output_names
         d_cols = np.zeros(len(names))
@@ -109,7 +110,7 @@ class KalmanEstimation:
                  tuning: KalmanTuning = KalmanTuning()) -> None:
         self.config, self.period_s = config, config.timing.control_period_s
         self._axes = sorted(models)
-        self._filters = {a: _AxisFilter(models[a], self.signal, config, tuning) for a in self._axes}
+        self._filters = {a: AxisFilter(models[a], self.signal, config, tuning) for a in self._axes}
         self._stribeck = {a: (StribeckParams(**models[a].metadata["stribeck"]),
                               float(models[a].metadata["motor_constant_n_a"]))
                           for a in self._axes if self.signal == "current"}
@@ -170,12 +171,3 @@ class KalmanAcc(KalmanEstimation):
 class KalmanCurrent(KalmanEstimation):
     name, signal = "kalman_current", "current"
 
-
-def load_axis_models(config: MachineConfig, signal: str, model_dir: Path | None = None,
-                     at_y_m: float | None = None) -> dict[int, StateSpaceModel]:
-    """The x, y, z models for `signal` from `model_dir` (default: the cache of this plant configuration)."""
-    directory = default_model_dir(config.config_hash()) if model_dir is None else model_dir
-    return {i: load_model(directory / f"{model_stem(axis, signal, at_y_m)}.npz",
-                          period_s=config.timing.control_period_s, axis=axis, signal=signal,
-                          config_hash=config.config_hash())
-            for i, axis in enumerate(contract.AXES)}

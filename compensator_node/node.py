@@ -12,7 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from compensator_node.strategies import STRATEGIES, SensorFrame, StrategySettings, make_strategy
+from compensator_node.registry import STRATEGY_NAMES, make_strategy
+from compensator_node.strategy import DEFAULTS, SETTING_SPECS, SensorFrame, StrategySettings
 from hybridpos import contract
 from hybridpos.errors import HybridposError
 from hybridpos.lockstep import StampQueue, missing
@@ -27,27 +28,13 @@ def _frame(stamp_ns: int, scale: object, imu: object, current: object) -> Sensor
                        np.array(current.effort))
 
 
+ROS_SETTINGS = tuple(name for name in SETTING_SPECS if name != "schedule_y_m")  # a list parameter is awkward
+
+
 class CompensatorNode(ContractNode):
     def __init__(self, **node_options: Any) -> None:
         super().__init__(contract.COMPENSATOR, **node_options)
-        defaults = StrategySettings()
-        self.settings = StrategySettings(
-            strategy=self.declare("strategy", defaults.strategy, "compensation strategy", choices=STRATEGIES),
-            filter_order=self.declare("filter_order", defaults.filter_order, "frequency_split low-pass order",
-                                      lo=1, hi=2),
-            cutoff_frequency_hz=self.declare("cutoff_frequency_hz", defaults.cutoff_frequency_hz,
-                                             "frequency_split low-pass cut-off, Hz", lo=0.01, hi=1000.0),
-            model_dir=self.declare("model_dir", defaults.model_dir, "Kalman model directory; empty = the cache "
-                                   "of this plant configuration"),
-            max_hold_cycles=self.declare("max_hold_cycles", defaults.max_hold_cycles, "Kalman: cycles a "
-                                         "non-finite sensor value is bridged by the prediction", lo=0, hi=1000),
-            scanner_precompensation=self.declare("scanner_precompensation", defaults.scanner_precompensation,
-                                                 "scanner command through the inverse of the dynamic scanner "
-                                                 "model (needs scanner.mode dynamic)"),
-            schedule_mode=self.declare("schedule_mode", defaults.schedule_mode, "scheduled Kalman: blend the "
-                                       "models on the measured y, or switch to the nearest", choices=("blend", "switch")),
-            timing_file=self.declare("timing_file", defaults.timing_file, "scheduled Kalman: sensor timing "
-                                     "identified now (YAML); empty = as when the models were made"))
+        self.settings = StrategySettings(**{name: self._declare_setting(name) for name in ROS_SETTINGS})
         self.strategy = make_strategy(self.settings, self.config)
         self._machine = self.contract_publisher(contract.MACHINE_COMMAND)
         self._scanner = self.contract_publisher(contract.SCANNER_COMMAND)
@@ -56,6 +43,13 @@ class CompensatorNode(ContractNode):
         self.k = 0
         for topic in inputs:
             self.subscribe(topic, lambda msg, name=topic.name: self._on_input(name, msg))
+
+    def _declare_setting(self, name: str) -> Any:
+        """A strategy setting as a ROS parameter: description and range from its SettingSpec."""
+        spec = SETTING_SPECS[name]
+        choices = STRATEGY_NAMES if name == "strategy" else spec.choices
+        hi = 0.5 / self.period_s if name == "cutoff_frequency_hz" else spec.hi
+        return self.declare(name, DEFAULTS[name], spec.description, lo=spec.lo, hi=hi, choices=choices)
 
     def _on_input(self, name: str, msg: object) -> None:
         stamp_ns = from_time(msg.header.stamp)

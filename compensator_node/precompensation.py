@@ -18,16 +18,13 @@ future command.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-from hybridpos.config import Scanner as ScannerConfig
+from compensator_node.strategy import SensorFrame, Strategy
+from hybridpos.config import ScannerConfig
 from hybridpos.errors import BadInputError
 from hybridpos.pva import Pva, PvaSegment
-
-if TYPE_CHECKING:
-    from compensator_node.strategies import SensorFrame, Strategy
 
 
 class ScannerInverse:

@@ -15,7 +15,7 @@ with y the scale reading of the Y axis at t_k. The weights are continuous in y, 
 bumpless in the estimator states (all run) but steps the output at the midpoints. Black-box models from separate
 identifications have unrelated state coordinates, so the matrices themselves are not interpolated.
 
-Sensor timing (compensator_node.timing): the models hold the sensor timing they were identified with; when the
+Sensor timing (compensator_node.sensor_timing): the models hold the sensor timing they were identified with; when the
 machine's sensor was re-identified with another lag (`timing_file`), the second measurement is shifted by the
 difference before it reaches the estimators.
 
@@ -44,11 +44,11 @@ from pathlib import Path
 
 import numpy as np
 
-from compensator_node.kalman_strategy import KalmanEstimation, KalmanTuning, _AxisFilter
-from compensator_node.model_cache import SCHEDULE_Y_M, model_dir_for, schedule_timing_path
+from compensator_node.kalman_strategy import AxisFilter, KalmanEstimation, KalmanTuning
+from compensator_node.model_store import load_schedule, model_dir_for, schedule_timing_path
+from compensator_node.sensor_timing import LagCorrector, load_timings
 from compensator_node.statespace import StateSpaceModel
-from compensator_node.strategies import SensorFrame, StrategySettings
-from compensator_node.timing import LagCorrector, load_timings
+from compensator_node.strategy import SensorFrame, StrategySettings
 from hybridpos.config import MachineConfig
 from hybridpos.contract import AXES
 from hybridpos.pva import PvaSegment
@@ -82,7 +82,7 @@ class _BankEstimator:
     y − ȳ_i, u − ū_i). Stacked: (z⁺, ê) = W (z, y, u) + c with c_i = −W_i,y ȳ_i − W_i,u ū_i (+ the error
     mean on the output rows); the output is Σ_i w_i ê_i with the current weights."""
 
-    def __init__(self, filters: list[_AxisFilter]) -> None:
+    def __init__(self, filters: list[AxisFilter]) -> None:
         self.filters = filters
         self.weights = np.full(len(filters), 1.0 / len(filters))
         dims = [f.estimator.system.dim for f in filters]
@@ -95,7 +95,7 @@ class _BankEstimator:
             out = slice(self._n_state + 3 * i, self._n_state + 3 * i + 3)
             for W, c, gain in ((self._W, self._c, f.estimator.gain),
                                (self._W_hold, self._c_hold, np.zeros_like(f.estimator.gain))):
-                Wi = f.estimator._folded(gain)  # the estimator's own folding (same floats as the fixed filter)
+                Wi = f.estimator.folded(gain)  # the estimator's own folding (same floats as the fixed filter)
                 for target, source in ((slice(start, start + dim), slice(0, dim)), (out, slice(dim, dim + 3))):
                     W[target, start:start + dim] = Wi[source, :dim]
                     W[target, self._n_state:] = Wi[source, dim:]
@@ -123,7 +123,7 @@ class _BankEstimator:
         return self._advance(self._W_hold, self._c_hold, np.zeros(2), u)
 
 
-def settled_start(f: _AxisFilter, y: np.ndarray, u: np.ndarray) -> None:
+def settled_start(f: AxisFilter, y: np.ndarray, u: np.ndarray) -> None:
     """Start one estimator settled: the model state at rest under the first input, x = (I − A)⁻¹ B (u − ū),
     and the disturbances (d, β) solving H_d (d, β) = y − ȳ − C_meas x, so the first measurement is explained.
 
@@ -142,7 +142,7 @@ def settled_start(f: _AxisFilter, y: np.ndarray, u: np.ndarray) -> None:
 class _ScheduledAxisFilter:
     """Stands in for kalman_strategy's per-axis filter: means are handled per grid model inside the bank."""
 
-    def __init__(self, filters: list[_AxisFilter]) -> None:
+    def __init__(self, filters: list[AxisFilter]) -> None:
         self.estimator = _BankEstimator(filters)
         self.meas_mean, self.u_mean, self.err_mean = np.zeros(2), np.zeros(2), 0.0
         self.started = False
@@ -168,7 +168,7 @@ class KalmanScheduled(KalmanEstimation):
         centre = bank[min(self.grid_m, key=abs)]
         super().__init__(config, centre, max_hold_cycles, tuning)
         self.mode = mode
-        self._banks = {a: _ScheduledAxisFilter([_AxisFilter(bank[y][a], self.signal, config, tuning)
+        self._banks = {a: _ScheduledAxisFilter([AxisFilter(bank[y][a], self.signal, config, tuning)
                                                 for y in self.grid_m]) for a in self._axes}
         self._filters = self._banks  # type: ignore[assignment]  # KalmanEstimation.step drives the banks
         self._lag = LagCorrector(np.asarray(lag_correction_s, dtype=float), config.timing.control_period_s)
@@ -199,15 +199,6 @@ class KalmanCurrentScheduled(KalmanScheduled):
     name, signal = "kalman_current_scheduled", "current"
 
 
-def load_schedule(config: MachineConfig, signal: str, model_dir: Path | None = None,
-                  grid_m: Sequence[float] | None = None) -> dict[float, dict[int, StateSpaceModel]]:
-    """The grid models {y → {axis → model}}: by default every y of SCHEDULE_Y_M."""
-    from compensator_node.kalman_strategy import load_axis_models
-
-    grid = SCHEDULE_Y_M if grid_m is None else tuple(grid_m)
-    return {float(y): load_axis_models(config, signal, model_dir, at_y_m=float(y)) for y in grid}
-
-
 def lag_correction_s(config: MachineConfig, signal: str, model_dir: Path | None, timing_file: Path) -> np.ndarray:
     """Δ per axis = lag now (`timing_file`) − lag the models were identified with (the model directory's file);
     0 for an axis the timing file leaves out."""
@@ -216,9 +207,8 @@ def lag_correction_s(config: MachineConfig, signal: str, model_dir: Path | None,
     return np.array([now[a].lag_s - made[a].lag_s if a in now else 0.0 for a in AXES])
 
 
-def make_scheduled(settings: StrategySettings, config: MachineConfig) -> KalmanScheduled:
-    """The scheduled strategy named in `settings` (models from settings.model_dir or the cache)."""
-    cls = KalmanAccScheduled if settings.strategy == "kalman_acc_scheduled" else KalmanCurrentScheduled
+def make_scheduled(settings: StrategySettings, config: MachineConfig, cls: type[KalmanScheduled]) -> KalmanScheduled:
+    """The scheduled strategy `cls` under `settings` (models from settings.model_dir or the cache)."""
     model_dir = Path(settings.model_dir) if settings.model_dir else None
     lag = (lag_correction_s(config, cls.signal, model_dir, Path(settings.timing_file)) if settings.timing_file
            else np.zeros(3))

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
-from hybridpos.config import Plant
+from hybridpos.config import PlantConfig
 
 
 def _chain_hz(masses_kg: list[float], springs_n_m: list[float]) -> np.ndarray:
@@ -31,7 +31,7 @@ def _chain_hz(masses_kg: list[float], springs_n_m: list[float]) -> np.ndarray:
     return np.sqrt(omega2) / (2 * np.pi)
 
 
-def lumped_frequencies_hz(plant: Plant, y_m: float) -> dict[str, np.ndarray]:
+def lumped_frequencies_hz(plant: PlantConfig, y_m: float) -> dict[str, np.ndarray]:
     """Per machine axis, the undamped frequencies (Hz) of the locked structure with the Y slide at y."""
     if plant.structure != "flexible" or plant.z_slide_model != "condensed":
         raise ValueError("the lumped model describes the flexible structure with the condensed Z slide")

@@ -18,7 +18,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from hybridpos.config import Guide, Plant
+from hybridpos.config import Guide, PlantConfig
 from hybridpos.contract import GRAVITY_M_S2
 
 DRIVE_JOINTS: tuple[str, str, str] = ("x", "y", "z")
@@ -35,7 +35,7 @@ def _spring(name: str, axis: str, g: Guide, flexible: bool) -> str:
     )
 
 
-def _drive(name: str, axis: str, plant: Plant, dt: float) -> str:
+def _drive(name: str, axis: str, plant: PlantConfig, dt: float) -> str:
     f = getattr(plant.friction, name)
     return (
         f'<joint name="{name}" type="slide" axis="{axis}" frictionloss="{f.static_n!r}" '
@@ -47,7 +47,7 @@ def _box_inertia(m: float, a: float, b: float, c: float) -> str:
     return f"{m * (b * b + c * c) / 12!r} {m * (a * a + c * c) / 12!r} {m * (a * a + b * b) / 12!r}"
 
 
-def _ram(plant: Plant) -> str:
+def _ram(plant: PlantConfig) -> str:
     zs = plant.z_slide
     length, w, f = zs.length_m, zs.width_m, zs.focal_distance_m
     flex = plant.structure == "flexible"
@@ -80,7 +80,7 @@ def _ram(plant: Plant) -> str:
     )
 
 
-def build_mjcf(plant: Plant, physics_period_s: float) -> str:
+def build_mjcf(plant: PlantConfig, physics_period_s: float) -> str:
     """The MJCF text of the gantry at the bridge centre (Q = 1); `GantryModel` moves the modes with y."""
     dt = physics_period_s
     flex = plant.structure == "flexible"
@@ -143,7 +143,7 @@ class GantryModel:
     joints (body masses and joint stiffness changed in the compiled model; the damping stays constant).
     """
 
-    def __init__(self, plant: Plant, physics_period_s: float) -> None:
+    def __init__(self, plant: PlantConfig, physics_period_s: float) -> None:
         self.plant = plant
         self.model = mujoco.MjModel.from_xml_string(build_mjcf(plant, physics_period_s))
         self.data = mujoco.MjData(self.model)

@@ -14,7 +14,7 @@ import mujoco
 import numpy as np
 import scipy.linalg
 
-from hybridpos.config import Plant
+from hybridpos.config import PlantConfig
 from sim_node.mjcf import GantryModel
 
 _STEP = 1e-7  # central-difference step in qpos/qvel
@@ -50,7 +50,7 @@ def _derivative(model: mujoco.MjModel, data: mujoco.MjData, field: np.ndarray) -
 
 
 def linearise(
-    plant: Plant, physics_period_s: float, y_m: float
+    plant: PlantConfig, physics_period_s: float, y_m: float
 ) -> tuple[GantryModel, np.ndarray, np.ndarray, np.ndarray]:
     """(model, M, K, D) of the gantry at rest with the Y slide at y."""
     gantry = GantryModel(plant, physics_period_s)
@@ -66,7 +66,7 @@ def linearise(
     return gantry, mass, stiffness, damping
 
 
-def modes(plant: Plant, physics_period_s: float, y_m: float) -> Modes:
+def modes(plant: PlantConfig, physics_period_s: float, y_m: float) -> Modes:
     """The structural modes with all drives locked at Y position y."""
     gantry, mass, stiffness, damping = linearise(plant, physics_period_s, y_m)
     model, data = gantry.model, gantry.data

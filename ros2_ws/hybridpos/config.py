@@ -85,7 +85,7 @@ class PathLimits:
 
 
 @dataclass(frozen=True)
-class Scanner:
+class ScannerConfig:
     """The galvo scanner head (DESIGN §4, §6): deflection x, y and focus shift z within ±field_half_width_m.
 
     `ideal` (the paper): massless and infinitely fast, the deflection is the command. `dynamic`: per axis
@@ -239,7 +239,7 @@ class AxisFriction:
 
 
 @dataclass(frozen=True)
-class Plant:
+class PlantConfig:
     """The reference machine (DESIGN §6): compliant gantry, Y-dependent bridge modes, cascade drives."""
 
     structure: str = _choice("flexible", "rigid")
@@ -315,8 +315,8 @@ class MachineConfig:
     timing: Timing = None  # type: ignore[assignment]
     travel: Travel = None  # type: ignore[assignment]
     path_limits: PathLimits = None  # type: ignore[assignment]
-    scanner: Scanner = None  # type: ignore[assignment]
-    plant: Plant = None  # type: ignore[assignment]
+    scanner: ScannerConfig = None  # type: ignore[assignment]
+    plant: PlantConfig = None  # type: ignore[assignment]
     sensors: Sensors = None  # type: ignore[assignment]
 
     def to_dict(self) -> dict[str, Any]:
@@ -506,7 +506,7 @@ def _check_consistency(config: MachineConfig, source: str) -> None:
     _check_plant(config.plant, t.physics_period_s, source)
 
 
-def _check_plant(plant: Plant, physics_period_s: float, source: str) -> None:
+def _check_plant(plant: PlantConfig, physics_period_s: float, source: str) -> None:
     """Masses positive at every Y position and a physics period short enough for the stiffest element."""
     b = plant.bridge
     mx, mz = b.horizontal.modal_mass_kg, b.vertical.modal_mass_kg

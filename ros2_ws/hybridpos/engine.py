@@ -18,7 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from compensator_node.strategies import SensorFrame, StrategySettings, make_strategy, settings_metadata
+from compensator_node.registry import make_strategy
+from compensator_node.strategy import SensorFrame, StrategySettings, settings_metadata
 from hybridpos import contract
 from hybridpos.config import MachineConfig
 from hybridpos.pva import PvaSegment

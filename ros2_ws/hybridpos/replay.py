@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from compensator_node.strategies import StrategySettings
+from compensator_node.strategy import StrategySettings
 from hybridpos import contract
 from hybridpos.bagio import BagInfo, open_bag
 from hybridpos.bagwriter import (

@@ -10,7 +10,7 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from compensator_node.strategies import StrategySettings, settings_metadata
+from compensator_node.strategy import StrategySettings, settings_metadata
 from hybridpos import contract
 from hybridpos.config import MachineConfig
 from hybridpos.engine import last_cycle

@@ -169,7 +169,7 @@ def run_dask(cases: Sequence[Case], scheduler: str) -> Generator[dict[str, Any],
 
 def prepare_models(cases: Sequence[Case], progress: Callable[[str], None] = print) -> None:
     """Identify, once in this process, the Kalman models the cases need and the cache lacks."""
-    from compensator_node.model_cache import SIGNAL_OF_STRATEGY, ensure_models
+    from hybridpos.model_cache import SIGNAL_OF_STRATEGY, ensure_models
 
     seen: set[tuple[str, str]] = set()
     for case in cases:

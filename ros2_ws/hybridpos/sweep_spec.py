@@ -39,7 +39,8 @@ from typing import Any
 import numpy as np
 import yaml
 
-from compensator_node.strategies import STRATEGIES, StrategySettings
+from compensator_node.registry import STRATEGY_NAMES, validate
+from compensator_node.strategy import SettingsError, StrategySettings, check_setting
 from hybridpos.config import DEFAULT_CONFIG, MachineConfig, load_config, parse_yaml
 from hybridpos.errors import BadInputError
 from hybridpos.programs import LEG_MM, corner_gcode, mousehole_gcode
@@ -142,15 +143,21 @@ def _integer(where: str, raw: Any) -> int:
 
 
 def _strategy(where: str, raw: Any) -> str:
-    if raw not in STRATEGIES:
-        raise SpecError(f"{where} = {raw!r} is not a strategy (known: {', '.join(STRATEGIES)})")
+    if raw not in STRATEGY_NAMES:
+        raise SpecError(f"{where} = {raw!r} is not a strategy (known: {', '.join(STRATEGY_NAMES)})")
     return str(raw)
 
 
-def _filter_order(where: str, raw: Any) -> int:
-    if raw not in (1, 2) or isinstance(raw, bool):
-        raise SpecError(f"{where} = {raw!r} must be 1 or 2")
-    return int(raw)
+def _setting(name: str) -> Parser:
+    """A strategy setting's value, checked by the one StrategySettings model (the same message everywhere)."""
+
+    def parse(where: str, raw: Any) -> Any:
+        try:
+            return check_setting(name, raw)
+        except SettingsError as exc:
+            raise SpecError(f"{where}: {exc}") from None
+
+    return parse
 
 
 def _boolean(where: str, raw: Any) -> bool:
@@ -218,8 +225,8 @@ def _parsers(spec_dir: Path) -> dict[str, tuple[Parser, bool]]:
         "program": (_program(spec_dir), False),
         "feed_m_min": (lambda w, v: _number(w, v, positive=True), True),
         "at_mm": (_at_mm, False),
-        "cutoff_frequency_hz": (lambda w, v: _number(w, v, positive=True), True),
-        "filter_order": (_filter_order, False),
+        "cutoff_frequency_hz": (_setting("cutoff_frequency_hz"), True),
+        "filter_order": (_setting("filter_order"), False),
         "noise_enabled": (_boolean, False),
         "seed": (_integer, True),
     }
@@ -444,6 +451,10 @@ def expand_cases(spec: SweepSpec) -> list[Case]:
         if case_id not in cases:
             settings = StrategySettings(params["strategy"], params["filter_order"] or StrategySettings.filter_order,
                                         params["cutoff_frequency_hz"] or StrategySettings.cutoff_frequency_hz)
+            try:
+                validate(settings, config)
+            except SettingsError as exc:
+                raise SpecError(f"{spec.path}: parameters: {exc}") from None
             name = program.name if program.kind == "file" else f"{program.label}.ngc"
             cases[case_id] = Case(case_id, params, name, text, settings, config)
     return list(cases.values())

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from compensator_node.strategies import StrategySettings
+from compensator_node.strategy import StrategySettings
 from hybridpos import contract, engine
 from hybridpos.bagio import load_recording, open_bag
 from hybridpos.config import PROGRAM_DIR, load_config
@@ -106,7 +106,7 @@ def test_a_killed_node_stops_the_graph_within_5_s_and_leaves_a_closed_bag(tmp_pa
                                       "kalman_current_scheduled"])
 def test_ros_and_batch_engines_agree_for_the_model_based_strategies(tmp_path: Path, config, strategy: str) -> None:
     """Slow: needs identified models (the cache, identified first when empty, as `run` does)."""
-    from compensator_node.model_cache import ensure_models
+    from hybridpos.model_cache import ensure_models
 
     ensure_models(config, strategy)
     bag = tmp_path / f"{strategy}.mcap"

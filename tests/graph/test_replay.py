@@ -9,7 +9,7 @@ import pytest
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
-from compensator_node.strategies import StrategySettings
+from compensator_node.strategy import StrategySettings
 from hybridpos import cdrread, contract, engine
 from hybridpos.bagexport import write_bag
 from hybridpos.bagio import load_recording, open_bag, stamp_gaps

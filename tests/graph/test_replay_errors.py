@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from compensator_node.strategies import StrategySettings
+from compensator_node.strategy import StrategySettings
 from hybridpos import cli, contract, engine
 from hybridpos.bagexport import write_bag
 from hybridpos.bagio import open_bag

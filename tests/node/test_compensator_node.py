@@ -9,7 +9,8 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import Imu, JointState
 
 from compensator_node.node import CompensatorNode
-from compensator_node.strategies import SensorFrame, StrategySettings, make_strategy
+from compensator_node.registry import make_strategy
+from compensator_node.strategy import SensorFrame, StrategySettings
 from hybridpos import contract
 from hybridpos.config import load_config
 from hybridpos.pva import Pva, PvaSegment

@@ -10,7 +10,7 @@ import pytest
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
-from compensator_node.strategies import StrategySettings
+from compensator_node.strategy import StrategySettings
 from hybridpos import cli, contract, engine
 from hybridpos.bagexport import fine_times_s, write_bag
 from hybridpos.bagio import load_recording, open_bag, stamp_gaps

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from hybridpos.bench_batch import bench_batch
+from hybridpos.bench.batch import bench_batch
 from hybridpos.config import PROGRAM_DIR
 
 

@@ -2,8 +2,8 @@
 
 import pytest
 
-from compensator_node.bench_accuracy import AccuracyCase, _program_text, accuracy_rows, paper_cases, render_accuracy
-from compensator_node.strategies import StrategySettings
+from compensator_node.strategy import StrategySettings
+from hybridpos.bench.accuracy_paper import AccuracyCase, _program_text, accuracy_rows, paper_cases, render_accuracy
 from hybridpos.programs import shipped_programs
 
 UM = 1e-6

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from compensator_node.strategies import SensorFrame, StrategySettings, make_strategy
+from compensator_node.registry import make_strategy
+from compensator_node.strategy import SensorFrame, StrategySettings
 from hybridpos.config import load_config
 from hybridpos.pva import Pva, PvaSegment
 

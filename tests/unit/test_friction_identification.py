@@ -3,9 +3,10 @@
 import numpy as np
 import pytest
 
-from compensator_node.identify import IdentificationSettings, _Driver, _friction_pass, _friction_runs
+from compensator_node.identify import IdentificationSettings
 from compensator_node.stribeck_fit import StribeckParams
 from hybridpos.config import load_config
+from hybridpos.identification import Driver, _friction_pass, _friction_runs
 
 TABLE_2 = StribeckParams(650.0, 360.2932, 0.1637, 1.0555, 608.2003)
 SETTINGS = IdentificationSettings()
@@ -30,7 +31,7 @@ def _recovered(axis: int) -> np.ndarray:
     a_max = SETTINGS.current_fraction * (drive.motor_constant_n_a * drive.current_limit_a - 650.0)
     a_max /= config.plant.axis_masses_kg()[axis]
     low, high = config.travel.bounds()[axis]
-    fitted = _friction_runs(_Driver(Plant(config), config.timing.control_period_s), axis,
+    fitted = _friction_runs(Driver(Plant(config), config.timing.control_period_s), axis,
                             low + SETTINGS.travel_margin_m, high - SETTINGS.travel_margin_m,
                             drive.motor_constant_n_a, 650.0, min(a_max, SETTINGS.friction_acceleration_m_s2),
                             SETTINGS)

@@ -3,9 +3,10 @@
 import numpy as np
 import pytest
 
-from compensator_node.identify import OUTPUT_NAMES, _Driver, _mousehole_fit
+from compensator_node.identify import OUTPUT_NAMES
 from compensator_node.statespace import StateSpaceModel
 from hybridpos.config import load_config
+from hybridpos.identification import Driver, _mousehole_fit
 
 
 def _silent_model(signal: str) -> StateSpaceModel:
@@ -18,7 +19,7 @@ def test_mousehole_fit_scores_every_output_of_x_and_leaves_z_out() -> None:
     from sim_node.plant import Plant
 
     config = load_config()
-    driver = _Driver(Plant(config), config.timing.control_period_s)
+    driver = Driver(Plant(config), config.timing.control_period_s)
     fits = _mousehole_fit(driver, config, 0, "acc", None, 250.0, _silent_model("acc"), 40, None)
     assert fits == pytest.approx({"lin": 0.0, "acc": 0.0, "err": 0.0}, abs=0.05)  # means removed before burn-in
     assert driver.position_m[0] == pytest.approx(0.08, abs=1e-9)  # the plant ran the mousehole to its end

@@ -4,9 +4,9 @@ from pathlib import Path
 
 import pytest
 
-from compensator_node.identify import identify_axis
 from compensator_node.statespace import load_model, model_stem, save_model
 from hybridpos.config import load_config
+from hybridpos.identification import identify_axis
 
 
 @pytest.mark.slow

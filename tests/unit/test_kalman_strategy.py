@@ -5,7 +5,7 @@ import pytest
 
 from compensator_node.kalman_strategy import KalmanAcc, KalmanCurrent, SensorFault
 from compensator_node.statespace import StateSpaceModel
-from compensator_node.strategies import SensorFrame
+from compensator_node.strategy import SensorFrame
 from compensator_node.stribeck_fit import StribeckParams, stribeck_force_n
 from compensator_node.synthetic import two_mass_drive
 from hybridpos.config import load_config

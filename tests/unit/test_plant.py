@@ -6,10 +6,10 @@ import math
 import numpy as np
 import pytest
 
+from hybridpos.calibration import TARGET_ERROR_M, uncompensated_error_m
 from hybridpos.config import load_config
 from hybridpos.errors import ConfigError, RunFailed
 from hybridpos.pva import Pva, PvaSegment
-from sim_node.calibration import TARGET_ERROR_M, uncompensated_error_m
 from sim_node.friction import stribeck_force_n
 from sim_node.plant import Plant, PlantFault
 
@@ -138,9 +138,9 @@ def test_calibrated_mousehole_error_is_the_papers_and_independent_of_the_physics
 @pytest.mark.slow
 def test_condensed_ram_tcp_matches_three_body_ram_on_the_mousehole() -> None:
     """Both at 1 µs (what the 5e9 N·m/rad joints need): the TCPs differ by < 1 µm over the whole run."""
-    from compensator_node.strategies import StrategySettings
+    from compensator_node.strategy import StrategySettings
     from hybridpos import engine
-    from sim_node.calibration import MOUSEHOLE
+    from hybridpos.calibration import MOUSEHOLE
     from trajectory_node.gcode import load_program
 
     fine = {"timing": {"physics_period_s": 1e-6}, **QUIET}

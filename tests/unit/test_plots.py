@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from compensator_node.strategies import StrategySettings
+from compensator_node.strategy import StrategySettings
 from hybridpos import engine
 from hybridpos.cli import main
 from hybridpos.config import load_config

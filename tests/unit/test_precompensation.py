@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from compensator_node.precompensation import Precompensated, ScannerInverse
-from compensator_node.strategies import SensorFrame, StrategySettings, make_strategy
+from compensator_node.registry import make_strategy
+from compensator_node.strategy import SensorFrame, StrategySettings
 from hybridpos.config import load_config
 from hybridpos.errors import BadInputError
 from hybridpos.pva import Pva, PvaSegment

@@ -2,7 +2,7 @@
 
 import pytest
 
-from scanner_node.bench_dynamic import accuracy_rows_dynamic
+from hybridpos.bench.accuracy_dynamic import accuracy_rows_dynamic
 
 
 @pytest.mark.slow

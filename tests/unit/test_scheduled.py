@@ -4,9 +4,10 @@ import numpy as np
 import pytest
 
 from compensator_node.kalman_strategy import KalmanAcc
+from compensator_node.registry import STRATEGY_NAMES
 from compensator_node.scheduled import KalmanAccScheduled, schedule_weights
 from compensator_node.statespace import StateSpaceModel
-from compensator_node.strategies import STRATEGIES, SensorFrame
+from compensator_node.strategy import SensorFrame
 from compensator_node.synthetic import two_mass_drive
 from hybridpos.config import load_config
 from hybridpos.contract import GRAVITY_M_S2
@@ -59,7 +60,7 @@ def test_blend_weights_are_hat_functions_clamped_at_the_grid_ends():
 
 
 def test_scheduled_strategies_are_known_names():
-    assert {"kalman_acc_scheduled", "kalman_current_scheduled"} <= set(STRATEGIES)
+    assert {"kalman_acc_scheduled", "kalman_current_scheduled"} <= set(STRATEGY_NAMES)
 
 
 def test_at_a_grid_point_the_bank_outputs_that_models_estimator_alone():
@@ -130,9 +131,10 @@ def test_the_bank_starts_settled_at_rest():
 
 
 def test_scheduled_strategy_loads_its_grid_from_a_model_directory(tmp_path):
-    from compensator_node.model_cache import SCHEDULE_Y_M
+    from compensator_node.model_store import SCHEDULE_Y_M
+    from compensator_node.registry import make_strategy
     from compensator_node.statespace import ModelFileError, model_stem, save_model
-    from compensator_node.strategies import StrategySettings, make_strategy
+    from compensator_node.strategy import StrategySettings
 
     settings = StrategySettings(strategy="kalman_acc_scheduled", model_dir=str(tmp_path))
     with pytest.raises(ModelFileError, match="not found"):
@@ -149,8 +151,8 @@ def test_scheduled_strategy_loads_its_grid_from_a_model_directory(tmp_path):
 def test_schedule_identification_gives_the_velocity_dc_gain_of_both_runs():
     """x at y = −0.8 m: without the constraint the fitted v DC gain of y_err − y_lin is far off (≈ 360 µm per
     m/s at order 9); with it, it is the ±v0 runs' value (≈ 1 µm per m/s) and y_acc has none."""
-    from compensator_node.identify import identify_axis
-    from compensator_node.model_cache import SCHEDULE_IDENTIFICATION
+    from hybridpos.identification import identify_axis
+    from hybridpos.model_cache import SCHEDULE_IDENTIFICATION
     from sim_node.plant import Plant
 
     result = identify_axis(Plant(CONFIG), CONFIG, 0, "acc", SCHEDULE_IDENTIFICATION, at_y_m=-0.8)

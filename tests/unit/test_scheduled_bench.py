@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from compensator_node.bench_scheduled import case_program, mismatched_bandwidth_hz
+from hybridpos.bench.accuracy_scheduled import case_program, mismatched_bandwidth_hz
 from hybridpos.config import load_config
 
 CONFIG = load_config()
@@ -29,8 +29,8 @@ def test_the_mismatched_bandwidth_adds_50_us_of_lag():
 def test_scheduled_meets_the_off_centre_mousehole_requirement():
     """Issue 7: <= 20 µm on the off-centre mousehole and at least 2x better than the fixed model there
     (uses the model cache; identifies the schedule first when it lacks it)."""
-    from compensator_node.bench_scheduled import accuracy_rows_scheduled
-    from compensator_node.model_cache import ensure_models
+    from hybridpos.bench.accuracy_scheduled import accuracy_rows_scheduled
+    from hybridpos.model_cache import ensure_models
 
     ensure_models(CONFIG, "kalman_acc")
     ensure_models(CONFIG, "kalman_acc_scheduled")

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from compensator_node.timing import (
+from compensator_node.sensor_timing import (
     LagCorrector,
     SensorTiming,
     fit_sensor_timing,
@@ -70,9 +70,9 @@ def test_timing_files_round_trip_and_refuse_another_signal(tmp_path):
 def test_the_plant_accelerometer_lag_is_identified_within_3_us():
     """Reference plant: 1 kHz first-order low-pass and one physics step of transport delay, λ ≈ 259 µs; a
     bandwidth changed to add 50 µs of lag is seen as +50 µs."""
-    from compensator_node.bench_scheduled import mismatched_bandwidth_hz
-    from compensator_node.identify import identify_sensor_timing
+    from hybridpos.bench.accuracy_scheduled import mismatched_bandwidth_hz
     from hybridpos.config import load_config
+    from hybridpos.identification import identify_sensor_timing
     from sim_node.plant import Plant
 
     config = load_config()
@@ -85,7 +85,7 @@ def test_the_plant_accelerometer_lag_is_identified_within_3_us():
 
 
 def test_the_lag_correction_is_the_difference_to_the_models_timing(tmp_path):
-    from compensator_node.model_cache import schedule_timing_path
+    from compensator_node.model_store import schedule_timing_path
     from compensator_node.scheduled import lag_correction_s
     from hybridpos.config import load_config
 

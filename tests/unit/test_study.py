@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from hybridpos.config import load_config
-from hybridpos.study import Case, paper_cases, run_all, run_case, study_paper
+from hybridpos.study.cases import Case, paper_cases
+from hybridpos.study.paper import study_paper
+from hybridpos.study.runner import run_all, run_case
 
 SPLIT_R18 = [Case("13", "corner", "frequency_split", radius_mm=18.0, cutoff_frequency_hz=f) for f in (1.0, 3.0, 10.0)]
 

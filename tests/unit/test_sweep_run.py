@@ -140,7 +140,7 @@ def test_bags_are_written_for_the_selected_cases_and_score_like_the_row(tmp_path
 
 def test_kalman_models_are_prepared_once_per_plant_and_strategy(tmp_path: Path,
                                                                 monkeypatch: pytest.MonkeyPatch) -> None:
-    from compensator_node import model_cache
+    from hybridpos import model_cache
     from hybridpos.sweep import prepare_models
 
     calls: list[tuple[str, str]] = []

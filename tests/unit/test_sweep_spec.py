@@ -107,7 +107,7 @@ def test_file_program_is_read_relative_to_the_spec(tmp_path: Path) -> None:
     ({"parameters": {"speed": [1]}}, "unknown parameter parameters.speed"),
     ({"parameters": {"strategy": ["fast"]}}, "parameters.strategy[0] = 'fast' is not a strategy"),
     ({"parameters": {"feed_m_min": [21, -1]}}, "parameters.feed_m_min[1] = -1 must be > 0"),
-    ({"parameters": {"filter_order": [3]}}, "parameters.filter_order[0] = 3 must be 1 or 2"),
+    ({"parameters": {"filter_order": [3]}}, "parameters.filter_order[0]: 'filter_order' = 3 is out of range [1, 2]"),
     ({"parameters": {"feed_m_min": []}}, "parameters.feed_m_min must be a non-empty list"),
     ({"parameters": {"cutoff_frequency_hz": {"min": 1, "max": 2}}},
      "parameters.cutoff_frequency_hz: a range for grid search needs 'num'"),

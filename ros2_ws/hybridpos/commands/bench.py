@@ -10,12 +10,12 @@ from typing import Any
 
 # benchmark name -> (module, function); each function returns a flat-ish dict of measured figures
 BENCHMARKS = {
-    "graph": ("hybridpos.bench_graph", "bench_graph_and_batch"),
-    "plant": ("sim_node.bench", "bench_plant"),
-    "gcode": ("trajectory_node.bench", "bench_gcode"),
-    "compensator": ("compensator_node.bench", "bench_compensator"),
-    "sweep": ("hybridpos.bench_sweep", "bench_sweep"),
-    "accuracy": ("hybridpos.bench_accuracy", "bench_accuracy"),
+    "graph": ("hybridpos.bench.graph", "bench_graph_and_batch"),
+    "plant": ("hybridpos.bench.plant", "bench_plant"),
+    "gcode": ("hybridpos.bench.gcode", "bench_gcode"),
+    "compensator": ("hybridpos.bench.compensator", "bench_compensator"),
+    "sweep": ("hybridpos.bench.sweep", "bench_sweep"),
+    "accuracy": ("hybridpos.bench.accuracy", "bench_accuracy"),
 }
 
 

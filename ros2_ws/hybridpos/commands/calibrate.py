@@ -23,7 +23,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def handle(args: argparse.Namespace) -> int:
-    from sim_node.calibration import calibrate, write_bridge_frequencies
+    from hybridpos.calibration import calibrate, write_bridge_frequencies
 
     config = config_from_args(args)
 

@@ -15,11 +15,12 @@ import time
 from pathlib import Path
 
 from compensator_node.identify import SIGNALS
-from compensator_node.model_cache import SCHEDULE_Y_M, identify_models, identify_schedule, identify_timings
-from compensator_node.timing import save_timings
+from compensator_node.model_store import SCHEDULE_Y_M
+from compensator_node.sensor_timing import save_timings
 from hybridpos.cli_options import add_config_options, config_from_args
 from hybridpos.contract import AXES
 from hybridpos.errors import BadInputError
+from hybridpos.model_cache import identify_models, identify_schedule, identify_timings
 
 
 def register(sub: argparse._SubParsersAction) -> None:

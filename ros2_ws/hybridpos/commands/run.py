@@ -6,7 +6,8 @@ import argparse
 import time
 from pathlib import Path
 
-from compensator_node.strategies import STRATEGIES, StrategySettings
+from compensator_node.registry import STRATEGY_NAMES, validate
+from compensator_node.strategy import StrategySettings
 from hybridpos.cli_options import add_config_options, config_from_args
 from hybridpos.errors import BadInputError
 
@@ -16,7 +17,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description="Run PROGRAM through the four-node ROS graph (or the in-process batch engine), "
                                    "record every topic to MCAP and print the score table.")
     p.add_argument("program", type=Path, help="G-code file (e.g. ros2_ws/programs/mousehole.ngc)")
-    p.add_argument("--strategy", choices=STRATEGIES, default="none", help="compensation strategy (default: none)")
+    p.add_argument("--strategy", choices=STRATEGY_NAMES, default="none", help="compensation strategy (default: none)")
     p.add_argument("--filter-order", type=int, choices=(1, 2), default=StrategySettings.filter_order,
                    help="frequency_split low-pass order (default: 1)")
     p.add_argument("--cutoff-frequency-hz", type=float, default=StrategySettings.cutoff_frequency_hz,
@@ -44,11 +45,11 @@ def handle(args: argparse.Namespace) -> int:
     if not args.program.is_file():
         raise BadInputError(f"{args.program}: no such program file (see ros2_ws/programs/ or `hybridpos program`)")
     config = config_from_args(args)
-    settings = StrategySettings(args.strategy, args.filter_order, args.cutoff_frequency_hz,
-                                model_dir=str(args.model_dir or ""),
-                                scanner_precompensation=args.scanner_precompensation)
+    settings = validate(StrategySettings(args.strategy, args.filter_order, args.cutoff_frequency_hz,
+                                         model_dir=str(args.model_dir or ""),
+                                         scanner_precompensation=args.scanner_precompensation), config)
     if args.model_dir is None:
-        from compensator_node.model_cache import ensure_models
+        from hybridpos.model_cache import ensure_models
 
         ensure_models(config, args.strategy)
     bag = None if args.no_bag else (args.bag or Path("bags") / (

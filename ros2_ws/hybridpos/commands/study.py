@@ -24,7 +24,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def handle(args: argparse.Namespace) -> int:
-    from hybridpos.study import study_paper
+    from hybridpos.study.paper import study_paper
 
     if args.jobs < 1:
         raise BadInputError(f"--jobs {args.jobs}: needs at least 1 worker process")

@@ -18,7 +18,7 @@ from matplotlib.figure import Figure
 
 from hybridpos.config import MachineConfig
 from hybridpos.plots import DPI, MACHINE, MM, TCP, UM, contour_error_m, draw_paths, error_text, sample_path_m
-from hybridpos.study import (
+from hybridpos.study.cases import (
     CUTOFFS_HZ,
     FEEDS_M_MIN,
     M_MIN,
@@ -29,6 +29,7 @@ from hybridpos.study import (
     StudyResult,
     case_program,
 )
+from sim_node.friction import stribeck_force_n
 
 Limits = tuple[tuple[float, float], tuple[float, float]]
 SPLIT_COLOR, KALMAN_COLOR, CURRENT_COLOR = "goldenrod", "tab:blue", "tab:green"
@@ -95,8 +96,6 @@ def _find(results: dict[str, CaseResult], cases: Sequence[Case]) -> list[CaseRes
 
 
 def friction_figure(study: StudyResult, config: MachineConfig, path: Path) -> Path:
-    from sim_node.friction import stribeck_force_n
-
     v_m_min = np.linspace(0.0, 70.0, 701)
     curve = stribeck_force_n(np.maximum(v_m_min, 1e-9) * M_MIN, config.plant.friction.x)
     fig = Figure(figsize=(7, 4.5), layout="constrained")

@@ -7,7 +7,8 @@ from pathlib import Path
 
 from hybridpos.config import MachineConfig
 from hybridpos.plots import MM, error_text
-from hybridpos.study import M_MIN, TABLE_1, Case, CaseResult, StudyResult
+from hybridpos.study.cases import M_MIN, TABLE_1, Case, CaseResult, StudyResult
+from sim_node.friction import stribeck_force_n
 
 FIGURES = {
     "12": "Fig. 12 — frequency separation 3 Hz, corner radii at 21 m/min",
@@ -96,8 +97,6 @@ def write_report(study: StudyResult, config: MachineConfig, out_dir: Path, *, jo
         lines += ["", "## Table 1 — friction measured on the plant", "", method, "",
                   "| velocity | paper | measured | Eq. (4) | measured − paper |", "|---|---|---|---|---|"]
         paper = dict(TABLE_1)
-        from sim_node.friction import stribeck_force_n
-
         for p in study.friction:
             eq4 = float(stribeck_force_n(max(p.speed_m_min * M_MIN, 1e-9), friction))
             ref = paper.get(p.speed_m_min)

@@ -13,16 +13,18 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from compensator_node.identify import IdentificationSettings, identify_axis, identify_sensor_timing
-from compensator_node.statespace import ModelFileError, default_model_dir, load_model, model_stem, save_model
-from compensator_node.timing import SensorTiming, save_timings
+from compensator_node.identify import IdentificationSettings
+from compensator_node.model_store import SCHEDULE_Y_M, model_dir_for, schedule_timing_path
+from compensator_node.sensor_timing import SensorTiming, save_timings
+from compensator_node.statespace import ModelFileError, load_model, model_stem, save_model
 from hybridpos.config import MachineConfig
 from hybridpos.contract import AXES
+from hybridpos.identification import identify_axis, identify_sensor_timing
+from sim_node.plant import Plant
 
 SIGNAL_OF_STRATEGY = {"kalman_acc": "acc", "kalman_current": "current",
                       "kalman_acc_scheduled": "acc", "kalman_current_scheduled": "current"}
 SCHEDULED_STRATEGIES = ("kalman_acc_scheduled", "kalman_current_scheduled")
-SCHEDULE_Y_M = (-0.8, -0.4, 0.0, 0.4, 0.8)  # the default grid of `identify --schedule` (DESIGN §2: 10/50/90 %)
 
 
 @dataclass(frozen=True)
@@ -34,16 +36,10 @@ class IdentifiedAxis:
     stribeck: dict[str, float] | None
 
 
-def model_dir_for(config: MachineConfig, model_dir: Path | None) -> Path:
-    return default_model_dir(config.config_hash()) if model_dir is None else model_dir
-
-
 def identify_models(config: MachineConfig, signal: str, axes: Sequence[str] = AXES, *, model_dir: Path | None = None,
                     at_y_m: float | None = None, progress: Callable[[str], None] = print,
                     settings: IdentificationSettings = IdentificationSettings()) -> list[IdentifiedAxis]:
     """Identify and store the models of `axes` for `signal` (each on a fresh plant)."""
-    from sim_node.plant import Plant
-
     directory = model_dir_for(config, model_dir)
     rows = []
     for name in axes:
@@ -70,11 +66,6 @@ def missing_axes(config: MachineConfig, signal: str, model_dir: Path | None = No
         except ModelFileError:
             missing.append(axis)
     return missing
-
-
-def schedule_timing_path(directory: Path, signal: str) -> Path:
-    """The sensor timing the schedule's models were identified with (compensator_node.timing)."""
-    return directory / f"sensor_timing_{signal}.yaml"
 
 
 # PEM off: on the reference plant it changed the validation fit by < 0.05 % on x and y (it takes minutes)
@@ -107,8 +98,6 @@ def identify_schedule(config: MachineConfig, signal: str, grid_m: Sequence[float
 
 def identify_timings(config: MachineConfig, signal: str, axes: Sequence[str] = AXES) -> dict[str, SensorTiming]:
     """Per-axis delay and bandwidth of the second measurement (each axis on a fresh plant)."""
-    from sim_node.plant import Plant
-
     return {a: identify_sensor_timing(Plant(config), config, AXES.index(a), signal) for a in axes}
 
 

@@ -15,7 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from compensator_node.strategies import StrategySettings
+from compensator_node.strategy import StrategySettings
 from hybridpos import engine
 from hybridpos.config import PROGRAM_DIR, MachineConfig, config_from_dict
 from hybridpos.errors import RunFailed

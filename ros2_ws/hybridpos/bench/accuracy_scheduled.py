@@ -4,7 +4,7 @@ Batch engine (hybridpos.engine.run), ideal scanner, sensor noise on with the con
 max contour error of DESIGN §9; "uncompensated" is the same run's tcp_true (the axes get the path either way).
 Cases, placed at x = 0 and y = −0.8 / +0.8 m (hybridpos.programs): the mousehole at 21 m/min and the r18
 corner at 50 m/min. Fixed = `kalman_acc` (models identified at the bridge centre); scheduled =
-`kalman_acc_scheduled` (the grid of compensator_node.model_cache.SCHEDULE_Y_M, blended on the measured y).
+`kalman_acc_scheduled` (the grid of hybridpos.model_cache.SCHEDULE_Y_M, blended on the measured y).
 
 Ablations (one source removed at a time) for the residual budget:
   noise   sensors.noise_enabled: false (the same models, relabelled for that configuration);
@@ -27,16 +27,12 @@ from typing import Any
 
 import yaml
 
-from compensator_node.model_cache import (
-    copy_model,
-    identify_timings,
-    model_dir_for,
-    schedule_timing_path,
-)
-from compensator_node.strategies import StrategySettings
-from compensator_node.timing import save_timings
+from compensator_node.model_store import model_dir_for, schedule_timing_path
+from compensator_node.sensor_timing import save_timings
+from compensator_node.strategy import StrategySettings
 from hybridpos.config import MachineConfig, load_config
 from hybridpos.engine import run
+from hybridpos.model_cache import copy_model, identify_timings
 from hybridpos.programs import corner_gcode, mousehole_gcode
 from hybridpos.scoring import score_recording
 from trajectory_node.gcode import Program, parse_program

@@ -1,11 +1,11 @@
 """`hybridpos bench accuracy`: the accuracy tables of issues 6, 7 and 8 in one run.
 
 Batch engine, sensor noise on, fixed seeds, max contour error per DESIGN §9:
-- `ideal`: the paper's cases at the bridge centre with the ideal scanner (compensator_node.bench_accuracy);
+- `ideal`: the paper's cases at the bridge centre with the ideal scanner (hybridpos.bench.accuracy_paper);
 - `off_centre`: mousehole and r18 at 50 m/min at y = −0.8 / +0.8 m, fixed vs scheduled Kalman
-  (compensator_node.bench_scheduled);
+  (hybridpos.bench.accuracy_scheduled);
 - `dynamic_scanner`: the ideal rows again with a realistic galvo, without and with pre-compensation
-  (scanner_node.bench_dynamic).
+  (hybridpos.bench.accuracy_dynamic).
 """
 
 from __future__ import annotations
@@ -15,9 +15,9 @@ from typing import Any
 
 
 def bench_accuracy() -> dict[str, Any]:
-    from compensator_node.bench_accuracy import accuracy_rows
-    from compensator_node.bench_scheduled import accuracy_rows_scheduled
-    from scanner_node.bench_dynamic import accuracy_rows_dynamic
+    from hybridpos.bench.accuracy_dynamic import accuracy_rows_dynamic
+    from hybridpos.bench.accuracy_paper import accuracy_rows
+    from hybridpos.bench.accuracy_scheduled import accuracy_rows_scheduled
 
     out: dict[str, Any] = {}
     for name, rows in (("ideal", accuracy_rows), ("off_centre", accuracy_rows_scheduled),
@@ -43,7 +43,7 @@ def _table(rows: list[dict[str, Any]], columns: tuple[str, ...]) -> str:
 
 def render(result: dict[str, Any]) -> str:
     """The three tables as text (µm)."""
-    from compensator_node.bench_accuracy import render_accuracy
+    from hybridpos.bench.accuracy_paper import render_accuracy
 
     return "\n\n".join([
         f"ideal scanner, bridge centre ({result['ideal_wall_s']} s)\n" + render_accuracy(result["ideal"]),

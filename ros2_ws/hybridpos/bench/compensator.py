@@ -16,7 +16,7 @@ import numpy as np
 from compensator_node.kalman import FullEstimator, NoiseModel, SteadyStateEstimator, augment
 from compensator_node.kalman_strategy import KalmanAcc
 from compensator_node.statespace import StateSpaceModel
-from compensator_node.strategies import SensorFrame
+from compensator_node.strategy import SensorFrame
 from compensator_node.synthetic import two_mass_drive
 from hybridpos.config import load_config
 from hybridpos.pva import Pva, PvaSegment

@@ -14,7 +14,7 @@ from typing import Any
 
 from mcap.reader import make_reader
 
-from compensator_node.strategies import StrategySettings
+from compensator_node.strategy import StrategySettings
 from hybridpos import contract
 from hybridpos.config import PROGRAM_DIR, MachineConfig, load_config
 from hybridpos.rosengine import run_ros
@@ -59,7 +59,7 @@ def bench_graph(program: Path = DEFAULT_PROGRAM, strategy: str = "frequency_spli
 
 def bench_graph_and_batch() -> dict[str, Any]:
     """`hybridpos bench graph`: the ROS engine's lockstep rate, the batch engine's, and their ratio."""
-    from hybridpos.bench_batch import bench_batch
+    from hybridpos.bench.batch import bench_batch
 
     ros = bench_graph()
     batch = bench_batch()

@@ -14,7 +14,8 @@ from __future__ import annotations
 from typing import Any
 
 from hybridpos.config import MachineConfig, load_config
-from hybridpos.study import Case, CaseResult, run_all
+from hybridpos.study.cases import Case, CaseResult
+from hybridpos.study.runner import run_all
 
 DYNAMIC = {"scanner": {"mode": "dynamic"}}
 
@@ -46,7 +47,7 @@ def _row(name: str, plain: CaseResult, pre: CaseResult | None, config: MachineCo
 def accuracy_rows_dynamic(jobs: int = 2, config: MachineConfig | None = None) -> list[dict[str, Any]]:
     """One dict per accuracy row: max contour error with the dynamic scanner, without and with pre-compensation
     (µm), and the uncompensated machine figure. `none` has no scanner command to pre-compensate."""
-    from compensator_node.model_cache import ensure_models
+    from hybridpos.model_cache import ensure_models
 
     config = config or load_config(overrides=DYNAMIC)
     named = accuracy_cases()

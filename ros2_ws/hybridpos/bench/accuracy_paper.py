@@ -16,10 +16,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from compensator_node.model_cache import ensure_models
-from compensator_node.strategies import StrategySettings
+from compensator_node.strategy import StrategySettings
 from hybridpos import engine
 from hybridpos.config import MachineConfig, load_config
+from hybridpos.model_cache import ensure_models
 from hybridpos.programs import corner_gcode, mousehole_gcode
 from hybridpos.scoring import Score, score_recording
 from trajectory_node.gcode import Program, parse_program

@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from compensator_node.strategies import StrategySettings
+from compensator_node.strategy import StrategySettings
 from hybridpos import bagexport, contract, engine
 from hybridpos.config import PROGRAM_DIR, MachineConfig, load_config
 from hybridpos.pva import Pva, PvaSegment

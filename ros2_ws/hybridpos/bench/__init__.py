@@ -1,0 +1,1 @@
+"""`hybridpos bench ...`: speed and accuracy benchmarks; each module returns a dict of measured figures."""
