@@ -9,7 +9,7 @@ only numbers change from cycle to cycle. A `Layout` writes the first message and
 varying value lies (`slots`); `Layout.rows` then writes all K messages at once as a (K, L) byte matrix:
 the first message repeated, the slots overwritten column-wise. Building one rclpy message per cycle and
 calling rclpy.serialization.serialize_message gives the same bytes (a unit test checks) but costs far more
-per message (hybridpos.bench.batch measures both).
+per message (hybridpos.bench.batch_speed measures both).
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from hybridpos.bench.batch import bench_batch
+from hybridpos.bench.batch_speed import bench_batch
 from hybridpos.config import PROGRAM_DIR
 
 

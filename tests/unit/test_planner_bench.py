@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from hybridpos.bench.gcode import bench_gcode, sheet_program
+from hybridpos.bench.gcode_speed import bench_gcode, sheet_program
 from hybridpos.config import load_config
 from trajectory_node.gcode import parse_program
 from trajectory_node.planner import plan_path

@@ -10,11 +10,11 @@ from typing import Any
 
 # benchmark name -> (module, function); each function returns a flat-ish dict of measured figures
 BENCHMARKS = {
-    "graph": ("hybridpos.bench.graph", "bench_graph_and_batch"),
-    "plant": ("hybridpos.bench.plant", "bench_plant"),
-    "gcode": ("hybridpos.bench.gcode", "bench_gcode"),
-    "compensator": ("hybridpos.bench.compensator", "bench_compensator"),
-    "sweep": ("hybridpos.bench.sweep", "bench_sweep"),
+    "graph": ("hybridpos.bench.graph_speed", "bench_graph_and_batch"),
+    "plant": ("hybridpos.bench.plant_speed", "bench_plant"),
+    "gcode": ("hybridpos.bench.gcode_speed", "bench_gcode"),
+    "compensator": ("hybridpos.bench.compensator_speed", "bench_compensator"),
+    "sweep": ("hybridpos.bench.sweep_speed", "bench_sweep"),
     "accuracy": ("hybridpos.bench.accuracy", "bench_accuracy"),
 }
 

@@ -28,8 +28,8 @@ from tqdm import tqdm
 from hybridpos.config import MachineConfig
 from hybridpos.model_cache import ensure_models
 from hybridpos.study.cases import TABLE_1, Case, StudyResult, paper_cases
-from hybridpos.study.figures import write_figures
-from hybridpos.study.report import write_report
+from hybridpos.study.paper_figures import write_figures
+from hybridpos.study.paper_report import write_report
 from hybridpos.study.runner import run_all
 
 

@@ -59,7 +59,7 @@ def bench_graph(program: Path = DEFAULT_PROGRAM, strategy: str = "frequency_spli
 
 def bench_graph_and_batch() -> dict[str, Any]:
     """`hybridpos bench graph`: the ROS engine's lockstep rate, the batch engine's, and their ratio."""
-    from hybridpos.bench.batch import bench_batch
+    from hybridpos.bench.batch_speed import bench_batch
 
     ros = bench_graph()
     batch = bench_batch()
