@@ -8,7 +8,8 @@ steps of height h (down, up, down, …), each smoothed by the quintic smoothstep
 with exact derivatives, so every sample is a consistent (p, v, a). ramp(t) accelerates from rest to v0 and
 back with the same smoothstep in velocity. A step adds at most 1.875 h/t_r of velocity and 5.774 h/t_r² of
 acceleration (the maxima of S′, S″). Step times (`step_times`): random dwell times from a seed (a smoothed
-PRBS, for identification) or equal dwell times (a different signal, for validation). Samples are at t_k = k T; segment k is [t_k, t_k+1].
+PRBS, for identification) or equal dwell times (a different signal, for validation). Samples are at t_k = k T;
+segment k is [t_k, t_k+1].
 """
 
 from __future__ import annotations
@@ -55,7 +56,8 @@ class AxisProfile:
 def step_times(duration_s: float, dwell_s: tuple[float, float], seed: int | None) -> np.ndarray:
     """Switching times in [0, duration): random dwells in [dwell_min, dwell_max] (seed) or equal (None)."""
     rng = None if seed is None else np.random.default_rng(seed)
-    times, t = [], 0.0
+    times: list[float] = []
+    t = 0.0
     while True:
         t += (dwell_s[0] + dwell_s[1]) / 2 if rng is None else rng.uniform(*dwell_s)
         if t >= duration_s:
@@ -74,7 +76,7 @@ def _ramp(t: np.ndarray, velocity_m_s: float, t_up_s: float, t_down_s: float,
 def _integral(s: np.ndarray) -> np.ndarray:
     """∫₀ˢ S(σ) dσ for the clamped smoothstep (continues linearly after s = 1)."""
     c = np.clip(s, 0.0, 1.0)
-    return c**4 * (2.5 - 3 * c + c * c) + np.maximum(s - 1.0, 0.0)
+    return np.asarray(c**4 * (2.5 - 3 * c + c * c) + np.maximum(s - 1.0, 0.0), dtype=float)
 
 
 def axis_excitation(period_s: float, start_m: float, velocity_m_s: float, step_m: float, rise_s: float,
@@ -98,7 +100,7 @@ def axis_excitation(period_s: float, start_m: float, velocity_m_s: float, step_m
 
 def step_height_for(acceleration_m_s2: float, rise_s: float) -> float:
     """The step height whose smoothed step peaks at `acceleration_m_s2`."""
-    return acceleration_m_s2 * rise_s**2 / _S2_MAX
+    return float(acceleration_m_s2 * rise_s**2 / _S2_MAX)
 
 
 def constant_velocity_run(period_s: float, start_m: float, velocity_m_s: float, acceleration_m_s2: float,

@@ -145,7 +145,8 @@ def fit_percent(model: StateSpaceModel, ident: AxisRecord, valid: AxisRecord, bu
 
 def velocity_dc_target(ident: AxisRecord, valid: AxisRecord) -> np.ndarray:
     """g* = (ȳ(+v0) − ȳ(−v0)) / (v̄(+v0) − v̄(−v0)): the DC gain of v per output from the two runs' means."""
-    return (ident.y.mean(axis=0) - valid.y.mean(axis=0)) / (ident.u[:, 1].mean() - valid.u[:, 1].mean())
+    return np.asarray((ident.y.mean(axis=0) - valid.y.mean(axis=0)) / (ident.u[:, 1].mean() - valid.u[:, 1].mean()),
+                      dtype=float)
 
 
 def constrain_velocity_dc_gain(model: StateSpaceModel, target: np.ndarray, input_name: str = "v_cmd",

@@ -160,7 +160,7 @@ class FullEstimator:
 
     @property
     def state(self) -> np.ndarray:
-        return self.kf.x.ravel().copy()
+        return np.array(self.kf.x, dtype=float).ravel()
 
     def step(self, y: np.ndarray, u: np.ndarray) -> tuple[float, float, float]:
         self.kf.update(np.asarray(y, dtype=float).reshape(-1, 1))

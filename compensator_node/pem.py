@@ -123,7 +123,7 @@ def modal_states(A: np.ndarray, B: np.ndarray, blocks: tuple[int, ...], u: np.nd
 def modal_simulate(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, blocks: tuple[int, ...],
                    u: np.ndarray) -> np.ndarray:
     """Outputs of a real block-diagonal model from x_0 = 0."""
-    return modal_states(A, B, blocks, u) @ C.T + u @ D.T
+    return np.asarray(modal_states(A, B, blocks, u) @ C.T + u @ D.T, dtype=float)
 
 
 def _least_squares(R: np.ndarray, Y: np.ndarray) -> np.ndarray:
@@ -131,7 +131,7 @@ def _least_squares(R: np.ndarray, Y: np.ndarray) -> np.ndarray:
     scale = np.sqrt(np.einsum("ij,ij->j", R, R))
     scale[scale == 0] = 1.0
     Rs = R / scale
-    return np.linalg.lstsq(Rs.T @ Rs, Rs.T @ Y, rcond=1e-12)[0] / scale[:, None]
+    return np.asarray(np.linalg.lstsq(Rs.T @ Rs, Rs.T @ Y, rcond=1e-12)[0] / scale[:, None], dtype=float)
 
 
 def pem_refine(model: StateSpaceModel, u: np.ndarray, y: np.ndarray, burn_in: int = 0,
@@ -158,7 +158,7 @@ def pem_refine(model: StateSpaceModel, u: np.ndarray, y: np.ndarray, burn_in: in
 
     def residual(theta: np.ndarray) -> np.ndarray:
         R = regressors(theta)[burn_in:]
-        return (R @ _least_squares(R, target) - target).ravel()
+        return np.asarray(R @ _least_squares(R, target) - target, dtype=float).ravel()
 
     theta0 = _pack_dynamics(A, B, lay)
     result = least_squares(residual, theta0, method="lm", x_scale="jac",

@@ -60,7 +60,7 @@ def sensor_response(fine_t_s: np.ndarray, reference: np.ndarray, sample_t_s: np.
     shifted = np.interp(fine_t_s - delay_s, fine_t_s, reference)
     decay = math.exp(-2.0 * math.pi * bandwidth_hz * dt)
     filtered = lfilter([1.0 - decay], [1.0, -decay], shifted - shifted[0]) + shifted[0]
-    return np.interp(sample_t_s, fine_t_s, filtered)
+    return np.asarray(np.interp(sample_t_s, fine_t_s, filtered), dtype=float)
 
 
 def fit_sensor_timing(fine_t_s: np.ndarray, reference: np.ndarray, sample_t_s: np.ndarray,
@@ -71,7 +71,7 @@ def fit_sensor_timing(fine_t_s: np.ndarray, reference: np.ndarray, sample_t_s: n
     def residual(theta: np.ndarray) -> np.ndarray:
         tau, log_f, gain, bias = theta
         model = gain * sensor_response(fine_t_s, reference, sample_t_s, tau, math.exp(log_f)) + bias
-        return (model - measured) / scale
+        return np.asarray((model - measured) / scale, dtype=float)
 
     lower, upper = [-2e-3, math.log(5.0), 0.1, -np.inf], [5e-3, math.log(1e5), 10.0, np.inf]
     fits = [least_squares(residual, np.array([tau0, math.log(bandwidth_guess_hz), 1.0,
@@ -104,7 +104,7 @@ class LagCorrector:
             self._history = np.repeat(x[None, :], 3, axis=0)
         else:
             self._history = np.vstack([x[None, :], self._history[:2]])
-        return np.sum(self._c * self._history, axis=0)
+        return np.asarray(np.sum(self._c * self._history, axis=0), dtype=float)
 
 
 def save_timings(path: Path, signal: str, timings: dict[str, SensorTiming], note: str = "") -> Path:

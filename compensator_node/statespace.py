@@ -99,7 +99,8 @@ def save_model(model: StateSpaceModel, directory: Path, stem: str) -> Path:
     """Write `<stem>.npz` and `<stem>.yaml` in `directory`; returns the .npz path."""
     directory.mkdir(parents=True, exist_ok=True)
     npz = directory / f"{stem}.npz"
-    np.savez(npz, **{name: np.asarray(getattr(model, name), dtype=float) for name in _MATRICES})
+    matrices: dict[str, np.ndarray] = {name: np.asarray(getattr(model, name), dtype=float) for name in _MATRICES}
+    np.savez(npz, **matrices)  # type: ignore[arg-type]  # numpy's stub types **kwds as its `allow_pickle`
     meta = {"format": MODEL_FORMAT, "period_s": float(model.period_s), "order": model.order,
             "inputs": list(model.input_names), "outputs": list(model.output_names), **_plain(model.metadata)}
     (directory / f"{stem}.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))

@@ -146,7 +146,11 @@ def settings_metadata(settings: StrategySettings) -> dict[str, str]:
 
 class Strategy(Protocol):
     name: str
-    status: str  # "ok", or a warning for /diagnostics (e.g. a sensor value bridged by the prediction)
+
+    @property
+    def status(self) -> str:
+        """"ok", or a warning for /diagnostics (e.g. a sensor value bridged by the prediction)."""
+        ...
 
     def step(self, setpoint: PvaSegment, sensors: SensorFrame) -> tuple[PvaSegment, PvaSegment]:
         """(axis command, scanner command) for [t_k, t_k+1]."""

@@ -39,10 +39,9 @@ def stribeck_force_n(velocity_m_s: np.ndarray | float, p: StribeckParams) -> np.
     """F(v) of Eq. (4), elementwise; F(0) = 0 (sign(0) = 0)."""
     v = np.asarray(velocity_m_s, dtype=float)
     speed = np.abs(v)
-    return np.sign(v) * (p.kinetic_force_n
-                         + (p.breakaway_force_n - p.kinetic_force_n)
-                         * np.exp(-((speed / p.stribeck_velocity_m_s) ** p.form_factor))
-                         + p.viscosity_n_s_m * speed)
+    magnitude = (p.kinetic_force_n + (p.breakaway_force_n - p.kinetic_force_n)
+                 * np.exp(-((speed / p.stribeck_velocity_m_s) ** p.form_factor)) + p.viscosity_n_s_m * speed)
+    return np.asarray(np.sign(v) * magnitude, dtype=float)
 
 
 def fit_stribeck(speed_m_s: np.ndarray, force_n: np.ndarray, max_force_n: float, max_speed_m_s: float,

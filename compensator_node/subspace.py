@@ -47,7 +47,7 @@ class Moesp:
             raise ValueError(f"{len(u)} samples are too few for {s} block rows")
         stacked = np.vstack([_block_hankel(self._u, s, s, j), _block_hankel(self._u, 0, s, j),
                              _block_hankel(self._y, 0, s, j), _block_hankel(self._y, s, s, j)]) / np.sqrt(j)
-        lower = np.linalg.qr(stacked.T, mode="r").T
+        lower = np.asarray(np.linalg.qr(stacked.T, mode="r")).T
         r_uf, r_wp = s * m, s * (m + l)
         l32 = lower[r_uf + r_wp:, r_uf:r_uf + r_wp]
         self._U, self.singular_values, _ = np.linalg.svd(l32, full_matrices=False)
@@ -110,4 +110,5 @@ def _input_matrices(A: np.ndarray, C: np.ndarray, u: np.ndarray, y: np.ndarray,
 def nrmse_fit_percent(y: np.ndarray, y_model: np.ndarray) -> np.ndarray:
     """Per output: 100 (1 − ‖y − ŷ‖ / ‖y − ȳ‖) (100 % = perfect, 0 % = as good as the mean)."""
     y, y_model = _as_2d(y), _as_2d(y_model)
-    return 100.0 * (1.0 - np.linalg.norm(y - y_model, axis=0) / np.linalg.norm(y - y.mean(axis=0), axis=0))
+    return np.asarray(100.0 * (1.0 - np.linalg.norm(y - y_model, axis=0) / np.linalg.norm(y - y.mean(axis=0), axis=0)),
+                      dtype=float)

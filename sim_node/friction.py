@@ -29,7 +29,7 @@ def stribeck_force_n(v_m_s: np.ndarray | float, f: Friction) -> np.ndarray:
         + (f.static_n - f.kinetic_n) * np.exp(-((speed / f.stribeck_velocity_m_s) ** f.form_factor))
         + f.viscous_n_s_m * speed
     )
-    return np.sign(v) * magnitude
+    return np.asarray(np.sign(v) * magnitude, dtype=float)
 
 
 class StribeckDrop:
@@ -54,6 +54,5 @@ class StribeckDrop:
 
     def force_n(self, v_m_s: np.ndarray) -> np.ndarray:
         """Force on the carriage (same sign as v: it gives back part of the Coulomb force F_S)."""
-        return self._drop_n * np.copysign(
-            1.0 - np.exp(-((np.abs(v_m_s) * self._inv_vst) ** self._delta)), v_m_s
-        )
+        shape = np.copysign(1.0 - np.exp(-((np.abs(v_m_s) * self._inv_vst) ** self._delta)), v_m_s)
+        return np.asarray(self._drop_n * shape, dtype=float)

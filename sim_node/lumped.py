@@ -28,7 +28,7 @@ def _chain_hz(masses_kg: list[float], springs_n_m: list[float]) -> np.ndarray:
             k[i - 1, i] -= c
             k[i, i - 1] -= c
     omega2 = scipy.linalg.eigh(k, np.diag(masses_kg), eigvals_only=True)
-    return np.sqrt(omega2) / (2 * np.pi)
+    return np.asarray(np.sqrt(omega2) / (2 * np.pi), dtype=float)
 
 
 def lumped_frequencies_hz(plant: PlantConfig, y_m: float) -> dict[str, np.ndarray]:

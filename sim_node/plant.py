@@ -59,7 +59,7 @@ def _interpolation_matrix(tau_s: np.ndarray, period_s: float) -> np.ndarray:
     vander_p = t**k
     vander_v = k * t ** np.maximum(k - 1, 0) * (k > 0)
     vander_a = k * (k - 1) * t ** np.maximum(k - 2, 0) * (k > 1)
-    return np.vstack([vander_p, vander_v, vander_a]) @ h
+    return np.asarray(np.vstack([vander_p, vander_v, vander_a]) @ h, dtype=float)
 
 
 class Plant:

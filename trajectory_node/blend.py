@@ -43,6 +43,7 @@ def planned_segments(program: Program) -> tuple[list[Segment], list[int]]:
         trim_start = fillets[i - 1][1] if i - 1 in fillets else 0.0
         trim_end = fillets[i][1] if i in fillets else 0.0
         if trim_start or trim_end:
+            assert isinstance(seg, Line)  # fillets join lines only
             d = (seg.end - seg.start) / seg.length
             seg = Line(seg.start + d * trim_start, seg.end - d * trim_end)
         if seg.length >= ZERO_LENGTH_M:

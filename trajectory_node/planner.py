@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hybridpos.config import PathLimits
+from hybridpos.geometry import Segment
 from trajectory_node import profile
 from trajectory_node.blend import planned_segments
 from trajectory_node.gcode import Program
@@ -72,7 +73,7 @@ class PlannedPath:
         self._lo, self._hi, self._dwell = rows[:, 5:].T.astype(int)
 
     @property
-    def segments(self) -> tuple:
+    def segments(self) -> tuple[Segment, ...]:
         """The planned geometry (the program's segments, with G64 fillets where corners were blended)."""
         return self.table.segments
 
@@ -159,7 +160,8 @@ def plan_path(program: Program, limits: PathLimits) -> PlannedPath:
     starts_move = np.ones(len(segments), dtype=bool)
     starts_move[1:] = move_arr[1:] != move_arr[:-1]
     chain_start = np.ones(len(segments), dtype=bool)
-    chain_start[1:] = rapid[:-1] | rapid[1:] | (angle > TANGENT_TOLERANCE_RAD) | (starts_move[1:] & dwell_at[move_arr[1:]])
+    dwell_before = starts_move[1:] & dwell_at[move_arr[1:]]
+    chain_start[1:] = rapid[:-1] | rapid[1:] | (angle > TANGENT_TOLERANCE_RAD) | dwell_before
     accel = np.where(rapid, limits.rapid_acceleration_m_s2, limits.cutting_acceleration_m_s2)
     jerk = np.where(rapid, limits.rapid_jerk_m_s3, limits.cutting_jerk_m_s3)
     runs = profile.plan_runs(limit, table.length, table.s0, chain_start, accel, jerk)

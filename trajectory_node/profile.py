@@ -67,7 +67,7 @@ def _reach_from_rest(length_m: np.ndarray, a: np.ndarray, j: np.ndarray) -> np.n
     qb = a / (2.0 * j)
     quadratic = 2.0 * length_m / (qb + np.sqrt(qb * qb + 2.0 * length_m / a))
     cubic = np.cbrt(length_m * np.sqrt(j)) ** 2
-    return np.where(length_m >= a**3 / j**2, quadratic, cubic)
+    return np.asarray(np.where(length_m >= a**3 / j**2, quadratic, cubic), dtype=float)
 
 
 def _chain_speeds(length: list[float], limit: list[float], a: float, j: float) -> tuple[list[float], list[float]]:
@@ -123,17 +123,17 @@ def phase_rows(runs: Runs, dwell_before_run: list[list[tuple[int, float]]],
     extra, extra_keys = [], []
     for k, dwells in enumerate(dwell_before_run):
         t = motion_t0[k] - pre[k]
-        for idx, d in dwells:
+        for idx, dwell_s in dwells:
             extra.append((t, runs.s0_m[k], 0.0, 0.0, 0.0, runs.first[k], runs.first[k], idx))
             extra_keys.append(k * 8)
-            t += d
+            t += dwell_s
     end_t = float(run_total.sum())
     end_s = float(runs.s0_m[-1] + runs.length_m[-1])
     last = runs.last[-1]
-    for idx, d in dwell_at_end:
+    for idx, dwell_s in dwell_at_end:
         extra.append((end_t, end_s, 0.0, 0.0, 0.0, last, last, idx))
         extra_keys.append(nr * 8)
-        end_t += d
+        end_t += dwell_s
     extra.append((end_t, end_s, 0.0, 0.0, 0.0, last, last, -1))  # at rest ever after
     extra_keys.append(nr * 8 + 1)
     rows = np.concatenate((rows, np.array(extra, dtype=float)))

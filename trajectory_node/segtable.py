@@ -38,13 +38,14 @@ class SegmentTable:
             self.c[lines] = start
             self.d[lines] = delta / self.length[lines, None]
         if arcs:
+            arc_segments = [seg for seg in (segments[i] for i in arcs) if isinstance(seg, Arc)]
             params = np.array([(seg.radius_m, seg.start_angle_rad, seg.sweep_rad, seg.normal_start_m,
-                                seg.normal_end_m, *PLANE_AXES[seg.plane]) for seg in (segments[i] for i in arcs)])
+                                seg.normal_end_m, *PLANE_AXES[seg.plane]) for seg in arc_segments])
             r, phi0, sweep, n0, n1 = params[:, :5].T
             i, j, k = params[:, 5:].astype(int).T
             rows = np.arange(len(arcs))
             length = np.hypot(np.abs(sweep) * r, n1 - n0)
-            c = np.array([segments[a].center for a in arcs], dtype=float)
+            c = np.array([seg.center for seg in arc_segments], dtype=np.float64)
             c[rows, k] = n0
             e1, e2, d = np.zeros((len(arcs), 3)), np.zeros((len(arcs), 3)), np.zeros((len(arcs), 3))
             e1[rows, i], e2[rows, j], d[rows, k] = 1.0, 1.0, (n1 - n0) / length

@@ -182,8 +182,8 @@ class ZSlide:
 
     def segment_inertia_kg_m2(self) -> float:
         """Inertia of one third about its centre (axis normal to the ram): m/3 ((l/3)² + w²)/12."""
-        m, l, w = self.mass_kg / 3.0, self.length_m / 3.0, self.width_m
-        return m * (l * l + w * w) / 12.0
+        m, length, w = self.mass_kg / 3.0, self.length_m / 3.0, self.width_m
+        return m * (length * length + w * w) / 12.0
 
 
 @dataclass(frozen=True)

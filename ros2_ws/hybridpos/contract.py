@@ -104,7 +104,7 @@ def replay_name(topic: Topic) -> str:
 
 def seconds_to_ns(t_s: float) -> int:
     """Round a time in seconds to integer nanoseconds."""
-    return int(round(t_s * NS_PER_S))
+    return round(t_s * NS_PER_S)
 
 
 def ns_to_seconds(t_ns: int) -> float:

@@ -115,7 +115,7 @@ class Arc:
 
     def curvature(self, s: np.ndarray) -> np.ndarray:
         s = np.asarray(s, dtype=float)
-        i, j, k = self._axes
+        i, j, _ = self._axes
         phi = self._angle(s)
         dphi_ds = self.sweep_rad / self.length
         out = np.zeros(s.shape + (3,))

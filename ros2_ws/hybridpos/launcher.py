@@ -9,6 +9,7 @@ is closed within 5 s, and reports the child with the last lines of its log.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import fcntl
 import os
@@ -45,7 +46,7 @@ class DomainLease:
         self._file: IO[str] | None = None
         self.domain_id = -1
         for domain_id in DOMAIN_RANGE:
-            f = open(Path(tempfile.gettempdir()) / f"hybridpos-domain-{domain_id}.lock", "w")
+            f = open(Path(tempfile.gettempdir()) / f"hybridpos-domain-{domain_id}.lock", "w")  # noqa: SIM115 (held)
             try:
                 fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except OSError:
@@ -94,7 +95,7 @@ class Child:
     _log: IO[bytes] | None = field(default=None, repr=False)
 
     def start(self, env: dict[str, str]) -> None:
-        self._log = open(self.log_path, "wb")
+        self._log = open(self.log_path, "wb")  # noqa: SIM115 (the child writes it until `close`)
         self.process = subprocess.Popen(self.argv, env=env, stdout=self._log, stderr=subprocess.STDOUT,
                                         stdin=subprocess.DEVNULL, start_new_session=True,
                                         preexec_fn=_die_with_parent)
@@ -120,10 +121,8 @@ def stop(children: Sequence[Child]) -> None:
     running = [c for c in children if c.poll() is None]
     for sig, grace in ((signal.SIGINT, STOP_GRACE_S[0]), (signal.SIGTERM, STOP_GRACE_S[1]), (signal.SIGKILL, 1.0)):
         for c in running:
-            try:
+            with contextlib.suppress(ProcessLookupError):
                 c.process.send_signal(sig)
-            except ProcessLookupError:
-                pass
         deadline = time.monotonic() + grace
         while running and time.monotonic() < deadline:
             running = [c for c in running if c.poll() is None]

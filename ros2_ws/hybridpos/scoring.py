@@ -48,7 +48,7 @@ from hybridpos.pva import Pva, PvaSegment
 from hybridpos.recording import FineSeries, PvaSeries, Recording, VectorSeries
 from trajectory_node.gcode import parse_program
 
-WINDOW_TOLERANCE_M = 1e-7  # the planner puts setpoints on the geometry within 0.1 µm (issue 4); rapids end within nm
+WINDOW_TOLERANCE_M = 1e-7  # the planner puts setpoints on the geometry within 0.1 µm; rapids end within nm
 ON_PATH_TOLERANCE_M = 1e-6
 SPEED_WINDOW_S = 1e-3
 AT_FEED_TOLERANCE = 1e-3

@@ -145,8 +145,12 @@ def run_local(cases: Sequence[Case], workers: int) -> Generator[dict[str, Any], 
 
 def run_dask(cases: Sequence[Case], scheduler: str) -> Generator[dict[str, Any], None, None]:
     """Rows as the cases finish on the dask.distributed cluster at `scheduler` (e.g. tcp://host:8786)."""
-    from distributed import Client
-    from distributed import as_completed as dask_completed
+    try:
+        from distributed import Client
+        from distributed import as_completed as dask_completed
+    except ImportError:
+        raise BadInputError("--dask-scheduler needs dask.distributed, which is not installed: "
+                            "pip install 'hybridpos[cluster]' (make demo / make test install it)") from None
 
     try:
         client = Client(scheduler, timeout=CONNECT_TIMEOUT_S)

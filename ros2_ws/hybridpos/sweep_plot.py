@@ -1,6 +1,7 @@
 """The summary plot of a sweep: maximum contour error against every swept parameter, one colour per strategy.
 
-One panel per parameter that takes more than one value among the cases where it applies (numbers on a linear axis, anything
+One panel per parameter that takes more than one value among the cases where it applies (numbers on a linear axis,
+anything
 else as categories); failed cases are counted in the title, not drawn. Units edge: errors in µm.
 """
 

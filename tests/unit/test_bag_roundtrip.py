@@ -75,7 +75,8 @@ def test_rosbags_reads_the_mcap_file_directly(bag_file: Path, messages) -> None:
         assert counts[c.TCP_ACTUAL.name] == CYCLES and counts[c.PATH.name] == 1
         qos = {conn.topic: conn.ext.offered_qos_profiles[0] for conn in reader.connections}
         assert qos[c.PATH.name].durability.name == "TRANSIENT_LOCAL" and qos[c.PATH.name].depth == 1
-        assert qos[c.SETPOINT.name].reliability.name == "RELIABLE" and qos[c.SETPOINT.name].depth == c.SETPOINT.qos.depth
+        setpoint_qos = qos[c.SETPOINT.name]
+        assert setpoint_qos.reliability.name == "RELIABLE" and setpoint_qos.depth == c.SETPOINT.qos.depth
         setpoints = [store.deserialize_cdr(raw, conn.msgtype) for conn, _t, raw in reader.messages()
                      if conn.topic == c.SETPOINT.name]
     assert len(setpoints) == CYCLES
@@ -96,7 +97,8 @@ def test_own_decoder_matches_mcap_ros2_decoder(bag_file: Path) -> None:
     for series, topic in ((rec.setpoint, c.SETPOINT), (rec.machine_command, c.MACHINE_COMMAND),
                           (rec.scanner_command, c.SCANNER_COMMAND)):
         want = pva(topic)
-        got = np.stack([np.stack([series.p0, series.v0, series.a0], 1), np.stack([series.p1, series.v1, series.a1], 1)], 1)
+        start = np.stack([series.p0, series.v0, series.a0], 1)
+        got = np.stack([start, np.stack([series.p1, series.v1, series.a1], 1)], 1)
         np.testing.assert_array_equal(got, want)
     np.testing.assert_array_equal(rec.scale_position.values, [m.position for m in ref[c.LINEAR_SCALE.name]])
     np.testing.assert_array_equal(rec.scale_velocity.values, [m.velocity for m in ref[c.LINEAR_SCALE.name]])

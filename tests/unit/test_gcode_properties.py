@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import math
 
@@ -31,10 +32,8 @@ def test_arbitrary_text_gives_a_program_or_program_errors_only(text: str) -> Non
     assert (program is None) == bool(errors)
     for err in errors:
         assert isinstance(err, ProgramError) and str(err).startswith("fuzz.ngc:")
-    try:
+    with contextlib.suppress(ProgramError):
         parse_program(text, "fuzz.ngc")
-    except ProgramError:
-        pass
 
 
 @st.composite

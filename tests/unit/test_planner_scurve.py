@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import pytest
+import ruckig
 
 from trajectory_node import scurve
-
-ruckig = pytest.importorskip("ruckig")
 
 A, J = 20.0, 2000.0
 

@@ -65,7 +65,8 @@ def test_out_of_travel_command_is_a_plant_fault_naming_value_and_travel() -> Non
         ),
         (
             {"plant": {"z_slide_model": "three_body"}},
-            r"physics_period_s' = 0.0001 is too long for the Z slide thirds .*allowed: physics_period_s <= 1.5\d*e-06 s",
+            r"physics_period_s' = 0.0001 is too long for the Z slide thirds "
+            r".*allowed: physics_period_s <= 1.5\d*e-06 s",
         ),
         ({"plant": {"guides": {"z_slide_x": {"stiffness_n_m": 5e9}}}}, r"too long for the Y slide along x"),
         ({"travel": {"y_m": [-1.3, 1.0]}}, r"'travel.y_m' = \[-1.3, 1.0\] must lie inside the bridge span"),

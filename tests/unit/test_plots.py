@@ -17,7 +17,8 @@ from trajectory_node.gcode import parse_program
 
 
 def test_contour_error_is_the_xy_distance_to_the_nearest_segment() -> None:
-    segments = [Line(np.zeros(3), np.array([0.1, 0.0, 0.0])), Line(np.array([0.1, 0.0, 0.0]), np.array([0.1, 0.1, 0.0]))]
+    corner = np.array([0.1, 0.0, 0.0])
+    segments = [Line(np.zeros(3), corner), Line(corner, np.array([0.1, 0.1, 0.0]))]
     points = np.array([[0.05, 3e-5, 0.2], [0.1 + 7e-6, 0.05, 0.0], [0.12, -0.02, 0.0]])
     np.testing.assert_allclose(contour_error_m(segments, points), [3e-5, 7e-6, np.hypot(0.02, 0.02)], atol=1e-15)
 

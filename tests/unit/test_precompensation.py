@@ -51,8 +51,9 @@ def test_inverse_cancels_the_lag_of_a_20_hz_vibration_compensation() -> None:
 
 def test_inverse_is_exact_on_cubic_motion() -> None:
     rate = np.array([0.1, -0.05, 0.002])
-    cubic = lambda t: Pva(rate * (t + 3 * t**2 + 40 * t**3), rate * (1 + 6 * t + 120 * t**2),
-                          rate * (6 + 240 * t))
+    def cubic(t: float) -> Pva:
+        return Pva(rate * (t + 3 * t**2 + 40 * t**3), rate * (1 + 6 * t + 120 * t**2), rate * (6 + 240 * t))
+
     assert tracking_error(cubic, True).max() < 1e-10
     assert tracking_error(cubic, False).max() > 3e-5
 
@@ -80,9 +81,11 @@ def test_wrapper_changes_only_the_scanner_command() -> None:
     assert isinstance(wrapped, Precompensated) and wrapped.name == "frequency_split" and wrapped.status == "ok"
     frame = SensorFrame(0, np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3))
     inverse = ScannerInverse(config.scanner)
+    def p(t: float) -> Pva:
+        return Pva(np.array([0.35 * t, 0.0, 0.0]), np.array([0.35, 0.0, 0.0]), np.zeros(3))
+
     for k in range(5):
         t0, t1 = k * T_S, (k + 1) * T_S
-        p = lambda t: Pva(np.array([0.35 * t, 0.0, 0.0]), np.array([0.35, 0.0, 0.0]), np.zeros(3))
         setpoint = PvaSegment(k * 1_000_000, T_S, p(t0), p(t1))
         axes_a, scan_a = plain.step(setpoint, frame)
         axes_b, scan_b = wrapped.step(setpoint, frame)

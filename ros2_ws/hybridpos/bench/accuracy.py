@@ -1,4 +1,4 @@
-"""`hybridpos bench accuracy`: the accuracy tables of issues 6, 7 and 8 in one run.
+"""`hybridpos bench accuracy`: every accuracy table in one run.
 
 Batch engine, sensor noise on, fixed seeds, max contour error per DESIGN §9:
 - `ideal`: the paper's cases at the bridge centre with the ideal scanner (hybridpos.bench.accuracy_paper);

@@ -1,4 +1,4 @@
-"""The accuracy rows of `hybridpos bench accuracy` (issue 6) repeated with the dynamic scanner.
+"""The paper-case accuracy rows of `hybridpos bench accuracy` repeated with the dynamic scanner.
 
 Scanner: `scanner.mode: dynamic` with the reference values of reference_machine.yaml (a 30 mm aperture galvo
 head of the SCANLAB intelliSCAN/hurrySCAN 30 class with a focus shifter): natural frequency 800/800/200 Hz,
@@ -21,7 +21,7 @@ DYNAMIC = {"scanner": {"mode": "dynamic"}}
 
 
 def accuracy_cases() -> list[tuple[str, Case]]:
-    """(row name, case) of the accuracy table: mousehole and corners at the bridge centre (issue 6)."""
+    """(row name, case) of the accuracy table: mousehole and corners at the bridge centre."""
     rows = [("mousehole 21 m/min, none", Case("accuracy", "mousehole", "none")),
             ("mousehole 21 m/min, frequency_split order 1, 3 Hz", Case("accuracy", "mousehole", "frequency_split")),
             ("mousehole 21 m/min, kalman_acc", Case("accuracy", "mousehole", "kalman_acc")),

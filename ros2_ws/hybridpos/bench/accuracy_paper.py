@@ -1,4 +1,4 @@
-"""Rows of the issue-6 accuracy table (`hybridpos bench accuracy`): the paper's cases on the batch engine.
+"""Rows of the paper-case accuracy table (`hybridpos bench accuracy`): the paper's cases on the batch engine.
 
 Every case runs through hybridpos.engine.run on the reference plant with the ideal scanner and sensor noise on
 (the configuration's fixed seed), at the bridge centre, and is scored by hybridpos.scoring.score_recording: the
@@ -6,7 +6,7 @@ maximum XY contour error of /tcp/actual over the cutting time (DESIGN §9). Besi
 program run with strategy `none` (the uncompensated structure). A case whose planned path reduces the
 programmed feed anywhere (`PlannedPath.feed_reductions`) is not the paper's case: it is not scored and fails.
 
-Required and stretch limits are the issue's; `none` is the calibration row (2.5 mm ± 20 %), and the
+Required and stretch limits are the project's accuracy targets; `none` is the calibration row (2.5 mm ± 20 %), and the
 second-order frequency split is reported without a limit (its ≈ 28 mm lag exceeds the ±20 mm field).
 """
 
@@ -52,7 +52,7 @@ def _program_text(name: str) -> str:
 
 
 def paper_cases() -> tuple[AccuracyCase, ...]:
-    """The cases of the issue-6 table, in its order."""
+    """The paper's cases (Figs. 12-17 and the calibration row), in the table's order."""
     split = StrategySettings("frequency_split", filter_order=1, cutoff_frequency_hz=3.0)
     acc, current = StrategySettings("kalman_acc"), StrategySettings("kalman_current")
     cases = [

@@ -1,4 +1,4 @@
-"""Off-centre accuracy of the fixed and the scheduled Kalman estimators (issue 7), and their residual budget.
+"""Off-centre accuracy of the fixed and the scheduled Kalman estimators, and their residual budget.
 
 Batch engine (hybridpos.engine.run), ideal scanner, sensor noise on with the configured seed; the figure is the
 max contour error of DESIGN §9; "uncompensated" is the same run's tcp_true (the axes get the path either way).

@@ -31,7 +31,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "are skipped, so a re-run resumes; Ctrl-C keeps the results so far.")
     p.add_argument("spec", type=Path, help="sweep spec (YAML)")
     p.add_argument("--out", type=Path, metavar="DIR", help="output directory (default: reports/sweep/<spec name>)")
-    p.add_argument("--workers", type=_workers, metavar="N", help=f"local worker processes (default: all {os.cpu_count()} cores; "
+    p.add_argument("--workers", type=_workers, metavar="N",
+                   help=f"local worker processes (default: all {os.cpu_count()} cores; "
                    "1 runs in this process)")
     p.add_argument("--dask-scheduler", metavar="ADDRESS", help="run on a dask.distributed cluster instead "
                    "(e.g. tcp://host:8786); its workers need hybridpos installed, and for bags and Kalman "

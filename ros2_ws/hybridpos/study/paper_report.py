@@ -38,7 +38,8 @@ def side_by_side(study: StudyResult) -> list[tuple[str, str, str]]:
         rows.append(("mousehole 21 m/min, uncompensated (machine, tcp_true), max contour error", "2.5 mm",
                      error_text(acc.max_true_m)))
     if split is not None:
-        rows.append(("mousehole, frequency separation 3 Hz (order 1), max", "870 µm (Fig. 16)", error_text(split.max_m)))
+        rows.append(("mousehole, frequency separation 3 Hz (order 1), max", "870 µm (Fig. 16)",
+                     error_text(split.max_m)))
     if acc is not None:
         rows.append(("mousehole, Kalman with accelerometer, max", "60 µm (Fig. 16), 19 µm (Fig. 17)",
                      error_text(acc.max_m)))
