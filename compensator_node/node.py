@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from compensator_node.registry import STRATEGY_NAMES, make_strategy
-from compensator_node.strategy import DEFAULTS, SETTING_SPECS, SensorFrame, StrategySettings
+from compensator_node.strategy import DEFAULTS, SETTING_SPECS, SensorFrame, StrategySettings, check_setting
 from hybridpos import contract
 from hybridpos.errors import HybridposError
 from hybridpos.lockstep import StampQueue, missing
@@ -32,8 +32,10 @@ ROS_SETTINGS = tuple(name for name in SETTING_SPECS if name != "schedule_y_m")  
 
 
 class CompensatorNode(ContractNode):
+    node_name = contract.COMPENSATOR
+
     def __init__(self, **node_options: Any) -> None:
-        super().__init__(contract.COMPENSATOR, **node_options)
+        super().__init__(self.node_name, **node_options)
         self.settings = StrategySettings(**{name: self._declare_setting(name) for name in ROS_SETTINGS})
         self.strategy = make_strategy(self.settings, self.config)
         self._machine = self.contract_publisher(contract.MACHINE_COMMAND)
@@ -49,7 +51,15 @@ class CompensatorNode(ContractNode):
         spec = SETTING_SPECS[name]
         choices = STRATEGY_NAMES if name == "strategy" else spec.choices
         hi = 0.5 / self.period_s if name == "cutoff_frequency_hz" else spec.hi
-        return self.declare(name, DEFAULTS[name], spec.description, lo=spec.lo, hi=hi, choices=choices)
+        return self.declare(name, DEFAULTS[name], spec.description, lo=spec.lo, hi=hi, choices=choices,
+                            check=lambda value: self._check_setting(name, value))
+
+    def _check_setting(self, name: str, value: Any) -> Any:
+        """The StrategySettings check of one value, the Nyquist bound of this control period included."""
+        value = check_setting(name, value)
+        if name == "cutoff_frequency_hz":
+            StrategySettings(cutoff_frequency_hz=value).check_for_period(self.period_s)
+        return value
 
     def _on_input(self, name: str, msg: object) -> None:
         stamp_ns = from_time(msg.header.stamp)

@@ -29,8 +29,10 @@ def _vector(stamp_ns: int, v: np.ndarray) -> Vector3Stamped:
 
 
 class ScannerNode(ContractNode):
+    node_name = contract.SCANNER
+
     def __init__(self, **node_options: Any) -> None:
-        super().__init__(contract.SCANNER, **node_options)
+        super().__init__(self.node_name, **node_options)
         self.scanner = Scanner(self.config)
         self._state = self.contract_publisher(contract.SCANNER_STATE)
         self._actual = self.contract_publisher(contract.TCP_ACTUAL)

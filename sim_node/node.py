@@ -26,8 +26,10 @@ REALTIME_TICK_S = 0.005
 
 
 class SimNode(ContractNode):
+    node_name = contract.SIM
+
     def __init__(self, **node_options: Any) -> None:
-        super().__init__(contract.SIM, **node_options)
+        super().__init__(self.node_name, **node_options)
         timing = self.config.timing
         self.mode = self.declare("mode", timing.mode, "lockstep waits for every command; realtime paces "
                                  "to the wall clock", choices=("lockstep", "realtime"))

@@ -26,8 +26,10 @@ PATH_SPACING_M = 1e-3
 
 
 class TrajectoryNode(ContractNode):
+    node_name = contract.TRAJECTORY
+
     def __init__(self, **node_options: Any) -> None:
-        super().__init__(contract.TRAJECTORY, **node_options)
+        super().__init__(self.node_name, **node_options)
         program_file = self.declare("program_file", str(PROGRAM_DIR / "mousehole.ngc"), "G-code program to run")
         self.lead_cycles = self.declare("lead_cycles", 5, "setpoints published ahead of /clock", lo=1, hi=90)
         self.program = load_program(program_file, travel=self.config.travel)

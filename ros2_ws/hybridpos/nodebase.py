@@ -71,12 +71,13 @@ class ContractPublisher:
 class ContractNode(Node):
     """Base of the four nodes: parameters `config_file`, `stop_time_s`, `extra_subscribers`, `remap_outputs`."""
 
+    node_name = ""  # the contract name (hybridpos.contract.NODES) of the subclass
     timer_driven = False  # True for a node whose cycle runs on a periodic timer (sim_node in realtime mode)
 
     def __init__(self, name: str, **node_options: Any) -> None:
         super().__init__(name, **node_options)
         self._contract_pubs: list[ContractPublisher] = []
-        self._checks: dict[str, Callable[[Any], str | None]] = {}
+        self._checks: dict[str, Callable[[Any], Any]] = {}
         config_file = self.declare(
             "config_file", str(DEFAULT_CONFIG), "resolved machine configuration YAML (hybridpos.config)")
         self.config: MachineConfig = load_config(config_file)
@@ -113,27 +114,36 @@ class ContractNode(Node):
     # --- parameters ---------------------------------------------------------------------------------
 
     def declare(self, name: str, default: Any, description: str, *, lo: float | None = None,
-                hi: float | None = None, choices: tuple[str, ...] = ()) -> Any:
-        """Declare a parameter with description and range (or choices) and return its validated value."""
+                hi: float | None = None, choices: tuple[str, ...] = (),
+                check: Callable[[Any], Any] | None = None) -> Any:
+        """Declare a parameter with description and range (or choices) and return its validated value.
+
+        The value given on the command line (`-p name:=value`) is checked before rclpy sees it, by `check` (e.g.
+        the StrategySettings model, so the node refuses a value with the same message as the CLI) or else by
+        type, range and choices; an integer is a valid value of a float parameter. A bad value ends the node with
+        one line naming the parameter (exit 2), never an rclpy traceback."""
         descriptor = ParameterDescriptor(description=description + (f" (one of: {', '.join(choices)})"
                                                                      if choices else ""))
-        if lo is not None and isinstance(default, float):
+        if lo is not None and hi is not None and isinstance(default, float):
             descriptor.floating_point_range = [FloatingPointRange(from_value=lo, to_value=hi, step=0.0)]
-        elif lo is not None and isinstance(default, int):
+        elif lo is not None and hi is not None and isinstance(default, int) and not isinstance(default, bool):
             descriptor.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
-        self._checks[name] = lambda v: (None if not choices or v in choices
-                                        else f"'{v}' is not one of {', '.join(choices)}")
-        value = self.declare_parameter(name, default, descriptor).value
-        problem = self._checks[name](value)
-        if problem:
-            raise BadInputError(f"{self.get_name()}: parameter {name}: {problem}")
-        return value
+        validate = check or (lambda v: check_parameter(name, v, default, lo, hi, choices))
+        self._checks[name] = validate
+        override = self._parameter_overrides.get(name)  # rclpy's -p values, read before declaring
+        try:
+            value = validate(default if override is None else override.value)
+        except BadInputError as exc:
+            raise BadInputError(f"parameter {exc}" if str(exc).startswith(f"'{name}'") else
+                                f"parameter '{name}': {exc}") from None
+        return self.declare_parameter(name, value, descriptor, ignore_override=True).value
 
     def _on_set_parameters(self, params: list[Any]) -> SetParametersResult:
         for p in params:
-            problem = self._checks.get(p.name, lambda v: None)(p.value)
-            if problem:
-                return SetParametersResult(successful=False, reason=f"{p.name}: {problem}")
+            try:
+                self._checks.get(p.name, lambda v: v)(p.value)
+            except BadInputError as exc:
+                return SetParametersResult(successful=False, reason=f"{p.name}: {exc}")
         return SetParametersResult(successful=True)
 
     # --- topics -------------------------------------------------------------------------------------
@@ -196,6 +206,21 @@ class ContractNode(Node):
         raise error
 
 
+def check_parameter(name: str, value: Any, default: Any, lo: float | None, hi: float | None,
+                    choices: tuple[str, ...]) -> Any:
+    """`value` as the type of `default` (an integer is a valid float), within [lo, hi] and `choices`."""
+    kind = type(default)
+    if kind is float and isinstance(value, int) and not isinstance(value, bool):
+        value = float(value)
+    if type(value) is not kind:
+        raise BadInputError(f"'{name}' must be of type {kind.__name__}, got {value!r}")
+    if choices and value not in choices:
+        raise BadInputError(f"'{name}' = {value!r} is not one of {', '.join(choices)}")
+    if lo is not None and hi is not None and not lo <= value <= hi:
+        raise BadInputError(f"'{name}' = {value!r} is out of range [{lo:g}, {hi:g}]")
+    return value
+
+
 SPIN_SLICE_S = 0.2
 
 
@@ -239,7 +264,7 @@ def run_node(node_class: type[ContractNode], args: list[str] | None = None) -> N
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except HybridposError as exc:
-        print(f"{node.get_name() if node else node_class.__name__}: error: {exc}", file=sys.stderr, flush=True)
+        print(f"{node.get_name() if node else node_class.node_name}: error: {exc}", file=sys.stderr, flush=True)
         code = exc.exit_code
     finally:
         if node is not None:

@@ -1,0 +1,53 @@
+"""Node parameters are checked before rclpy sees them: the same message as the CLI, one line, exit 2."""
+
+from __future__ import annotations
+
+import subprocess
+
+import pytest
+from rclpy.parameter import Parameter
+
+from compensator_node.node import CompensatorNode
+from hybridpos.errors import BadInputError
+from hybridpos.launcher import DomainLease, console_script, private_environment
+from scanner_node.node import ScannerNode
+
+
+@pytest.mark.parametrize(("value", "message"), [
+    (0.005, "'cutoff_frequency_hz' = 0.005 is out of range [0.01, ∞] Hz"),
+    (600.0, "'cutoff_frequency_hz' = 600 is out of range [0.01, 500) Hz"),
+    ("fast", "'cutoff_frequency_hz' must be a number, got 'fast'"),
+])
+def test_the_compensator_refuses_a_cutoff_with_the_settings_message(ros_context: object, value: object,
+                                                                      message: str) -> None:
+    with pytest.raises(BadInputError) as err:
+        CompensatorNode(context=ros_context, parameter_overrides=[
+            Parameter("strategy", value="frequency_split"), Parameter("cutoff_frequency_hz", value=value)])
+    assert message in str(err.value)
+
+
+def test_an_integer_is_accepted_for_a_float_parameter(ros_context: object) -> None:
+    node = CompensatorNode(context=ros_context, parameter_overrides=[
+        Parameter("strategy", value="frequency_split"), Parameter("cutoff_frequency_hz", value=5),
+        Parameter("stop_time_s", value=8)])
+    assert node.settings.cutoff_frequency_hz == 5.0 and node.last_cycle == 8000
+    assert node.get_parameter("cutoff_frequency_hz").value == 5.0
+    node.destroy_node()
+
+
+def test_a_bad_common_parameter_names_itself(ros_context: object) -> None:
+    with pytest.raises(BadInputError, match=r"parameter 'extra_subscribers' = 99 is out of range \[0, 16\]"):
+        ScannerNode(context=ros_context, parameter_overrides=[Parameter("extra_subscribers", value=99)])
+
+
+def test_a_node_by_hand_answers_a_bad_value_with_one_line_and_exit_2() -> None:
+    lease = DomainLease()
+    try:
+        done = subprocess.run([console_script("compensator_node"), "--ros-args", "-p", "strategy:=frequency_split",
+                               "-p", "cutoff_frequency_hz:=0.005"], env=private_environment(lease.domain_id),
+                              capture_output=True, text=True, timeout=60)
+    finally:
+        lease.release()
+    assert done.returncode == 2
+    assert done.stderr.strip() == ("compensator_node: error: parameter 'cutoff_frequency_hz' = 0.005 is out of range "
+                                   "[0.01, ∞] Hz")
