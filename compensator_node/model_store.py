@@ -18,7 +18,8 @@ SCHEDULE_Y_M = (-0.8, -0.4, 0.0, 0.4, 0.8)  # the default grid of `identify --sc
 
 
 def model_dir_for(config: MachineConfig, model_dir: Path | None) -> Path:
-    return default_model_dir(config.config_hash()) if model_dir is None else model_dir
+    """`model_dir`, or the cache of the machine `config` simulates (the nominal one on the controller side)."""
+    return default_model_dir(config.identification_hash()) if model_dir is None else model_dir
 
 
 def schedule_timing_path(directory: Path, signal: str) -> Path:
@@ -32,7 +33,7 @@ def load_axis_models(config: MachineConfig, signal: str, model_dir: Path | None 
     directory = model_dir_for(config, model_dir)
     return {i: load_model(directory / f"{model_stem(axis, signal, at_y_m)}.npz",
                           period_s=config.timing.control_period_s, axis=axis, signal=signal,
-                          config_hash=config.config_hash())
+                          config_hash=config.identification_hash())
             for i, axis in enumerate(AXES)}
 
 

@@ -63,16 +63,20 @@ def _interpolation_matrix(tau_s: np.ndarray, period_s: float) -> np.ndarray:
 
 
 class Plant:
-    """The gantry plant; `step(command)` integrates one control period and returns the sensors at its end."""
+    """The gantry plant; `step(command)` integrates one control period and returns the sensors at its end.
+
+    The simulated machine is `config.actual_plant()`: `plant` with the scenario's `plant_actual` merged.
+    """
 
     def __init__(self, config: MachineConfig) -> None:
         self.config = config
-        timing = config.timing
+        timing, actual = config.timing, config.actual_plant()
         self._steps, self._dt = timing.physics_steps_per_cycle, timing.physics_period_s
-        self.gantry = GantryModel(config.plant, self._dt)
+        self.gantry = GantryModel(actual, self._dt)
         self.model, self.data = self.gantry.model, self.gantry.data
-        self.drives = CascadeDrives(config.plant.drives, config.plant.axis_masses_kg(), self._dt)
-        self._drop = StribeckDrop(config.plant.friction.axes())
+        # the drives' feed-forward masses are commissioned on the nominal machine (DESIGN §10: plant_actual)
+        self.drives = CascadeDrives(actual.drives, config.plant.axis_masses_kg(), self._dt)
+        self._drop = StribeckDrop(actual.friction.axes())
         self.sensors = SensorModel(config.sensors, timing.control_period_s, self._dt)
         self._interpolation = _interpolation_matrix(
             self._dt * np.arange(self._steps), timing.control_period_s

@@ -3,7 +3,10 @@
 Every value is declared below with its unit in the name and its allowed range. The loader refuses unknown
 keys, wrong types and out-of-range values, naming the file, the key, the value and the allowed range.
 A scenario (DESIGN §7 `--scenario`) is a partial YAML with the same keys, merged over the machine file and
-validated by the same code.
+validated by the same code. Three keys are for scenarios (DESIGN §10; optional, absent = none): `plant_actual`
+(the simulated machine where it differs from `plant`), `plant_drift` (linear ramps of plant values) and
+`faults` (sensor and scanner faults). Only the machine and its head see them: `node_config` gives the
+controller side `controller_view()`, and `config_hash()` (the model cache key) leaves them out.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from typing import Any
 
 import yaml
 
+from hybridpos import contract
 from hybridpos.contract import CONTRACT_VERSION, NS_PER_S
 from hybridpos.errors import ConfigError
 
@@ -309,6 +313,38 @@ class Sensors:
     current_resolution_a: float = _num(0.0, 10.0, "A")
 
 
+FAULT_SIGNALS = ("linear_scale", "accelerometer", "drive_current", "scanner")
+FAULT_KINDS = ("nan", "stuck", "bias", "drift", "spike", "gain", "delay")
+VALUED_FAULT_KINDS = ("bias", "drift", "spike", "gain", "delay")  # the kinds that need a `value`
+SCENARIO_KEYS = ("plant_actual", "plant_drift", "faults")
+MACHINE_NODES = (contract.SIM, contract.SCANNER)  # the nodes that are the machine: they see SCENARIO_KEYS
+
+
+@dataclass(frozen=True)
+class PlantDrift:
+    """A linear ramp of one plant value (DESIGN §10): `key` (dotted below plant:) moves from its actual value
+    at `from_s` to `to` at `to_s`."""
+
+    key: str
+    to: float
+    from_s: float = _num(0.0, math.inf, "s")
+    to_s: float = _num(0.0, math.inf, "s")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Fault:
+    """An injected fault (DESIGN §10) of one sensor signal (or the scanner) of one axis, from `start_s` for
+    `duration_s` (None: to the end). `value` (SI) is None for nan and stuck; a delay is a whole number of
+    control periods."""
+
+    signal: str = _choice(*FAULT_SIGNALS)
+    axis: str = _choice(*contract.AXES)
+    kind: str = _choice(*FAULT_KINDS)
+    value: float | None = None
+    start_s: float = _num(0.0, math.inf, "s")
+    duration_s: float | None = None
+
+
 @dataclass(frozen=True)
 class MachineConfig:
     contract_version: int = _num(1, 1_000_000)
@@ -318,19 +354,91 @@ class MachineConfig:
     scanner: ScannerConfig = None  # type: ignore[assignment]
     plant: PlantConfig = None  # type: ignore[assignment]
     sensors: Sensors = None  # type: ignore[assignment]
+    plant_actual: PlantConfig | None = None  # the simulated machine, where it differs from `plant`
+    plant_drift: tuple[PlantDrift, ...] = ()
+    faults: tuple[Fault, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
-        return _plain(dataclasses.asdict(self))
+        """Plain data; the scenario keys only where set, `plant_actual` as the values that differ from `plant`."""
+        out = _plain(dataclasses.asdict(self))
+        if self.plant_actual is not None:
+            out["plant_actual"] = _difference(out["plant_actual"], out["plant"])
+        out["faults"] = [{k: v for k, v in f.items() if v is not None} for f in out["faults"]]
+        return {k: v for k, v in out.items() if k not in SCENARIO_KEYS or v}
 
     def to_yaml(self) -> str:
         return yaml.safe_dump(self.to_dict(), sort_keys=False)
 
+    def _hash(self, *left_out: str) -> str:
+        kept = {k: v for k, v in self.to_dict().items() if k not in left_out}
+        return hashlib.sha256(yaml.safe_dump(kept, sort_keys=False).encode()).hexdigest()[:16]
+
     def config_hash(self) -> str:
-        """A short hash of the resolved configuration without its `scanner` section (models and caches are keyed
+        """A short hash of the nominal configuration without its `scanner` section (models and caches are keyed
         by it): the scanner does not act on the plant or the sensors, so the identified models serve every
-        scanner mode and field."""
-        plant_side = {k: v for k, v in self.to_dict().items() if k != "scanner"}
-        return hashlib.sha256(yaml.safe_dump(plant_side, sort_keys=False).encode()).hexdigest()[:16]
+        scanner mode and field. The scenario keys are left out too: the controller never sees them."""
+        return self._hash("scanner", *SCENARIO_KEYS)
+
+    def identification_hash(self) -> str:
+        """The key of models identified on this configuration's simulated machine: `config_hash()` of the
+        nominal machine, a hash of nominal + variation (and faults) when the scenario keys are set."""
+        return self._hash("scanner")
+
+    def controller_view(self) -> MachineConfig:
+        """What the controller side (trajectory_node, compensator_node) is given: the nominal machine."""
+        return dataclasses.replace(self, plant_actual=None, plant_drift=(), faults=())
+
+    def actual_plant(self) -> PlantConfig:
+        """The simulated machine at t = 0: `plant` with `plant_actual` merged."""
+        return self.plant if self.plant_actual is None else self.plant_actual
+
+    def plant_drift_value(self, key: str, t_s: float) -> float:
+        """Plant value `key` (dotted below plant:) at time t under `plant_drift`: the actual value, moved
+        linearly to each ramp's `to` over [from_s, to_s] (the ramps of one key do not overlap)."""
+        value = float(_leaf(self.actual_plant(), key))
+        for ramp in sorted((d for d in self.plant_drift if d.key == key), key=lambda d: d.from_s):
+            if t_s <= ramp.from_s:
+                break
+            u = min((t_s - ramp.from_s) / (ramp.to_s - ramp.from_s), 1.0)
+            value += (ramp.to - value) * u
+        return value
+
+    def plant_at(self, t_s: float) -> PlantConfig:
+        """The simulated machine at time t: `actual_plant()` with every drifting key at its value at t."""
+        plant = self.actual_plant()
+        for key in dict.fromkeys(d.key for d in self.plant_drift):
+            plant = _with_leaf(plant, key, self.plant_drift_value(key, t_s))
+        return plant
+
+
+def node_config(config: MachineConfig, node: str) -> MachineConfig:
+    """The configuration `node` is given (DESIGN §10): the machine (sim_node) and its head (scanner_node) get
+    all of it, the controller side (trajectory_node, compensator_node) `controller_view()`."""
+    return config if node in MACHINE_NODES else config.controller_view()
+
+
+def _difference(actual: dict[str, Any], nominal: dict[str, Any]) -> dict[str, Any]:
+    """The entries of `actual` whose values differ from `nominal`, nested."""
+    out = {}
+    for key, value in actual.items():
+        if isinstance(value, dict):
+            sub = _difference(value, nominal[key])
+            if sub:
+                out[key] = sub
+        elif value != nominal[key]:
+            out[key] = value
+    return out
+
+
+def _leaf(obj: Any, dotted: str) -> Any:
+    for part in dotted.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
+def _with_leaf(obj: Any, dotted: str, value: Any) -> Any:
+    head, _, rest = dotted.partition(".")
+    return dataclasses.replace(obj, **{head: _with_leaf(getattr(obj, head), rest, value) if rest else value})
 
 
 def _plain(value: Any) -> Any:
@@ -351,7 +459,8 @@ def load_config(path: str | Path = DEFAULT_CONFIG, *, overrides: dict[str, Any] 
     data = read_yaml_mapping(path)
     source = str(path)
     if overrides:
-        _check_override_keys(overrides, data, overrides_source, "")
+        known = {**data, "plant_actual": data.get("plant", {}), "plant_drift": [], "faults": []}
+        _check_override_keys(overrides, known, overrides_source, "")
         data = _merge(data, overrides)
         source = f"{path} + {overrides_source}"
     return config_from_dict(data, source)
@@ -393,9 +502,9 @@ def read_yaml_mapping(path: Path) -> dict[str, Any]:
 
 
 def config_from_dict(data: dict[str, Any], source: str = "<config>") -> MachineConfig:
-    config = _build(MachineConfig, data, source, "")
+    config = _build(MachineConfig, data, source, "", optional=SCENARIO_KEYS)
     _check_consistency(config, source)
-    return config
+    return _with_scenario(config, data, source)
 
 
 def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
@@ -416,7 +525,8 @@ def _check_override_keys(over: dict[str, Any], base: dict[str, Any], source: str
             _check_override_keys(value, base[key], source, f"{prefix}{key}.")
 
 
-def _build(cls: type, data: Any, source: str, prefix: str) -> Any:
+def _build(cls: type, data: Any, source: str, prefix: str, optional: tuple[str, ...] = ()) -> Any:
+    """An instance of `cls` from `data`; the `optional` fields are allowed in `data` and left at their default."""
     where = prefix.rstrip(".") or "top level"
     if not isinstance(data, dict):
         raise ConfigError(f"{source}: '{where}' must be a mapping, got {data!r}")
@@ -428,6 +538,8 @@ def _build(cls: type, data: Any, source: str, prefix: str) -> Any:
     values = {}
     for name, f in fields.items():
         key = prefix + name
+        if name in optional:
+            continue
         if name not in data:
             raise ConfigError(f"{source}: missing key '{key}'")
         values[name] = _value(hints[name], f, data[name], source, key)
@@ -506,23 +618,24 @@ def _check_consistency(config: MachineConfig, source: str) -> None:
     _check_plant(config.plant, t.physics_period_s, source)
 
 
-def _check_plant(plant: PlantConfig, physics_period_s: float, source: str) -> None:
-    """Masses positive at every Y position and a physics period short enough for the stiffest element."""
+def _check_plant(plant: PlantConfig, physics_period_s: float, source: str, key: str = "plant") -> None:
+    """Masses positive at every Y position and a physics period short enough for the stiffest element;
+    `key` is where `plant` comes from (plant, plant_actual) in messages."""
     b = plant.bridge
     mx, mz = b.horizontal.modal_mass_kg, b.vertical.modal_mass_kg
     if plant.structure == "flexible":
         if not mz < mx:
-            raise ConfigError(f"{source}: 'plant.bridge.vertical.modal_mass_kg' = {mz:g} must be below "
-                              f"'plant.bridge.horizontal.modal_mass_kg' = {mx:g} "
+            raise ConfigError(f"{source}: '{key}.bridge.vertical.modal_mass_kg' = {mz:g} must be below "
+                              f"'{key}.bridge.horizontal.modal_mass_kg' = {mx:g} "
                               "(x-mode body m_x(a) − m_z(a) > 0)")
         if not mx / b.q_min < b.mass_kg:
-            raise ConfigError(f"{source}: 'plant.bridge.q_min' = {b.q_min:g} makes the bridge main body "
+            raise ConfigError(f"{source}: '{key}.bridge.q_min' = {b.q_min:g} makes the bridge main body "
                               f"m_B − m_x/Q = {b.mass_kg - mx / b.q_min:g} kg <= 0 near the supports; "
                               f"allowed: q_min > m_x/m_B = {mx / b.mass_kg:.4g} "
-                              "(or a larger 'plant.bridge.mass_kg')")
+                              f"(or a larger '{key}.bridge.mass_kg')")
     for axis, fr in zip("xyz", plant.friction.axes()):
         if fr.kinetic_n > fr.static_n:
-            raise ConfigError(f"{source}: 'plant.friction.{axis}.kinetic_n' = {fr.kinetic_n:g} must not "
+            raise ConfigError(f"{source}: '{key}.friction.{axis}.kinetic_n' = {fr.kinetic_n:g} must not "
                               f"exceed 'static_n' = {fr.static_n:g}")
     limit = plant.max_mode_step
     for q in (b.q_min, 1.0):
@@ -532,4 +645,128 @@ def _check_plant(plant: PlantConfig, physics_period_s: float, source: str) -> No
                     f"{source}: 'timing.physics_period_s' = {physics_period_s:g} is too long for the {name} "
                     f"(ω ≈ {omega:.4g} rad/s, {omega / (2 * math.pi):.4g} Hz at Q = {q:g}); allowed: "
                     f"physics_period_s <= {limit / omega:.3g} s "
-                    f"(plant.max_mode_step = {limit:g} rad per step)")
+                    f"({key}.max_mode_step = {limit:g} rad per step)")
+
+
+# --- scenario keys (DESIGN §10) -----------------------------------------------------------------
+
+
+def _with_scenario(config: MachineConfig, data: dict[str, Any], source: str) -> MachineConfig:
+    """`config` with the scenario keys of `data` validated: plant_actual like plant (merged over it, cross-field
+    checks included), every plant_drift ramp on a numeric plant key within its range, every fault complete."""
+    period_s = config.timing.physics_period_s
+    actual = None
+    if data.get("plant_actual"):
+        if not isinstance(data["plant_actual"], dict):
+            raise ConfigError(f"{source}: 'plant_actual' must be a mapping of plant keys, got {data['plant_actual']!r}")
+        merged = _merge(data["plant"], data["plant_actual"])
+        actual = _build(PlantConfig, merged, source, "plant_actual.")
+        _check_plant(actual, period_s, source, "plant_actual")
+    drifts = tuple(_drift(raw, source, f"plant_drift[{i}]") for i, raw in enumerate(_list(data, "plant_drift", source)))
+    faults = tuple(_fault(raw, config.timing.control_period_s, source, f"faults[{i}]")
+                   for i, raw in enumerate(_list(data, "faults", source)))
+    config = dataclasses.replace(config, plant_actual=None if actual == config.plant else actual,
+                                 plant_drift=drifts, faults=faults)
+    for i, d in enumerate(drifts):
+        for e in drifts[:i]:
+            if e.key == d.key and e.from_s < d.to_s and d.from_s < e.to_s:
+                raise ConfigError(f"{source}: 'plant_drift[{i}]' ramps '{d.key}' over [{d.from_s:g}, {d.to_s:g}] s, "
+                                  f"overlapping an earlier ramp over [{e.from_s:g}, {e.to_s:g}] s")
+    for t_s in sorted({t for d in drifts for t in (d.from_s, d.to_s)}):
+        try:
+            _check_plant(config.plant_at(t_s), period_s, source, "plant")
+        except ConfigError as exc:
+            raise ConfigError(f"{source}: under 'plant_drift' at t = {t_s:g} s: {str(exc)[len(source) + 2:]}") from None
+    return config
+
+
+def _list(data: dict[str, Any], key: str, source: str) -> list[Any]:
+    raw = data.get(key) or []
+    if not isinstance(raw, list):
+        raise ConfigError(f"{source}: '{key}' must be a list, got {raw!r}")
+    return raw
+
+
+def _entry(cls: type, raw: Any, source: str, where: str, optional: tuple[str, ...] = ()) -> dict[str, Any]:
+    """The keys of one list entry, checked against the fields of `cls` (all required but `optional`)."""
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{source}: '{where}' must be a mapping, got {raw!r}")
+    names = [f.name for f in dataclasses.fields(cls)]
+    for key in raw:
+        if key not in names:
+            raise ConfigError(f"{source}: unknown key '{where}.{key}' (allowed: {', '.join(names)})")
+    for name in names:
+        if name not in raw and name not in optional:
+            raise ConfigError(f"{source}: missing key '{where}.{name}'")
+    return raw
+
+
+def _plant_leaf(key: Any) -> tuple[Any, dataclasses.Field] | None:
+    """(type, field) of the numeric leaf `key` (dotted below plant:), None if there is none."""
+    cls: Any = PlantConfig
+    parts = key.split(".") if isinstance(key, str) else [None]
+    for i, part in enumerate(parts):
+        fields = {f.name: f for f in dataclasses.fields(cls)} if dataclasses.is_dataclass(cls) else {}
+        if part not in fields:
+            return None
+        cls = typing.get_type_hints(cls)[part]
+        if i == len(parts) - 1:
+            return (cls, fields[part]) if cls is float else None
+    return None
+
+
+def _drift(raw: Any, source: str, where: str) -> PlantDrift:
+    entry = _entry(PlantDrift, raw, source, where)
+    leaf = _plant_leaf(entry["key"])
+    if leaf is None:
+        raise ConfigError(f"{source}: '{where}.key' = {entry['key']!r} is not a numeric key below plant: "
+                          "(e.g. bridge.horizontal.frequency_hz)")
+    hint, f = leaf
+    to = _scalar(hint, f, entry["to"], source, f"{where}.to")
+    spans = {name: _scalar(float, _field(PlantDrift, name), entry[name], source, f"{where}.{name}")
+             for name in ("from_s", "to_s")}
+    if not spans["from_s"] < spans["to_s"]:
+        raise ConfigError(f"{source}: '{where}.from_s' = {entry['from_s']!r} must be below "
+                          f"'{where}.to_s' = {entry['to_s']!r}")
+    return PlantDrift(entry["key"], to, **spans)
+
+
+MAX_FAULT_DELAY_S = 1.0
+
+
+def _fault(raw: Any, control_period_s: float, source: str, where: str) -> Fault:
+    entry = _entry(Fault, raw, source, where, optional=("value", "duration_s"))
+    text = {name: _scalar(str, _field(Fault, name), entry[name], source, f"{where}.{name}")
+            for name in ("signal", "axis", "kind")}
+    signal, kind = text["signal"], text["kind"]
+    if signal == "scanner" and kind != "stuck":
+        raise ConfigError(f"{source}: '{where}.kind' = {kind!r}: a scanner fault is 'stuck' (the galvo stays "
+                          "where it is); the other kinds are for linear_scale, accelerometer, drive_current")
+    value = None
+    if kind in VALUED_FAULT_KINDS:
+        if "value" not in entry:
+            raise ConfigError(f"{source}: missing key '{where}.value' (a {kind} fault needs one, SI units)")
+        limits = field(metadata={"range": (0.0, MAX_FAULT_DELAY_S), "unit": "s"}) if kind == "delay" else field()
+        value = _scalar(float, limits, entry["value"], source, f"{where}.value")
+        periods = value / control_period_s
+        if kind == "delay" and abs(periods - round(periods)) > 1e-9 * max(1.0, periods):
+            raise ConfigError(f"{source}: '{where}.value' = {entry['value']!r} must be a whole number of control "
+                              f"periods ({control_period_s:g} s): a sensor reports once per cycle")
+    elif "value" in entry:
+        raise ConfigError(f"{source}: '{where}.value' = {entry['value']!r}: a {kind} fault takes no value")
+    duration = None
+    if "duration_s" in entry:
+        if kind == "spike":
+            raise ConfigError(f"{source}: '{where}.duration_s': a spike is one sample (at start_s), it has no "
+                              "duration")
+        duration = _scalar(float, field(metadata={"range": (0.0, math.inf), "unit": "s"}), entry["duration_s"],
+                           source, f"{where}.duration_s")
+        if not duration > 0.0:
+            raise ConfigError(f"{source}: '{where}.duration_s' = {entry['duration_s']!r} must be > 0 s "
+                              "(leave it out for a fault to the end)")
+    start = _scalar(float, _field(Fault, "start_s"), entry["start_s"], source, f"{where}.start_s")
+    return Fault(signal=signal, axis=text["axis"], kind=kind, value=value, start_s=start, duration_s=duration)
+
+
+def _field(cls: type, name: str) -> dataclasses.Field:
+    return next(f for f in dataclasses.fields(cls) if f.name == name)

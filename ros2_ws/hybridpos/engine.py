@@ -6,7 +6,9 @@ Cycle k, exactly as in the ROS graph (DESIGN §3):
   3. strategy: axis and scanner commands for [t_k, t_k+1];
   4. scanner over (t_k−1, t_k] under the scanner command of cycle k−1;
   5. plant integrates [t_k, t_k+1] under the axis command of cycle k.
-Same cores and the same float operations as the nodes, so both engines give the same numbers.
+Same cores and the same float operations as the nodes, so both engines give the same numbers, and each core
+gets the configuration its node gets (hybridpos.config.node_config): the plant and the scanner all of it, the
+planner and the strategy the controller's view, without the scenario's variations and faults.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ import numpy as np
 from compensator_node.registry import make_strategy
 from compensator_node.strategy import SensorFrame, StrategySettings, settings_metadata
 from hybridpos import contract
-from hybridpos.config import MachineConfig
+from hybridpos.config import MachineConfig, node_config
 from hybridpos.pva import PvaSegment
 from hybridpos.recording import FineSeries, PvaSeries, Recording, VectorSeries
 from scanner_node.scanner import Scanner
@@ -65,14 +67,15 @@ class _PvaLog:
 
 def run(program: Program | str | Path, settings: StrategySettings, config: MachineConfig) -> Result:
     """Run `program` under `settings` on the plant of `config`; the Recording holds every signal."""
+    planner = node_config(config, contract.TRAJECTORY)
     if not isinstance(program, Program):
-        program = load_program(program, travel=config.travel)
-    path = plan_path(program, config.path_limits)
+        program = load_program(program, travel=planner.travel)
+    path = plan_path(program, planner.path_limits)
     period_ns, period_s = config.timing.control_period_ns, config.timing.control_period_s
     n = last_cycle(path, config) + 1
     started = time.perf_counter()
     plant, scanner = Plant(config), Scanner(config)
-    strategy = make_strategy(settings, config)
+    strategy = make_strategy(settings, node_config(config, contract.COMPENSATOR))
     logs = {name: _PvaLog(n, 3) for name in ("setpoint", "machine", "scanner")}
     vectors = {name: np.zeros((n, 3)) for name in ("pos", "vel", "acc", "cur", "state", "error")}
     fine_true, fine_actual, fine_t = [], [], []

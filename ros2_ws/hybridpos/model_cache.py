@@ -1,4 +1,6 @@
-"""The model cache (DESIGN §5): identified models per axis and signal, keyed by the plant config hash.
+"""The model cache (DESIGN §5): identified models per axis and signal, keyed by the plant config hash
+(`identification_hash`: the nominal `config_hash`, or nominal + variation for `identify --scenario` on a
+varied machine, DESIGN §10).
 
 `identify_models` runs the identification for some axes and stores the files (used by `hybridpos identify`);
 `ensure_models` is what `run` does without `--model-dir`: use the cache, and identify first what is missing.
@@ -60,7 +62,7 @@ def missing_axes(config: MachineConfig, signal: str, model_dir: Path | None = No
         try:
             model = load_model(directory / f"{model_stem(axis, signal, at_y_m)}.npz",
                                period_s=config.timing.control_period_s, axis=axis, signal=signal,
-                               config_hash=config.config_hash())
+                               config_hash=config.identification_hash())
             if not all(model.metadata.get(flag) for flag in require):
                 missing.append(axis)
         except ModelFileError:
@@ -126,7 +128,11 @@ def missing_schedule(config: MachineConfig, signal: str, model_dir: Path | None 
 
 
 def ensure_models(config: MachineConfig, strategy: str, progress: Callable[[str], None] = print) -> None:
-    """For a Kalman strategy run without --model-dir: identify into the cache what it lacks, saying so."""
+    """For a Kalman strategy run without --model-dir: identify into the cache what it lacks, saying so.
+
+    The run's compensator uses the models of the nominal machine (DESIGN §10), so those are identified, also
+    when `config` carries a scenario's variation."""
+    config = config.controller_view()
     signal = SIGNAL_OF_STRATEGY.get(strategy)
     if signal is None:
         return

@@ -2,10 +2,12 @@
 
 The node runs as its own console-script process in a private ROS_DOMAIN_ID with `remap_outputs` on, so its
 per-cycle outputs go to /replay/<topic>, next to nothing recorded. Its parameters are restored from the bag:
-the attached configuration (as `config_file`), the run's last stamp (`stop_time_s`), the recorded
-strategy parameters (compensator_node) or program (trajectory_node); `--ros-args` given by the user come
-last and override them. Which topics a node reads and writes comes from the contract (`node_io`):
-inputs are the topics that list it as a consumer, outputs the per-cycle topics it publishes.
+the attached configuration (as `config_file`; for the controller side its view without the scenario's
+variations and faults, as the run gave it: hybridpos.config.node_config), the run's last stamp
+(`stop_time_s`), the recorded strategy parameters (compensator_node) or program (trajectory_node);
+`--ros-args` given by the user come last and override them. Which topics a node reads and writes comes from
+the contract (`node_io`): inputs are the topics that list it as a consumer, outputs the per-cycle topics it
+publishes.
 
 Lockstep, cycle k: publish the recorded inputs stamped t_k (with /clock when recorded), then wait until
 every output stamped t_k is back; a node that does not answer within `timeout_s` ends the replay naming
@@ -28,7 +30,6 @@ from functools import partial
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from compensator_node.strategy import StrategySettings
 from hybridpos import contract
@@ -40,6 +41,7 @@ from hybridpos.bagwriter import (
     PROGRAM_NAME_KEY,
     BagWriter,
 )
+from hybridpos.config import config_from_dict, node_config, parse_yaml
 from hybridpos.contract import Topic
 from hybridpos.errors import BadInputError, BagError, RunFailed
 from hybridpos.launcher import Child, DomainLease, console_script, private_environment, ros_args, stop
@@ -160,11 +162,12 @@ def replay(bag: str | Path, node: str, *, out_path: Path | None = None, rate: fl
     if out_path.resolve() == bag.resolve():
         raise BadInputError(f"--out {out_path} is the bag being replayed; choose another path")
     work = Path(tempfile.mkdtemp(prefix="hybridpos-replay-"))
+    config = config_from_dict(parse_yaml(plan.info.attachments[CONFIG_ATTACHMENT].data.decode()),
+                              f"{bag}: attached configuration")
     config_file = work / "config.yaml"
-    config_file.write_bytes(plan.info.attachments[CONFIG_ATTACHMENT].data)
-    timing = (yaml.safe_load(config_file.read_text()) or {}).get("timing", {})
-    timeout_s = timeout_s or float(timing.get("lockstep_timeout_s", 10.0))
-    startup_s = float(timing.get("startup_timeout_s", 60.0))
+    config_file.write_text(node_config(config, node).to_yaml())
+    timeout_s = timeout_s or config.timing.lockstep_timeout_s
+    startup_s = config.timing.startup_timeout_s
     params: dict[str, object] = {**plan.parameters, "config_file": str(config_file),
                                  "stop_time_s": contract.ns_to_seconds(int(plan.stamps_ns[-1])),
                                  "remap_outputs": True}

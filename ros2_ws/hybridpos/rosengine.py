@@ -1,7 +1,8 @@
 """The ROS engine: one run of a program through the full node graph, recorded to MCAP.
 
 The program is parsed and planned here first (bad input fails before any process starts, exit 2) to
-know the run's last cycle; every node gets the resolved configuration file and that stop time.
+know the run's last cycle; every node gets its resolved configuration file (hybridpos.config.node_config:
+the controller side without the scenario's variations and faults) and that stop time.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from pathlib import Path
 
 from compensator_node.strategy import StrategySettings, settings_metadata
 from hybridpos import contract
-from hybridpos.config import MachineConfig
+from hybridpos.config import MACHINE_NODES, MachineConfig, node_config
 from hybridpos.engine import last_cycle
 from hybridpos.launcher import Graph, LaunchResult
 from trajectory_node.gcode import load_program
@@ -29,6 +30,17 @@ class RosRun:
     launch: LaunchResult
 
 
+def write_node_configs(config: MachineConfig, directory: Path) -> dict[str, Path]:
+    """Each node's configuration file in `directory`: config.yaml (all of it, attached to the bag) for the
+    machine's nodes, controller.yaml for the controller side."""
+    files = {}
+    for node in contract.NODES:
+        path = directory / ("config.yaml" if node in MACHINE_NODES else "controller.yaml")
+        path.write_text(node_config(config, node).to_yaml())
+        files[node] = path
+    return files
+
+
 def run_ros(program_path: str | Path, settings: StrategySettings, config: MachineConfig, *,
             bag_path: Path | None, mode: str | None = None) -> RosRun:
     """Run the graph to the program's end plus the settle time; the bag (if any) is closed on return."""
@@ -38,9 +50,8 @@ def run_ros(program_path: str | Path, settings: StrategySettings, config: Machin
     k_last = last_cycle(path, config)
     stop_time_s = k_last * config.timing.control_period_s
     run_dir = Path(tempfile.mkdtemp(prefix="hybridpos-run-"))
-    config_file = run_dir / "config.yaml"
-    config_file.write_text(config.to_yaml())
-    common = {"config_file": str(config_file), "stop_time_s": stop_time_s, "extra_subscribers": 1}
+    config_files = write_node_configs(config, run_dir)
+    common = {"stop_time_s": stop_time_s, "extra_subscribers": 1}
     params: dict[str, dict[str, object]] = {
         contract.SIM: {**common, **({"mode": mode} if mode else {})},
         contract.TRAJECTORY: {**common, "program_file": str(program_path.resolve())},
@@ -53,6 +64,8 @@ def run_ros(program_path: str | Path, settings: StrategySettings, config: Machin
                                **({"timing_file": settings.timing_file} if settings.timing_file else {})},
         contract.SCANNER: common,
     }
+    for node, path in config_files.items():
+        params[node] = {"config_file": str(path), **params[node]}
     metadata = {"engine": "ros", **settings_metadata(settings),
                 "contract_version": str(contract.CONTRACT_VERSION), "program": program.name,
                 "config_hash": config.config_hash()}
@@ -62,7 +75,7 @@ def run_ros(program_path: str | Path, settings: StrategySettings, config: Machin
     else:
         bag_path.parent.mkdir(parents=True, exist_ok=True)
         recorder += ["--out", str(bag_path), "--attach", f"program={program_path.resolve()}",
-                     "--attach", f"config={config_file}"]
+                     "--attach", f"config={config_files[contract.SIM]}"]
     for key, value in metadata.items():
         recorder += ["--metadata", f"{key}={value}"]
     timeout_s = RUN_TIMEOUT_MARGIN_S + config.timing.startup_timeout_s + 100.0 * stop_time_s

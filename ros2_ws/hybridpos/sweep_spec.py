@@ -22,7 +22,7 @@ A spec is a YAML mapping:
 A parameter that does not apply to a case is None in it (cut-off and order unless `frequency_split`; feed and
 placement for a program file; the seed without noise), and cases that become equal are dropped, so a grid
 never runs the same case twice. A case's id is a hash of everything that determines its result: its
-parameters, the resolved configuration's hash and the program text.
+parameters, the resolved configuration (scanner and scenario keys included) and the program text.
 """
 
 from __future__ import annotations
@@ -446,7 +446,7 @@ def expand_cases(spec: SweepSpec) -> list[Case]:
         at = None if params["at_x_mm"] is None else (params["at_x_mm"], params["at_y_mm"])
         text = program.gcode(params["feed_m_min"], at)
         case_id = hashlib.sha256(_canonical({
-            "parameters": params, "config_hash": config.config_hash(),
+            "parameters": params, "config_sha256": hashlib.sha256(config.to_yaml().encode()).hexdigest(),
             "program_sha256": hashlib.sha256(text.encode()).hexdigest()}).encode()).hexdigest()[:16]
         if case_id not in cases:
             settings = StrategySettings(params["strategy"], params["filter_order"] or StrategySettings.filter_order,

@@ -56,7 +56,7 @@ def handle(args: argparse.Namespace) -> int:
         raise BadInputError("--schedule, --timing-out and --at-y-m exclude each other")
     if args.timing_out:
         timings = identify_timings(config, args.signal, axes)
-        save_timings(args.timing_out, args.signal, timings, note=f"plant {config.config_hash()}")
+        save_timings(args.timing_out, args.signal, timings, note=f"plant {config.identification_hash()}")
         for axis, t in timings.items():
             print(f"{axis}: delay {t.delay_s * 1e6:7.1f} µs  bandwidth {t.bandwidth_hz:8.1f} Hz  "
                   f"lag {t.lag_s * 1e6:7.1f} µs  (fit residual {t.residual_rms:.3g})")
