@@ -424,7 +424,7 @@ class _Parser:
         segment: Segment
         if is_arc:
             segment = self.arc(start, end, values, motion_col)
-            extent = _arc_extent(segment, start, end)
+            extent = arc_extent(segment, start, end)
         else:
             if math.dist(start, end) < ZERO_LENGTH_M:
                 self.note(line, motion_col, "zero-length move dropped")
@@ -453,7 +453,7 @@ class _Parser:
             r_word, rcol = values["R"]
             if oi in values or oj in values:
                 raise _BlockError(rcol, f"arc with both R and {oi}/{oj}: give one form")
-            ci, cj, radius = self.r_centre(si, sj, ei, ej, chord, r_word * st.unit_m, ccw, rcol)
+            ci, cj = self.r_centre(si, sj, ei, ej, chord, r_word * st.unit_m, ccw, rcol)
         else:
             if st.arc_absolute and not (oi in values and oj in values):
                 raise _BlockError(col, f"G90.1 arc needs both {oi} and {oj} (absolute centre)")
@@ -469,29 +469,16 @@ class _Parser:
                 mm = 1e3
                 raise _BlockError(col, f"arc end is not on the arc: radius {r0 * mm:.6g} mm at the start, "
                                   f"{r1 * mm:.6g} mm at the end (tolerance {tol * mm:.3g} mm)")
-            if chord >= ZERO_LENGTH_M:  # move the centre onto the chord's bisector: the arc ends exactly at `end`
-                ui, uj = (ei - si) / chord, (ej - sj) / chord
-                mi, mj = 0.5 * (si + ei), 0.5 * (sj + ej)
-                off = (ci - mi) * -uj + (cj - mj) * ui
-                ci, cj = mi - uj * off, mj + ui * off
-            radius = math.hypot(si - ci, sj - cj)
-        a0 = math.atan2(sj - cj, si - ci)
-        a1 = math.atan2(ej - cj, ei - ci)
-        if chord < ZERO_LENGTH_M:
-            sweep = TWO_PI
-        else:
-            sweep = (a1 - a0) % TWO_PI if ccw else (a0 - a1) % TWO_PI
+        turns = 1
         if "P" in values:
-            turns, pcol = values["P"]
-            if turns < 1 or turns != int(turns):
-                raise _BlockError(pcol, f"P{turns:g}: arc turns must be a whole number >= 1")
-            sweep += TWO_PI * (int(turns) - 1)
-        centre = np.zeros(3)
-        centre[i], centre[j], centre[k] = ci, cj, start[k]
-        return Arc(centre, radius, a0, sweep if ccw else -sweep, start[k], end[k], st.plane)
+            p_turns, pcol = values["P"]
+            if p_turns < 1 or p_turns != int(p_turns):
+                raise _BlockError(pcol, f"P{p_turns:g}: arc turns must be a whole number >= 1")
+            turns = int(p_turns)
+        return circle_arc(start, end, ci, cj, st.plane, turns if ccw else -turns)
 
     def r_centre(self, si: float, sj: float, ei: float, ej: float, chord: float, r_m: float, ccw: bool,
-                 col: int) -> tuple[float, float, float]:
+                 col: int) -> tuple[float, float]:
         """Centre of the R-form arc: R > 0 the shorter arc (<= 180°), R < 0 the longer one."""
         if chord < ZERO_LENGTH_M:
             raise _BlockError(col, "R-form full circle (end = start): program full circles with I/J/K")
@@ -505,25 +492,61 @@ class _Parser:
         d = math.sqrt(max(radius * radius - half * half, 0.0))
         ui, uj = (ei - si) / chord, (ej - sj) / chord
         side = (1.0 if ccw else -1.0) * (1.0 if r_m > 0 else -1.0)  # +1: centre left of the chord
-        return 0.5 * (si + ei) - side * d * uj, 0.5 * (sj + ej) + side * d * ui, radius
+        return 0.5 * (si + ei) - side * d * uj, 0.5 * (sj + ej) + side * d * ui
 
     def check_travel(self, extent: list[tuple[float, float]], end: list[float],
                      values: dict[str, tuple[float, int]], col: int) -> None:
         """Refuse a move whose per-axis (min, max) leaves the travel; the column is the axis word's if it
         names the offending end, else the motion word's (an arc bulging out)."""
-        if self.bounds is None:
-            return
-        for n in range(3):
-            (lo, hi), (tlo, thi) = extent[n], self.bounds[n]
-            if lo < tlo - 1e-12 or hi > thi + 1e-12:
-                axis = _AXES[n]
-                value = hi if hi > thi + 1e-12 else lo
-                where = values[axis][1] if axis in values and value == end[n] else col
-                raise _BlockError(where, f"{axis} = {value * 1e3:.6g} mm is outside the travel "
-                                  f"[{tlo * 1e3:g}, {thi * 1e3:g}] mm")
+        outside = outside_travel(extent, self.bounds)
+        if outside is not None:
+            n, value, message = outside
+            axis = _AXES[n]
+            raise _BlockError(values[axis][1] if axis in values and value == end[n] else col, message)
 
 
-def _arc_extent(arc: Arc, start: list[float], end: list[float]) -> list[tuple[float, float]]:
+def outside_travel(extent: list[tuple[float, float]],
+                   bounds: tuple[tuple[float, float], ...] | None) -> tuple[int, float, str] | None:
+    """(axis index, value, message) of the first axis whose (min, max) extent leaves the travel, or None."""
+    if bounds is None:
+        return None
+    for n in range(3):
+        (lo, hi), (tlo, thi) = extent[n], bounds[n]
+        if lo < tlo - 1e-12 or hi > thi + 1e-12:
+            value = hi if hi > thi + 1e-12 else lo
+            return n, value, (f"{_AXES[n]} = {value * 1e3:.6g} mm is outside the travel "
+                              f"[{tlo * 1e3:g}, {thi * 1e3:g}] mm")
+    return None
+
+
+def circle_arc(start: list[float], end: list[float], ci: float, cj: float, plane: int, turn: int) -> Arc:
+    """The circular (helical) arc from `start` to `end` about centre (ci, cj) in `plane`, as LinuxCNC's ARC_FEED
+    gives it: `turn` > 0 counter-clockwise, < 0 clockwise, |turn| − 1 extra full turns; end = start is a full
+    circle. The centre is moved onto the chord's perpendicular bisector (by at most the radius mismatch the
+    caller allowed), so the arc is a circle that ends exactly at `end`; LinuxCNC runs a spiral there instead.
+    """
+    i, j, k = PLANE_AXES[plane]
+    si, sj, ei, ej = start[i], start[j], end[i], end[j]
+    chord = math.hypot(ei - si, ej - sj)
+    if chord >= ZERO_LENGTH_M:
+        ui, uj = (ei - si) / chord, (ej - sj) / chord
+        mi, mj = 0.5 * (si + ei), 0.5 * (sj + ej)
+        off = (ci - mi) * -uj + (cj - mj) * ui
+        ci, cj = mi - uj * off, mj + ui * off
+    radius = math.hypot(si - ci, sj - cj)
+    a0 = math.atan2(sj - cj, si - ci)
+    a1 = math.atan2(ej - cj, ei - ci)
+    if chord < ZERO_LENGTH_M:
+        sweep = TWO_PI
+    else:
+        sweep = (a1 - a0) % TWO_PI if turn > 0 else (a0 - a1) % TWO_PI
+    sweep += TWO_PI * (abs(turn) - 1)
+    centre = np.zeros(3)
+    centre[i], centre[j], centre[k] = ci, cj, start[k]
+    return Arc(centre, radius, a0, sweep if turn > 0 else -sweep, start[k], end[k], plane)
+
+
+def arc_extent(arc: Arc, start: list[float], end: list[float]) -> list[tuple[float, float]]:
     """Per-axis (min, max) of an arc: its ends, plus the circle's extreme points inside the sweep."""
     out = [(min(a, b), max(a, b)) for a, b in zip(start, end)]
     i, j, _ = PLANE_AXES[arc.plane]

@@ -1,0 +1,136 @@
+"""Runs inside Debian's python3.11 with an unpacked LinuxCNC on PYTHONPATH/LD_LIBRARY_PATH (see
+hybridpos.linuxcnc_tree): interprets programs with LinuxCNC's `gcode` module and streams every canonical call
+as one text line, doubles written with repr (exact). Standard library only; not imported by hybridpos.
+
+    python3.11 linuxcnc_worker.py TOOL_TABLE VAR_FILE UNIT_CODE      (then one program path per stdin line)
+
+Tool table: LinuxCNC's format, "T<n> P<n> D<diameter in inch>" per line, tool n in pocket n (the interpreter
+looks a D number up in the tool database loaded from this file and reads that index from `get_tool`). The
+parameter file VAR_FILE is emptied before each program, so every program starts from the same parameters.
+Records (positions in inch, as the module gives them; feed in program units per minute):
+  N line units spindle cutter path    before the calls of a new line: modal codes ×10 (G21 -> 210, M5 -> 5)
+  T x y z | F x y z                    STRAIGHT_TRAVERSE | STRAIGHT_FEED
+  A end1 end2 centre1 centre2 turn end3  ARC_FEED in the current plane (first, second axis; normal axis)
+  R feed | P plane | D seconds | O z_offset | X line   SET_FEED_RATE, SELECT_PLANE (1 XY, 2 YZ, 3 XZ), DWELL,
+                                       tool-length offset applied, a move of an axis other than X Y Z
+  E code line message                  end of the program: code 1/2 = ended (M2/M30, end of file), else an error
+"""
+
+from __future__ import annotations
+
+import ctypes
+import sys
+
+import gcode  # type: ignore[import-not-found]  # LinuxCNC's module, from the unpacked tree
+
+_MM_PER_INCH = 25.4
+
+
+def _tools(path: str) -> dict[int, float]:
+    tools = {}
+    with open(path) as f:
+        for line in f:
+            words = {w[0]: w[1:] for w in line.split()}
+            if "T" in words:
+                tools[int(words["T"])] = float(words.get("D", "0"))
+    return tools
+
+
+class _Canon:
+    """The callbacks `gcode.parse` calls (AXIS's canon interface); each writes its record."""
+
+    def __init__(self, out, tools: dict[int, float], var_file: str) -> None:
+        self.write = out.write
+        self.tools = tools
+        self.parameter_file = var_file
+        self.line = 0
+
+    def next_line(self, state) -> None:
+        self.line = state.sequence_number
+        self.write(f"N {state.sequence_number} {state.units} {state.spindle} {state.cutter_side} "
+                   f"{state.path_mode}\n")
+
+    def _extra(self, a, b, c, u, v, w) -> None:
+        if a or b or c or u or v or w:
+            self.write(f"X {self.line}\n")
+
+    def straight_traverse(self, x, y, z, a, b, c, u, v, w) -> None:
+        self.write(f"T {x!r} {y!r} {z!r}\n")
+        self._extra(a, b, c, u, v, w)
+
+    def straight_feed(self, x, y, z, a, b, c, u, v, w) -> None:
+        self.write(f"F {x!r} {y!r} {z!r}\n")
+        self._extra(a, b, c, u, v, w)
+
+    def arc_feed(self, end1, end2, centre1, centre2, turn, end3, a, b, c, u, v, w) -> None:
+        self.write(f"A {end1!r} {end2!r} {centre1!r} {centre2!r} {turn} {end3!r}\n")
+        self._extra(a, b, c, u, v, w)
+
+    def straight_probe(self, *args) -> None:
+        self.write(f"X {self.line}\n")
+
+    rigid_tap = straight_probe
+
+    def set_feed_rate(self, feed) -> None:
+        self.write(f"R {feed!r}\n")
+
+    def set_plane(self, plane) -> None:
+        self.write(f"P {plane}\n")
+
+    def dwell(self, seconds) -> None:
+        self.write(f"D {seconds!r}\n")
+
+    def tool_offset(self, x, y, z, *rest) -> None:
+        self.write(f"O {z!r}\n")
+
+    def get_tool(self, pocket):
+        diameter = self.tools.get(pocket, 0.0)
+        return (pocket if pocket in self.tools else -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                diameter, 0.0, 0.0, 0)
+
+    def get_external_length_units(self) -> float:
+        return 1.0 / _MM_PER_INCH  # machine units: mm
+
+    def get_external_angular_units(self) -> float:
+        return 1.0
+
+    def get_axis_mask(self) -> int:
+        return 7  # X Y Z
+
+    def get_block_delete(self) -> bool:
+        return False
+
+    def check_abort(self) -> bool:
+        return False
+
+    def __getattr__(self, name):  # comments, messages, offsets, rotation: nothing to record
+        return _ignore
+
+
+def _ignore(*args) -> None:
+    return None
+
+
+def main() -> int:
+    tool_table, var_file, unit_code = sys.argv[1:4]
+    tooldata = ctypes.CDLL("libtooldata.so.0")
+    # C++ symbols: tool_mmap_creator(EMC_TOOL_STAT const*, int), tooldata_load(char const*, char**)
+    tooldata._Z17tool_mmap_creatorPK13EMC_TOOL_STATi(None, 0)
+    tooldata._Z13tooldata_loadPKcPPc(tool_table.encode(), None)
+    tools = _tools(tool_table)
+    out = sys.stdout
+    for request in sys.stdin:
+        program = request.rstrip("\n")
+        open(var_file, "w").close()
+        try:
+            code, line = gcode.parse(program, _Canon(out, tools, var_file), unit_code, "")
+            message = gcode.strerror(code) if code > gcode.MIN_ERROR else ""
+        except Exception as exc:  # a callback failed: report it as the program's error
+            code, line, message = gcode.MAX_ERROR, 0, f"{type(exc).__name__}: {exc}"
+        out.write(f"E {code} {line} {' '.join(message.split())}\n")
+        out.flush()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
