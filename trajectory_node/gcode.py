@@ -236,8 +236,10 @@ class _State:
 
 
 class _Parser:
-    def __init__(self, text: str, name: str, travel: Travel | None, rapid_velocity_m_s: float) -> None:
+    def __init__(self, text: str, name: str, travel: Travel | None, rapid_velocity_m_s: float,
+                 kerf_widths_m: tuple[float, ...] = ()) -> None:
         self.text, self.name = text, name
+        self.kerf_widths_m = kerf_widths_m
         self.bounds = travel.bounds() if travel is not None else None
         self.rapid_velocity_m_s = rapid_velocity_m_s
         self.state = _State([0.0, 0.0, 0.0])
@@ -569,20 +571,22 @@ def arc_extent(arc: Arc, start: list[float], end: list[float]) -> list[tuple[flo
 
 
 def check_program(text: str, name: str = "<program>", *, travel: Travel | None = None,
-                  rapid_velocity_m_s: float = math.inf) -> tuple[Program | None, list[ProgramError]]:
-    """Parse `text`; return (program, []) or (None, every error found)."""
-    parser = _Parser(text, name, travel, rapid_velocity_m_s)
+                  rapid_velocity_m_s: float = math.inf,
+                  kerf_widths_m: tuple[float, ...] = ()) -> tuple[Program | None, list[ProgramError]]:
+    """Parse `text`; return (program, []) or (None, every error found). `kerf_widths_m`: the D table."""
+    parser = _Parser(text, name, travel, rapid_velocity_m_s, kerf_widths_m)
     program = parser.run()
     return program, parser.errors
 
 
 def parse_program(text: str, name: str = "<program>", *, travel: Travel | None = None,
-                  rapid_velocity_m_s: float = math.inf) -> Program:
+                  rapid_velocity_m_s: float = math.inf, kerf_widths_m: tuple[float, ...] = ()) -> Program:
     """Parse `text` into a Program; raise the first ProgramError.
 
     `rapid_velocity_m_s` becomes the feed_m_s of G0 moves (inf: the planner's rapid limit applies).
     """
-    program, errors = check_program(text, name, travel=travel, rapid_velocity_m_s=rapid_velocity_m_s)
+    program, errors = check_program(text, name, travel=travel, rapid_velocity_m_s=rapid_velocity_m_s,
+                                    kerf_widths_m=kerf_widths_m)
     if errors:
         raise errors[0]
     assert program is not None
@@ -598,7 +602,30 @@ def read_program_text(path: str | Path) -> str:
         raise ProgramError(f"{path}:0:0: cannot read program ({reason}); give the path of a G-code file") from None
 
 
-def load_program(path: str | Path, *, travel: Travel | None = None,
-                 rapid_velocity_m_s: float = math.inf) -> Program:
-    """Read and parse a program file; an unreadable file is a ProgramError naming it."""
-    return parse_program(read_program_text(path), str(path), travel=travel, rapid_velocity_m_s=rapid_velocity_m_s)
+INTERPRETERS = ("builtin", "linuxcnc")  # this parser (fast, embedded) | LinuxCNC's own (trajectory_node.linuxcnc)
+
+
+def check_file(path: str | Path, name: str | None = None, *, travel: Travel | None = None,
+               rapid_velocity_m_s: float = math.inf, kerf_widths_m: tuple[float, ...] = (),
+               interpreter: str = "builtin") -> tuple[Program | None, list[ProgramError]]:
+    """Read and interpret a program file with `interpreter`; (program, []) or (None, the errors found)."""
+    if interpreter == "linuxcnc":
+        from trajectory_node.linuxcnc import interpret
+
+        return interpret(path, name, kerf_widths_m=kerf_widths_m, travel=travel,
+                         rapid_velocity_m_s=rapid_velocity_m_s)
+    if interpreter != "builtin":
+        raise ValueError(f"interpreter {interpreter!r} is not one of {', '.join(INTERPRETERS)}")
+    return check_program(read_program_text(path), name or str(path), travel=travel,
+                         rapid_velocity_m_s=rapid_velocity_m_s, kerf_widths_m=kerf_widths_m)
+
+
+def load_program(path: str | Path, *, travel: Travel | None = None, rapid_velocity_m_s: float = math.inf,
+                 kerf_widths_m: tuple[float, ...] = (), interpreter: str = "builtin") -> Program:
+    """Read and interpret a program file; the first problem (an unreadable file too) is a ProgramError."""
+    program, errors = check_file(path, travel=travel, rapid_velocity_m_s=rapid_velocity_m_s,
+                                 kerf_widths_m=kerf_widths_m, interpreter=interpreter)
+    if errors:
+        raise errors[0]
+    assert program is not None
+    return program

@@ -7,13 +7,14 @@ as one text line, doubles written with repr (exact). Standard library only; not 
 Tool table: LinuxCNC's format, "T<n> P<n> D<diameter in inch>" per line, tool n in pocket n (the interpreter
 looks a D number up in the tool database loaded from this file and reads that index from `get_tool`). The
 parameter file VAR_FILE is emptied before each program, so every program starts from the same parameters.
-Records (positions in inch, as the module gives them; feed in program units per minute):
-  N line units spindle cutter path    before the calls of a new line: modal codes ×10 (G21 -> 210, M5 -> 5)
-  T x y z | F x y z                    STRAIGHT_TRAVERSE | STRAIGHT_FEED
-  A end1 end2 centre1 centre2 turn end3  ARC_FEED in the current plane (first, second axis; normal axis)
-  R feed | P plane | D seconds | O z_offset | X line   SET_FEED_RATE, SELECT_PLANE (1 XY, 2 YZ, 3 XZ), DWELL,
-                                       tool-length offset applied, a move of an axis other than X Y Z
-  E code line message                  end of the program: code 1/2 = ended (M2/M30, end of file), else an error
+Records (positions in inch and feeds in inch/min, as the module gives them; `line` the program line):
+  M units spindle cutter path          modal codes ×10 (G21 -> 210, M5 -> 5, G40 -> 400, G61 -> 610), when one
+                                       changes at a new line
+  T line x y z | F line x y z          STRAIGHT_TRAVERSE | STRAIGHT_FEED
+  A line end1 end2 centre1 centre2 turn end3   ARC_FEED in the current plane (first, second axis; normal axis)
+  R feed | P plane | D line seconds    SET_FEED_RATE, SELECT_PLANE (1 XY, 2 YZ, 3 XZ), DWELL
+  O line | X line                      a tool-length offset applied | a move of an axis other than X Y Z
+  E code line message                  end of the program: code 1-3 = ended (M2/M30, end of file), else an error
 """
 
 from __future__ import annotations
@@ -44,26 +45,29 @@ class _Canon:
         self.tools = tools
         self.parameter_file = var_file
         self.line = 0
+        self.modal = ""
 
     def next_line(self, state) -> None:
         self.line = state.sequence_number
-        self.write(f"N {state.sequence_number} {state.units} {state.spindle} {state.cutter_side} "
-                   f"{state.path_mode}\n")
+        modal = f"M {state.units} {state.spindle} {state.cutter_side} {state.path_mode}\n"
+        if modal != self.modal:
+            self.modal = modal
+            self.write(modal)
 
     def _extra(self, a, b, c, u, v, w) -> None:
         if a or b or c or u or v or w:
             self.write(f"X {self.line}\n")
 
     def straight_traverse(self, x, y, z, a, b, c, u, v, w) -> None:
-        self.write(f"T {x!r} {y!r} {z!r}\n")
+        self.write(f"T {self.line} {x!r} {y!r} {z!r}\n")
         self._extra(a, b, c, u, v, w)
 
     def straight_feed(self, x, y, z, a, b, c, u, v, w) -> None:
-        self.write(f"F {x!r} {y!r} {z!r}\n")
+        self.write(f"F {self.line} {x!r} {y!r} {z!r}\n")
         self._extra(a, b, c, u, v, w)
 
     def arc_feed(self, end1, end2, centre1, centre2, turn, end3, a, b, c, u, v, w) -> None:
-        self.write(f"A {end1!r} {end2!r} {centre1!r} {centre2!r} {turn} {end3!r}\n")
+        self.write(f"A {self.line} {end1!r} {end2!r} {centre1!r} {centre2!r} {turn} {end3!r}\n")
         self._extra(a, b, c, u, v, w)
 
     def straight_probe(self, *args) -> None:
@@ -78,10 +82,10 @@ class _Canon:
         self.write(f"P {plane}\n")
 
     def dwell(self, seconds) -> None:
-        self.write(f"D {seconds!r}\n")
+        self.write(f"D {self.line} {seconds!r}\n")
 
-    def tool_offset(self, x, y, z, *rest) -> None:
-        self.write(f"O {z!r}\n")
+    def tool_offset(self, *offsets) -> None:
+        self.write(f"O {self.line}\n")
 
     def get_tool(self, pocket):
         diameter = self.tools.get(pocket, 0.0)

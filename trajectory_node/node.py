@@ -18,7 +18,7 @@ from hybridpos.config import PROGRAM_DIR
 from hybridpos.lockstep import StampQueue
 from hybridpos.nodebase import ContractNode, run_node
 from hybridpos.rosio import from_time, pva_to_msg, to_time
-from trajectory_node.gcode import load_program
+from trajectory_node.gcode import INTERPRETERS, load_program
 from trajectory_node.planner import PathStatus, plan_path
 from trajectory_node.stream import STATUS_NAME, setpoint_segment, status_report
 
@@ -30,7 +30,10 @@ class TrajectoryNode(ContractNode):
         super().__init__(contract.TRAJECTORY, **node_options)
         program_file = self.declare("program_file", str(PROGRAM_DIR / "mousehole.ngc"), "G-code program to run")
         self.lead_cycles = self.declare("lead_cycles", 5, "setpoints published ahead of /clock", lo=1, hi=90)
-        self.program = load_program(program_file, travel=self.config.travel)
+        interpreter = self.declare("interpreter", "builtin", "G-code interpreter: builtin (our parser) or linuxcnc "
+                                   "(LinuxCNC's rs274, fetched into the cache)", choices=INTERPRETERS)
+        self.program = load_program(program_file, travel=self.config.travel,
+                                    kerf_widths_m=self.config.kerf.kerf_width_m, interpreter=interpreter)
         self.path = plan_path(self.program, self.config.path_limits)
         self._setpoint = self.contract_publisher(contract.SETPOINT)
         self._status = self.contract_publisher(contract.STATUS)

@@ -123,3 +123,6 @@ sensors:
   accelerometer_bias_m_s2: [0.02, -0.015, 0.01]   # residual zero-g offset after calibration (±25 mg spec)
   current_noise_std_a: 0.05           # drive current measurement noise
   current_resolution_a: 0.0269        # 14-bit ADC over ±220 A (SINAMICS-class power unit)
+
+kerf:                          # tool table of kerf compensation: G41/G42 D1 offsets by kerf_width_m[0] / 2, D2 by [1] / 2
+  kerf_width_m: [0.0002, 0.0003, 0.0005]   # fibre laser kerfs: thin sheet, 3 mm and 10 mm steel

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from hybridpos.config import DEFAULT_CONFIG, MachineConfig, load_config, load_scenario
+from trajectory_node.gcode import INTERPRETERS
 
 
 def add_config_options(parser: argparse.ArgumentParser) -> None:
@@ -16,3 +17,9 @@ def add_config_options(parser: argparse.ArgumentParser) -> None:
 def config_from_args(args: argparse.Namespace) -> MachineConfig:
     """The machine file, with the scenario's overrides when one is given (both validated by one loader)."""
     return load_scenario(args.scenario, args.config) if args.scenario else load_config(args.config)
+
+
+def add_interpreter_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--interpreter", choices=INTERPRETERS, default="builtin",
+                        help="builtin: our G-code parser (default, fast); linuxcnc: LinuxCNC's own interpreter "
+                             "(expressions, parameters, O-words; fetched into ~/.cache/hybridpos on first use)")

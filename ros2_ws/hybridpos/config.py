@@ -310,6 +310,14 @@ class Sensors:
 
 
 @dataclass(frozen=True)
+class Kerf:
+    """The tool table of kerf (cutter radius) compensation: G41/G42 D n offsets the path by half of
+    kerf_width_m[n − 1] (D0 or no D: no offset); G41.1/G42.1 D give the width in the program instead."""
+
+    kerf_width_m: tuple[float, ...] = field(default=(), metadata={"range": (0.0, 0.05), "unit": "m"})
+
+
+@dataclass(frozen=True)
 class MachineConfig:
     contract_version: int = _num(1, 1_000_000)
     timing: Timing = None  # type: ignore[assignment]
@@ -318,6 +326,7 @@ class MachineConfig:
     scanner: Scanner = None  # type: ignore[assignment]
     plant: Plant = None  # type: ignore[assignment]
     sensors: Sensors = None  # type: ignore[assignment]
+    kerf: Kerf = field(default_factory=Kerf, metadata={"optional": True})  # absent in configs before issue 17
 
     def to_dict(self) -> dict[str, Any]:
         return _plain(dataclasses.asdict(self))
@@ -326,10 +335,10 @@ class MachineConfig:
         return yaml.safe_dump(self.to_dict(), sort_keys=False)
 
     def config_hash(self) -> str:
-        """A short hash of the resolved configuration without its `scanner` section (models and caches are keyed
-        by it): the scanner does not act on the plant or the sensors, so the identified models serve every
-        scanner mode and field."""
-        plant_side = {k: v for k, v in self.to_dict().items() if k != "scanner"}
+        """A short hash of the resolved configuration without its `scanner` and `kerf` sections (models and
+        caches are keyed by it): neither acts on the plant or the sensors, so the identified models serve every
+        scanner mode and field and every kerf table."""
+        plant_side = {k: v for k, v in self.to_dict().items() if k not in ("scanner", "kerf")}
         return hashlib.sha256(yaml.safe_dump(plant_side, sort_keys=False).encode()).hexdigest()[:16]
 
 
@@ -429,6 +438,8 @@ def _build(cls: type, data: Any, source: str, prefix: str) -> Any:
     for name, f in fields.items():
         key = prefix + name
         if name not in data:
+            if f.metadata.get("optional"):
+                continue
             raise ConfigError(f"{source}: missing key '{key}'")
         values[name] = _value(hints[name], f, data[name], source, key)
     return cls(**values)
@@ -440,6 +451,10 @@ def _value(hint: Any, f: dataclasses.Field, raw: Any, source: str, key: str) -> 
     origin = typing.get_origin(hint)
     if origin is tuple:
         args = typing.get_args(hint)
+        if args[1:] == (Ellipsis,):  # a list of any length
+            if not isinstance(raw, (list, tuple)):
+                raise ConfigError(f"{source}: '{key}' must be a list of numbers, got {raw!r}")
+            return tuple(_scalar(args[0], f, v, source, f"{key}[{i}]") for i, v in enumerate(raw))
         if not isinstance(raw, (list, tuple)) or len(raw) != len(args):
             raise ConfigError(f"{source}: '{key}' must be a list of {len(args)} numbers, got {raw!r}")
         return tuple(_scalar(a, f, v, source, f"{key}[{i}]") for i, (a, v) in enumerate(zip(args, raw)))

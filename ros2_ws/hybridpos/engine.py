@@ -62,10 +62,13 @@ class _PvaLog:
         return PvaSeries(self.stamps, *self.cols)
 
 
-def run(program: Program | str | Path, settings: StrategySettings, config: MachineConfig) -> Result:
-    """Run `program` under `settings` on the plant of `config`; the Recording holds every signal."""
+def run(program: Program | str | Path, settings: StrategySettings, config: MachineConfig, *,
+        interpreter: str = "builtin") -> Result:
+    """Run `program` under `settings` on the plant of `config`; the Recording holds every signal. A program file
+    is read by `interpreter` (a Program given is recorded as read by it, so scoring rebuilds the same geometry)."""
     if not isinstance(program, Program):
-        program = load_program(program, travel=config.travel)
+        program = load_program(program, travel=config.travel, kerf_widths_m=config.kerf.kerf_width_m,
+                               interpreter=interpreter)
     path = plan_path(program, config.path_limits)
     period_ns, period_s = config.timing.control_period_ns, config.timing.control_period_s
     n = last_cycle(path, config) + 1
@@ -101,7 +104,8 @@ def run(program: Program | str | Path, settings: StrategySettings, config: Machi
     times = np.concatenate(fine_t)
     recording = Recording(
         config_yaml=config.to_yaml(), program_name=Path(program.name).name, program_text=program.text,
-        metadata={"engine": "batch", **settings_metadata(settings), "contract_version": str(contract.CONTRACT_VERSION)},
+        metadata={"engine": "batch", **settings_metadata(settings), "contract_version": str(contract.CONTRACT_VERSION),
+                  "interpreter": interpreter},
         control_period_ns=period_ns, setpoint=logs["setpoint"].series(), machine_command=logs["machine"].series(),
         scanner_command=logs["scanner"].series(), scale_position=VectorSeries(stamps, vectors["pos"]),
         scale_velocity=VectorSeries(stamps, vectors["vel"]), specific_force=VectorSeries(stamps, vectors["acc"]),

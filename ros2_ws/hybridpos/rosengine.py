@@ -30,10 +30,11 @@ class RosRun:
 
 
 def run_ros(program_path: str | Path, settings: StrategySettings, config: MachineConfig, *,
-            bag_path: Path | None, mode: str | None = None) -> RosRun:
+            bag_path: Path | None, mode: str | None = None, interpreter: str = "builtin") -> RosRun:
     """Run the graph to the program's end plus the settle time; the bag (if any) is closed on return."""
     program_path = Path(program_path)
-    program = load_program(program_path, travel=config.travel)
+    program = load_program(program_path, travel=config.travel, kerf_widths_m=config.kerf.kerf_width_m,
+                           interpreter=interpreter)
     path = plan_path(program, config.path_limits)
     k_last = last_cycle(path, config)
     stop_time_s = k_last * config.timing.control_period_s
@@ -43,7 +44,7 @@ def run_ros(program_path: str | Path, settings: StrategySettings, config: Machin
     common = {"config_file": str(config_file), "stop_time_s": stop_time_s, "extra_subscribers": 1}
     params: dict[str, dict[str, object]] = {
         contract.SIM: {**common, **({"mode": mode} if mode else {})},
-        contract.TRAJECTORY: {**common, "program_file": str(program_path.resolve())},
+        contract.TRAJECTORY: {**common, "program_file": str(program_path.resolve()), "interpreter": interpreter},
         contract.COMPENSATOR: {**common, "strategy": settings.strategy, "filter_order": settings.filter_order,
                                "cutoff_frequency_hz": float(settings.cutoff_frequency_hz),
                                "max_hold_cycles": settings.max_hold_cycles,
@@ -55,7 +56,7 @@ def run_ros(program_path: str | Path, settings: StrategySettings, config: Machin
     }
     metadata = {"engine": "ros", **settings_metadata(settings),
                 "contract_version": str(contract.CONTRACT_VERSION), "program": program.name,
-                "config_hash": config.config_hash()}
+                "config_hash": config.config_hash(), "interpreter": interpreter}
     recorder = ["--end-stamp-ns", str(contract.stamp_ns(k_last, config.timing.control_period_ns))]
     if bag_path is None:
         recorder.append("--no-write")

@@ -6,8 +6,9 @@ import argparse
 import sys
 from pathlib import Path
 
+from hybridpos.cli_options import add_interpreter_option
 from hybridpos.config import DEFAULT_CONFIG, load_config
-from trajectory_node.gcode import check_program, read_program_text
+from trajectory_node.gcode import check_file
 from trajectory_node.planner import plan_path
 
 
@@ -18,13 +19,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("program", type=Path, help="G-code file")
     p.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="machine configuration (travel, limits)")
     p.add_argument("--notes", action="store_true", help="also print the notes (ignored codes, dropped moves)")
+    add_interpreter_option(p)
     p.set_defaults(func=handle)
 
 
 def handle(args: argparse.Namespace) -> int:
     config = load_config(args.config)
-    text = read_program_text(args.program)
-    program, errors = check_program(text, str(args.program), travel=config.travel)
+    program, errors = check_file(args.program, travel=config.travel, kerf_widths_m=config.kerf.kerf_width_m,
+                                 interpreter=args.interpreter)
     if errors:
         for err in errors:
             print(err, file=sys.stderr)
@@ -33,7 +35,7 @@ def handle(args: argparse.Namespace) -> int:
     assert program is not None
     path = plan_path(program, config.path_limits)
     cutting = sum(1 for m in program.moves if m.laser_on)
-    print(f"{args.program}: ok")
+    print(f"{args.program}: ok ({args.interpreter} interpreter)")
     print(f"  moves             {len(program.moves)} ({cutting} cutting, "
           f"{sum(1 for m in program.moves if m.rapid)} rapid)")
     print(f"  cutting length    {program.cutting_length_m * 1e3:.3f} mm")

@@ -7,7 +7,7 @@ import time
 from pathlib import Path
 
 from compensator_node.strategies import STRATEGIES, StrategySettings
-from hybridpos.cli_options import add_config_options, config_from_args
+from hybridpos.cli_options import add_config_options, add_interpreter_option, config_from_args
 from hybridpos.errors import BadInputError
 
 
@@ -32,6 +32,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--model-dir", type=Path, help="Kalman models (default: the cache of this plant "
                    "configuration; identified first when empty)")
     add_config_options(p)
+    add_interpreter_option(p)
     p.add_argument("--mode", choices=("lockstep", "realtime"), help="override timing.mode (ROS engine)")
     p.add_argument("--json", action="store_true", help="print the score as JSON")
     p.set_defaults(func=handle)
@@ -56,7 +57,7 @@ def handle(args: argparse.Namespace) -> int:
     if args.engine == "batch":
         from hybridpos import engine
 
-        result = engine.run(args.program, settings, config)
+        result = engine.run(args.program, settings, config, interpreter=args.interpreter)
         print(f"batch engine: {result.cycles} cycles in {result.wall_time_s:.2f} s "
               f"({result.realtime_factor:.1f}x real time)")
         if bag is None:
@@ -72,7 +73,7 @@ def handle(args: argparse.Namespace) -> int:
     from hybridpos.bagio import load_recording
     from hybridpos.rosengine import run_ros
 
-    run = run_ros(args.program, settings, config, bag_path=bag, mode=args.mode)
+    run = run_ros(args.program, settings, config, bag_path=bag, mode=args.mode, interpreter=args.interpreter)
     print(f"ROS graph: {run.cycles} cycles ({run.simulated_time_s:.3f} s simulated) in "
           f"{run.launch.wall_time_s:.2f} s wall, including start-up")
     if bag is None:

@@ -1,0 +1,323 @@
+"""LinuxCNC's own interpreter as a front end (`--interpreter linuxcnc`): its canonical moves become our Program.
+
+Two processes of the unpacked LinuxCNC (hybridpos.linuxcnc_tree) read the program side by side:
+- LinuxCNC's `gcode` module in linuxcnc_worker.py: every STRAIGHT_TRAVERSE, STRAIGHT_FEED and ARC_FEED as
+  doubles with its program line, SET_FEED_RATE, SELECT_PLANE, DWELL, the modal codes, and the error (code and
+  line) where the interpreter stops;
+- the standalone `rs274`: the same canonical calls in execution order, printed with 4 decimals. It is read for
+  what the module does not report: the spindle calls (M3/M4 = laser on, M5 = off, DESIGN §5; with cutter
+  compensation the interpreter holds a move back, so only the call order tells which moves an M5 follows),
+  S, and the path-control tolerance of G64 P. Its coordinates must match the module's to its 4 decimals, move
+  by move, or the two streams are out of step (an internal error, never silently).
+Both are read line by line as they are written (bounded memory, the interpreters run while we build moves).
+Arcs become circles through both ends (gcode.circle_arc); zero-length moves are dropped with a note; G43
+tool-length offsets are accepted and noted as having no effect (canonical moves carry no tool length);
+moves of axes other than X Y Z, and arcs outside the XY/XZ/YZ planes, are refused. Errors read
+`PROGRAM:LINE:1: message (LinuxCNC)` (LinuxCNC reports no column).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import shutil
+import subprocess
+import tempfile
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from hybridpos.config import Travel
+from hybridpos.errors import ProgramError
+from hybridpos.geometry import PLANE_AXES, Line, Segment
+from hybridpos.linuxcnc_tree import SYSTEM_PYTHON, LinuxCncTree, ensure_tree
+from trajectory_node.gcode import (
+    INCH_M,
+    MM_M,
+    ZERO_LENGTH_M,
+    Dwell,
+    Move,
+    Program,
+    arc_extent,
+    circle_arc,
+    outside_travel,
+    read_program_text,
+)
+
+WORKER = Path(__file__).with_name("linuxcnc_worker.py")
+_PLANES = {1: 17, 2: 19, 3: 18}  # CANON_PLANE XY, YZ, XZ
+_ENDED = (1, 2, 3)  # INTERP_EXIT (M2/M30), INTERP_EXECUTE_FINISH, INTERP_ENDFILE
+RS274_TOLERANCE = 6e-5  # rs274 prints %.4f: half a unit of the last digit, plus float noise
+
+
+@dataclass(slots=True)
+class CanonMove:
+    """One canonical move of LinuxCNC's interpreter, in m (converted from the module's inches)."""
+
+    kind: str  # "traverse" | "feed" | "arc"
+    line: int
+    end_m: tuple[float, float, float]
+    plane: int  # 17, 18, 19
+    centre_m: tuple[float, float] = (0.0, 0.0)  # arcs: first and second axis of the plane
+    turn: int = 0  # arcs: > 0 counter-clockwise, < 0 clockwise, |turn| − 1 extra full turns
+    feed_m_s: float = 0.0  # the programmed F in force (0: none)
+    path_mode: int = 610  # 610 G61, 611 G61.1, 640 G64
+
+
+@dataclass
+class Canon:
+    """What LinuxCNC's interpreter made of a program: its moves, dwells, notes and the error it stopped at."""
+
+    moves: list[CanonMove]
+    dwells: list[tuple[int, float, int]]  # (before move index, seconds, line)
+    notes: list[tuple[int, str]]  # (line, note)
+    error: tuple[int, str] | None  # (line, message)
+
+
+@dataclass(slots=True)
+class _Rs274Move:
+    laser_on: bool | None  # None: no spindle call yet
+    power: float | None
+    blend_tolerance_m: float | None
+    unit_m: float  # the program's length unit
+    coordinates: tuple[float, ...]  # as printed, in program units
+
+
+def tool_table_text(kerf_widths_m: Sequence[float]) -> str:
+    """LinuxCNC's tool table for the kerf widths (tool n = D n = kerf_widths_m[n − 1]); diameters in inch,
+    the machine unit of an interpreter without an INI file."""
+    return "".join(f"T{n} P{n} D{w / INCH_M!r}\n" for n, w in enumerate(kerf_widths_m, start=1))
+
+
+class LinuxCnc:
+    """A running `gcode`-module worker for one tool table; `canonical(path)` per program. A context manager."""
+
+    def __init__(self, kerf_widths_m: Sequence[float] = (), tree: LinuxCncTree | None = None) -> None:
+        self.tree = tree or ensure_tree()
+        self.dir = Path(tempfile.mkdtemp(prefix="hybridpos-linuxcnc-"))
+        self.tool_table = self.dir / "tool.tbl"
+        self.tool_table.write_text(tool_table_text(kerf_widths_m))
+        self.env = self.tree.environment(self.dir)
+        self._worker = subprocess.Popen(
+            [str(SYSTEM_PYTHON), "-P", "-s", str(WORKER), str(self.tool_table), str(self.dir / "worker.var"), "G21"],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=self.env,
+            cwd=self.dir, bufsize=1 << 16)
+
+    def __enter__(self) -> LinuxCnc:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        if self._worker.poll() is None:
+            assert self._worker.stdin is not None
+            self._worker.stdin.close()
+            try:
+                self._worker.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                self._worker.kill()
+                self._worker.wait()
+        shutil.rmtree(self.dir, ignore_errors=True)
+
+    def records(self, path: Path) -> Iterator[list[str]]:
+        """The worker's records for one program, split into words, up to and including its `E` record."""
+        assert self._worker.stdin is not None and self._worker.stdout is not None
+        self._worker.stdin.write(f"{Path(path).resolve()}\n")
+        self._worker.stdin.flush()
+        for text in self._worker.stdout:
+            words = text.split(" ", 3) if text[0] == "E" else text.split()
+            yield words
+            if words[0] == "E":
+                return
+        raise ProgramError(f"{path}:0:0: LinuxCNC's interpreter crashed on this program (exit "
+                           f"{self._worker.wait()}); try it with `--interpreter builtin`")
+
+    def events(self, path: Path) -> Iterator[CanonMove | tuple[str, int, object]]:
+        """LinuxCNC's canonical moves of the program file `path` as they come, with ("dwell", line, seconds),
+        ("note", line, text) and, last if the interpreter stopped at an error, ("error", line, message)."""
+        path_mode, plane, feed = 610, 17, 0.0
+        axes = PLANE_AXES[plane]
+        error: tuple[str, int, object] | None = None
+        for w in self.records(path):
+            tag = w[0]
+            if tag == "F" or tag == "T":
+                yield CanonMove("traverse" if tag == "T" else "feed", int(w[1]),
+                                (float(w[2]) * INCH_M, float(w[3]) * INCH_M, float(w[4]) * INCH_M),
+                                plane, feed_m_s=feed, path_mode=path_mode)
+            elif tag == "A":
+                end3 = [0.0, 0.0, 0.0]
+                end3[axes[0]], end3[axes[1]], end3[axes[2]] = (float(w[n]) * INCH_M for n in (2, 3, 7))
+                yield CanonMove("arc", int(w[1]), (end3[0], end3[1], end3[2]), plane,
+                                (float(w[4]) * INCH_M, float(w[5]) * INCH_M), int(w[6]), feed, path_mode)
+            elif tag == "M":
+                path_mode = int(w[4])
+            elif tag == "R":  # converted by the module with the units of its SET_FEED_RATE call (emccanon's rule)
+                feed = float(w[1]) * INCH_M / 60.0
+            elif tag == "P":
+                if int(w[1]) not in _PLANES:
+                    error = error or ("error", 0, "arcs in the UV, UW and VW planes (G17.1-G19.1) are not supported")
+                plane = _PLANES.get(int(w[1]), 17)
+                axes = PLANE_AXES[plane]
+            elif tag == "D":
+                yield ("dwell", int(w[1]), float(w[2]))
+            elif tag == "O":
+                yield ("note", int(w[1]), "G43 tool-length offset accepted; it has no effect on a laser (the "
+                                          "canonical moves carry no tool length)")
+            elif tag == "X":
+                error = error or ("error", int(w[1]), "moves of axes other than X, Y, Z (A B C U V W) are not "
+                                                      "supported")
+            elif tag == "E":
+                code, stop_line = int(w[1]), int(w[2])
+                if code not in _ENDED:
+                    error = error or ("error", stop_line, w[3].strip() if len(w) > 3 else f"error {code}")
+        if error is not None:
+            yield error
+
+    def canonical(self, path: Path) -> Canon:
+        """All of `events(path)` at once (see Canon)."""
+        canon = Canon([], [], [], None)
+        for event in self.events(path):
+            if isinstance(event, CanonMove):
+                canon.moves.append(event)
+            elif event[0] == "dwell":
+                canon.dwells.append((len(canon.moves), float(event[2]), event[1]))  # type: ignore[arg-type]
+            elif event[0] == "note":
+                canon.notes.append((event[1], str(event[2])))
+            else:
+                canon.error = (event[1], str(event[2]))
+        return canon
+
+    def rs274_moves(self, path: Path) -> Iterator[_Rs274Move]:
+        """The standalone rs274's motion calls, with the spindle, S and G64 P state each runs under."""
+        home = Path(tempfile.mkdtemp(prefix="rs274-", dir=self.dir))
+        env = self.tree.environment(home)
+        proc = subprocess.Popen([str(self.tree.rs274), "-t", str(self.tool_table), "-v", str(home / "rs274.var"),
+                                 "-g", str(Path(path).resolve())], stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                                stderr=subprocess.DEVNULL, text=True, env=env, cwd=home, bufsize=1 << 16)
+        assert proc.stdout is not None
+        laser: bool | None = None
+        power: float | None = None
+        unit, tolerance = MM_M, None
+        try:
+            for text in proc.stdout:  # "   12 N..... NAME(args)"
+                parts = text.split(None, 2)
+                if len(parts) < 3:
+                    continue
+                call = parts[2]
+                name = call[:call.find("(")]
+                if name in _RS274_MOTIONS:
+                    first, second = call[len(name) + 1:].split(", ", 2)[:2]
+                    yield _Rs274Move(laser, power, tolerance, unit, (float(first), float(second)))
+                elif name in _RS274_STATE:
+                    args = call[len(name) + 1:call.rfind(")")]
+                    if name.startswith("START_SPINDLE"):
+                        laser = True
+                    elif name == "STOP_SPINDLE_TURNING":
+                        laser = False if laser is not None else None
+                    elif name == "SET_SPINDLE_SPEED":
+                        power = float(args.split(", ")[1])
+                    elif name == "USE_LENGTH_UNITS":
+                        unit = INCH_M if "INCHES" in args else MM_M
+                    else:  # SET_MOTION_CONTROL_MODE(CANON_CONTINUOUS, 0.010000) or (CANON_EXACT_PATH)
+                        mode = args.split(", ")
+                        tol = float(mode[1]) if len(mode) > 1 and mode[0] == "CANON_CONTINUOUS" else 0.0
+                        tolerance = tol * unit if tol > 0.0 else None
+        finally:
+            proc.stdout.close()
+            if proc.poll() is None:
+                proc.kill()
+            proc.wait()
+            shutil.rmtree(home, ignore_errors=True)
+
+
+_RS274_MOTIONS = frozenset(("STRAIGHT_TRAVERSE", "STRAIGHT_FEED", "ARC_FEED"))
+_RS274_STATE = frozenset(("START_SPINDLE_CLOCKWISE", "START_SPINDLE_COUNTERCLOCKWISE", "STOP_SPINDLE_TURNING",
+                          "SET_SPINDLE_SPEED", "USE_LENGTH_UNITS", "SET_MOTION_CONTROL_MODE"))
+
+
+def canon_segment(start: list[float], move: CanonMove) -> Segment:
+    """Our geometry of one canonical move starting at `start` (m)."""
+    if move.kind != "arc":
+        return Line(np.array(start), np.array(move.end_m))
+    return circle_arc(start, list(move.end_m), move.centre_m[0], move.centre_m[1], move.plane, move.turn)
+
+
+def _same_move(printed: _Rs274Move, move: CanonMove) -> bool:
+    """Whether rs274's printed move (4 decimals, program units) is the module's `move`: the first two numbers
+    rs274 prints, the end in the plane's first and second axis (a line's x and y)."""
+    i, j = PLANE_AXES[move.plane][:2] if move.kind == "arc" else (0, 1)
+    a, b = printed.coordinates[0], printed.coordinates[1]
+    u = printed.unit_m
+    return (abs(a - move.end_m[i] / u) <= RS274_TOLERANCE * max(1.0, abs(a))
+            and abs(b - move.end_m[j] / u) <= RS274_TOLERANCE * max(1.0, abs(b)))
+
+
+def interpret(path: str | Path, name: str | None = None, *, kerf_widths_m: Sequence[float] = (),
+              travel: Travel | None = None, rapid_velocity_m_s: float = math.inf,
+              tree: LinuxCncTree | None = None) -> tuple[Program | None, list[ProgramError]]:
+    """Run the program file through LinuxCNC's interpreter; return (program, []) or (None, [the error])."""
+    path = Path(path)
+    name = name or str(path)
+    text = read_program_text(path)
+    with LinuxCnc(kerf_widths_m, tree) as lc:
+        rs274 = lc.rs274_moves(path)  # started first: both interpreters run while the moves are built
+        try:
+            built = _build(lc.events(path), rs274, name, travel, rapid_velocity_m_s)
+        finally:
+            rs274.close()
+    if isinstance(built, ProgramError):
+        return None, [built]
+    moves, notes, dwells = built
+    return Program(name, text, tuple(moves), tuple(notes), tuple(dwells)), []
+
+
+def _build(events: Iterator[CanonMove | tuple[str, int, object]], rs274: Iterator[_Rs274Move], name: str,
+           travel: Travel | None,
+           rapid_velocity_m_s: float) -> ProgramError | tuple[list[Move], list[str], list[Dwell]]:
+    bounds = travel.bounds() if travel is not None else None
+    notes: list[str] = []
+    moves: list[Move] = []
+    dwells: list[Dwell] = []
+    saw_laser = laser_on = False
+    position = [0.0, 0.0, 0.0]
+    for move in events:
+        if not isinstance(move, CanonMove):
+            kind, line, value = move
+            if kind == "error":
+                return ProgramError(f"{name}:{line or (moves[-1].line if moves else 1)}:1: {value} (LinuxCNC)")
+            if kind == "note":
+                notes.append(f"{name}:{line}:1: {value}")
+            elif float(value) > 0.0:  # type: ignore[arg-type]
+                dwells.append(Dwell(len(moves), float(value), line, laser_on))  # type: ignore[arg-type]
+            continue
+        printed = next(rs274, None)
+        if printed is None or not _same_move(printed, move):
+            return ProgramError(f"{name}:{move.line}:1: internal error: rs274 and LinuxCNC's gcode module disagree "
+                                f"on the move of this line")
+        saw_laser = saw_laser or printed.laser_on is not None
+        laser_on = bool(printed.laser_on)
+        rapid = move.kind == "traverse"
+        end = list(move.end_m)
+        if move.kind != "arc" and math.dist(position, end) < ZERO_LENGTH_M:
+            notes.append(f"{name}:{move.line}:1: zero-length move dropped")
+            continue
+        if not rapid and move.feed_m_s <= 0.0:
+            return ProgramError(f"{name}:{move.line}:1: feed move without F (LinuxCNC)")
+        segment = canon_segment(position, move)
+        extent = (arc_extent(segment, position, end) if move.kind == "arc"
+                  else [(min(a, b), max(a, b)) for a, b in zip(position, end)])
+        outside = outside_travel(extent, bounds)
+        if outside is not None:
+            return ProgramError(f"{name}:{move.line}:1: {outside[2]}")
+        moves.append(Move(segment, rapid, rapid_velocity_m_s if rapid else move.feed_m_s, laser_on, move.line,
+                          move.path_mode == 611, printed.blend_tolerance_m if move.path_mode == 640 else None,
+                          printed.power))
+        position = end
+    if not moves:
+        return ProgramError(f"{name}:1:1: program without motion: LinuxCNC's interpreter gave no move")
+    if not saw_laser:
+        moves = [m if m.rapid else dataclasses.replace(m, laser_on=True) for m in moves]
+    return moves, notes, dwells
