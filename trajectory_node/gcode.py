@@ -491,7 +491,8 @@ class _Parser:
                 raise _BlockError(col, f"R{r_m / self.state.unit_m:g} is too small for the chord of "
                                   f"{chord / self.state.unit_m:.6g} {self.units_name()} (|R| must be >= chord/2)")
             radius = half
-        d = math.sqrt(max(radius * radius - half * half, 0.0))
+        # as LinuxCNC: within 1e-12 of a semicircle, a semicircle (not a centre 1e-10 m off the chord)
+        d = 0.0 if half / radius > 1.0 - 1e-12 else math.sqrt(max(radius * radius - half * half, 0.0))
         ui, uj = (ei - si) / chord, (ej - sj) / chord
         side = (1.0 if ccw else -1.0) * (1.0 if r_m > 0 else -1.0)  # +1: centre left of the chord
         return 0.5 * (si + ei) - side * d * uj, 0.5 * (sj + ej) + side * d * ui

@@ -49,6 +49,7 @@ from trajectory_node.gcode import (
 WORKER = Path(__file__).with_name("linuxcnc_worker.py")
 _PLANES = {1: 17, 2: 19, 3: 18}  # CANON_PLANE XY, YZ, XZ
 _ENDED = (1, 2, 3)  # INTERP_EXIT (M2/M30), INTERP_EXECUTE_FINISH, INTERP_ENDFILE
+_NO_END = "File ended with no percent sign or program end"
 RS274_TOLERANCE = 6e-5  # rs274 prints %.4f: half a unit of the last digit, plus float noise
 
 
@@ -141,9 +142,13 @@ class LinuxCnc:
         path_mode, plane, feed = 610, 17, 0.0
         axes = PLANE_AXES[plane]
         error: tuple[str, int, object] | None = None
-        for w in self.records(path):
+        for w in self.records(path):  # read to the end (the E record), even after an error
             tag = w[0]
-            if tag == "F" or tag == "T":
+            if error is not None and tag != "E":
+                continue
+            if (tag == "F" or tag == "A") and feed == 0.0:  # the module starts with F1 where LinuxCNC has F0
+                error = ("error", int(w[1]), "Cannot do a feed move (G1, G2, G3) with zero feed rate")
+            elif tag == "F" or tag == "T":
                 yield CanonMove("traverse" if tag == "T" else "feed", int(w[1]),
                                 (float(w[2]) * INCH_M, float(w[3]) * INCH_M, float(w[4]) * INCH_M),
                                 plane, feed_m_s=feed, path_mode=path_mode)
@@ -171,8 +176,12 @@ class LinuxCnc:
                                                       "supported")
             elif tag == "E":
                 code, stop_line = int(w[1]), int(w[2])
-                if code not in _ENDED:
-                    error = error or ("error", stop_line, w[3].strip() if len(w) > 3 else f"error {code}")
+                message = w[3].strip() if len(w) > 3 else f"error {code}"
+                if message.startswith(_NO_END):
+                    yield ("note", stop_line or 1, "the program ends without M2, M30 or %: LinuxCNC calls that an "
+                                                   "error; read here as the end of the program")
+                elif code not in _ENDED:
+                    error = error or ("error", stop_line, message)
         if error is not None:
             yield error
 
@@ -304,8 +313,6 @@ def _build(events: Iterator[CanonMove | tuple[str, int, object]], rs274: Iterato
         if move.kind != "arc" and math.dist(position, end) < ZERO_LENGTH_M:
             notes.append(f"{name}:{move.line}:1: zero-length move dropped")
             continue
-        if not rapid and move.feed_m_s <= 0.0:
-            return ProgramError(f"{name}:{move.line}:1: feed move without F (LinuxCNC)")
         segment = canon_segment(position, move)
         extent = (arc_extent(segment, position, end) if move.kind == "arc"
                   else [(min(a, b), max(a, b)) for a, b in zip(position, end)])

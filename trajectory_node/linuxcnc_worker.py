@@ -126,11 +126,15 @@ def main() -> int:
     for request in sys.stdin:
         program = request.rstrip("\n")
         open(var_file, "w").close()
+        canon = _Canon(out, tools, var_file)
         try:
-            code, line = gcode.parse(program, _Canon(out, tools, var_file), unit_code, "")
+            # parse's own line is off by one for errors found while reading a block; the module announces the
+            # line the interpreter stopped on with a last next_line call, so that line is the canon's
+            code, _ = gcode.parse(program, canon, unit_code, "")
             message = gcode.strerror(code) if code > gcode.MIN_ERROR else ""
         except Exception as exc:  # a callback failed: report it as the program's error
-            code, line, message = gcode.MAX_ERROR, 0, f"{type(exc).__name__}: {exc}"
+            code, message = gcode.MAX_ERROR, f"{type(exc).__name__}: {exc}"
+        line = canon.line
         out.write(f"E {code} {line} {' '.join(message.split())}\n")
         out.flush()
     return 0

@@ -34,8 +34,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -46,7 +48,7 @@ from hybridpos.errors import BagError
 from hybridpos.geometry import Arc, Segment, end_point, start_point
 from hybridpos.pva import Pva, PvaSegment
 from hybridpos.recording import FineSeries, PvaSeries, Recording, VectorSeries
-from trajectory_node.gcode import parse_program
+from trajectory_node.gcode import Program, check_file, parse_program
 
 WINDOW_TOLERANCE_M = 1e-7  # the planner puts setpoints on the geometry within 0.1 µm (issue 4); rapids end within nm
 ON_PATH_TOLERANCE_M = 1e-6
@@ -306,12 +308,32 @@ def _max(x: np.ndarray) -> float | None:
 # --- the score ---------------------------------------------------------------------------------------
 
 
-def attached_cutting_moves(recording: Recording) -> tuple[list[Segment], list[float], list[int | None]]:
-    """Segments, programmed feeds and program lines of the laser-on moves of the program attached to a run."""
+def attached_program(recording: Recording) -> Program:
+    """The program attached to a run, read as the run read it: by the interpreter of its `interpreter` metadata
+    (builtin when absent), with the kerf table of the attached configuration, so kerf-compensated programs are
+    scored against the compensated path."""
     where = recording.program_name or "the recording"
     if not recording.program_text:
         raise BagError(f"{where}: no program attached; record the run with `hybridpos run` to score it")
-    program = parse_program(recording.program_text, recording.program_name or "<attached program>")
+    kerf = (config_from_dict(parse_yaml(recording.config_yaml), "attached configuration").kerf.kerf_width_m
+            if recording.config_yaml else ())
+    name = recording.program_name or "<attached program>"
+    interpreter = recording.metadata.get("interpreter", "builtin")
+    if interpreter == "builtin":
+        return parse_program(recording.program_text, name, kerf_widths_m=kerf)
+    with tempfile.TemporaryDirectory(prefix="hybridpos-score-") as tmp:
+        path = Path(tmp) / Path(name).name
+        path.write_text(recording.program_text)
+        program, errors = check_file(path, name, kerf_widths_m=kerf, interpreter=interpreter)
+    if errors:
+        raise errors[0]
+    assert program is not None
+    return program
+
+
+def attached_cutting_moves(recording: Recording) -> tuple[list[Segment], list[float], list[int | None]]:
+    """Segments, programmed feeds and program lines of the laser-on moves of the program attached to a run."""
+    program = attached_program(recording)
     cutting = [m for m in program.moves if m.laser_on]
     if not cutting:
         raise BagError(f"{program.name}: the attached program has no cutting (laser-on) move to score")
