@@ -26,6 +26,7 @@ import numpy as np
 from hybridpos.config import Travel
 from hybridpos.errors import ProgramError
 from hybridpos.geometry import PLANE_AXES, Arc, Line, Segment
+from trajectory_node.kerf import Compensator, KerfError, Queued
 
 MM_M = 1e-3
 INCH_M = 25.4e-3
@@ -77,9 +78,9 @@ class Program:
 
 
 class _BlockError(Exception):
-    def __init__(self, col: int, message: str) -> None:
+    def __init__(self, col: int, message: str, line: int | None = None) -> None:
         super().__init__(message)
-        self.col, self.message = col, message
+        self.col, self.message, self.line = col, message, line  # line: of an earlier block (a released move)
 
 
 # --- codes ------------------------------------------------------------------------------------
@@ -94,7 +95,8 @@ _G: dict[int, tuple[str, str]] = {
     900: ("distance", "use"), 910: ("distance", "use"),
     901: ("arc_distance", "use"), 911: ("arc_distance", "use"),
     610: ("path", "use"), 611: ("path", "use"), 640: ("path", "use"),
-    400: ("cutter", "note: cutter compensation off (none is applied)"),
+    400: ("cutter", "use"), 410: ("cutter", "use"), 411: ("cutter", "use"), 420: ("cutter", "use"),
+    421: ("cutter", "use"),
     490: ("tool_length", "note: tool-length offset off (none is applied)"),
     540: ("coordinates", "note: work coordinate system 1 (the machine frame's work zero)"),
     940: ("feed_mode", "note: units-per-minute feed (the only mode)"),
@@ -109,8 +111,6 @@ _G_REFUSED: dict[int, str] = {
     330: "threading", 331: "rigid tapping",
     381: "probing", 382: "probing", 383: "probing", 384: "probing",
     385: "probing",
-    410: "cutter radius compensation", 411: "cutter radius compensation",
-    420: "cutter radius compensation", 421: "cutter radius compensation",
     430: "tool-length offsets", 431: "tool-length offsets", 432: "tool-length offsets",
     530: "machine-coordinate moves",
     550: "work coordinate systems other than G54", 560: "work coordinate systems other than G54",
@@ -138,7 +138,7 @@ _M_REFUSED: dict[int, str] = {
 _LETTER_REFUSED: dict[str, str] = {
     "A": "rotary axes (A)", "B": "rotary axes (B)", "C": "rotary axes (C)",
     "U": "extra axes (U)", "V": "extra axes (V)", "W": "extra axes (W)",
-    "D": "cutter compensation numbers (D)", "H": "tool-length offset numbers (H)",
+    "H": "tool-length offset numbers (H)",
     "L": "L words (G10, canned-cycle repeats)", "Q": "Q words (canned cycles)",
     "O": "O-words (subroutines, loops, conditionals)",
 }
@@ -148,7 +148,7 @@ _CHAR_REFUSED: dict[str, str] = {
 _AXES = "XYZ"
 _AXIS_INDEX = {"X": 0, "Y": 1, "Z": 2}
 _OFFSETS = "IJK"
-_MODAL_LETTERS = frozenset("FSTNPRIJKXYZ")
+_MODAL_LETTERS = frozenset("FSTNPRIJKXYZD")
 
 _TOKEN = re.compile(r"[ \t]*(?:([A-Za-z])[ \t]*([-+]?(?:\d+\.?\d*|\.\d+))|(\S))", re.ASCII)
 _NONFINITE = re.compile(r"[ \t]*[-+]?(?:inf|nan)", re.IGNORECASE)
@@ -233,6 +233,7 @@ class _State:
     power: float | None = None
     laser_on: bool = False
     ended: bool = False
+    arc_not_allowed: bool = False  # the move after G40 must be a line (LinuxCNC)
 
 
 class _Parser:
@@ -240,6 +241,8 @@ class _Parser:
                  kerf_widths_m: tuple[float, ...] = ()) -> None:
         self.text, self.name = text, name
         self.kerf_widths_m = kerf_widths_m
+        self.comp = Compensator(self.release)
+        self.tool_m = [0.0, 0.0, 0.0]  # where the last released move ends (with kerf compensation, not position_m)
         self.bounds = travel.bounds() if travel is not None else None
         self.rapid_velocity_m_s = rapid_velocity_m_s
         self.state = _State([0.0, 0.0, 0.0])
@@ -279,10 +282,14 @@ class _Parser:
                     continue
                 self.block(_tokenize(text), lineno)
             except _BlockError as exc:
-                self.errors.append(ProgramError(f"{self.where(lineno, exc.col)}: {exc.message}"))
+                self.errors.append(ProgramError(f"{self.where(exc.line or lineno, exc.col)}: {exc.message}"))
             except ArithmeticError as exc:  # numbers so large that the geometry overflows
                 self.errors.append(ProgramError(f"{self.where(lineno, 1)}: cannot compute this move ({exc}); "
                                                 "check the magnitude of its numbers"))
+        try:
+            self.comp.finish()
+        except _BlockError as exc:
+            self.errors.append(ProgramError(f"{self.where(exc.line or 1, exc.col)}: {exc.message}"))
         if not self.errors and not self.moves:
             self.errors.append(ProgramError(f"{self.where(1, 1)}: program without motion: no G0, G1, G2 or "
                                             "G3 move (give at least one move)"))
@@ -326,12 +333,19 @@ class _Parser:
         if laser is not None:
             self.saw_laser_code = True
             st.laser_on = laser[0] in (30, 40)
+        if "D" in values and groups.get("cutter", (400,))[0] == 400:
+            raise _BlockError(values["D"][1], "D word with no G41, G42, G41.1 or G42.1 to use it")
         if "nonmodal" in groups:  # G4
             self.dwell(values, groups["nonmodal"][2], line)
         if "plane" in groups:
-            st.plane = groups["plane"][0] // 10
+            plane = groups["plane"][0] // 10
+            if self.comp.side and plane != st.plane:
+                raise _BlockError(groups["plane"][2], "Cannot change planes with cutter radius compensation on")
+            st.plane = plane
         if "units" in groups:
             st.unit_m = INCH_M if groups["units"][0] == 200 else MM_M
+        if "cutter" in groups:
+            self.cutter(groups["cutter"], values)
         if "path" in groups:
             self.path_control(groups["path"], values, line)
         if "distance" in groups:
@@ -372,7 +386,7 @@ class _Parser:
         if p < 0.0:
             raise _BlockError(pcol, f"G4 P{p:g}: dwell time must be >= 0 s")
         if p > 0.0:
-            self.dwells.append(Dwell(len(self.moves), p, line, self.state.laser_on))
+            self.comp.dwell((p, line, self.state.laser_on))
 
     def path_control(self, code: tuple[int, str, int], values: dict[str, tuple[float, int]], line: int) -> None:
         st = self.state
@@ -409,12 +423,12 @@ class _Parser:
             col = values[axes[0]][1] if axes else values[offsets[0]][1]
             raise _BlockError(col, "axis words without a motion mode (give G0, G1, G2 or G3)")
         motion_col = code[2] if code is not None else (values[axes[0]][1] if axes else words[0][2])
-        start = st.position_m
-        end = list(start)
+        programmed = st.position_m
+        end = list(programmed)
         for a in axes:
             i = _AXIS_INDEX[a]
             v = values[a][0] * st.unit_m
-            end[i] = v if st.absolute else start[i] + v
+            end[i] = v if st.absolute else programmed[i] + v
         rapid = st.motion == 0
         if rapid:
             feed_m_s = self.rapid_velocity_m_s
@@ -423,25 +437,108 @@ class _Parser:
                 raise _BlockError(motion_col, "feed move without F (give F in "
                                   f"{self.units_name()}/min before or in this block)")
             feed_m_s = st.feed * st.unit_m / 60.0
+        if is_arc and st.arc_not_allowed:
+            raise _BlockError(motion_col, "The move just after exiting cutter compensation mode must be straight, "
+                              "not an arc")
+        st.arc_not_allowed = False
+        if rapid and st.laser_on:
+            self.note(line, motion_col, "G0 with the laser on cuts at rapid speed")
+        move = Move(Line(np.zeros(3), np.zeros(3)), rapid, feed_m_s, st.laser_on, line, st.exact_stop,
+                    st.blend_tolerance_m, st.power)  # its segment is set where the move is made
+        if self.comp.active:
+            self.comp.inch = st.unit_m == INCH_M
+            try:
+                if is_arc:
+                    ci, cj, turn = self.arc_centre(programmed, end, values, motion_col)
+                    self.comp.arc(turn > 0, (ci, cj), turn, end[0], end[1], end[2], (move, motion_col))
+                else:
+                    self.comp.straight(rapid, end[0], end[1], end[2], (move, motion_col))
+            except KerfError as exc:
+                raise _BlockError(motion_col, f"{exc} (kerf compensation)") from None
+            st.position_m = end
+            return
+        start = self.tool_m
         segment: Segment
         if is_arc:
-            segment = self.arc(start, end, values, motion_col)
+            ci, cj, turn = self.arc_centre(start, end, values, motion_col)
+            segment = circle_arc(start, end, ci, cj, st.plane, turn)
             extent = arc_extent(segment, start, end)
         else:
             if math.dist(start, end) < ZERO_LENGTH_M:
                 self.note(line, motion_col, "zero-length move dropped")
+                st.position_m = end
                 return
             segment = Line(np.array(start), np.array(end))
-            extent = [(v, v) for v in end]  # the start is the previous end (or the origin), already checked
+            extent = [(min(a, b), max(a, b)) for a, b in zip(start, end)]
         self.check_travel(extent, end, values, motion_col)
-        if rapid and st.laser_on:
-            self.note(line, motion_col, "G0 with the laser on cuts at rapid speed")
-        self.moves.append(Move(segment, rapid, feed_m_s, st.laser_on, line, st.exact_stop,
-                               st.blend_tolerance_m, st.power))
+        self.moves.append(dataclasses.replace(move, segment=segment))
         st.position_m = end
+        self.tool_m = end
 
-    def arc(self, start: list[float], end: list[float], values: dict[str, tuple[float, int]],
-            col: int) -> Arc:
+    def release(self, q: Queued) -> None:
+        """A compensated move (or a dwell) that kerf compensation has let go: made into the program's."""
+        if q.kind == "dwell":
+            seconds, line, laser_on = q.payload  # type: ignore[misc]
+            self.dwells.append(Dwell(len(self.moves), seconds, line, laser_on))
+            return
+        move, col = q.payload  # type: ignore[misc]
+        start, end = self.tool_m, list(q.end)
+        segment: Segment
+        if q.kind == "arc":
+            segment = circle_arc(start, end, q.centre[0], q.centre[1], 17, q.turn)
+            extent = arc_extent(segment, start, end)
+        else:
+            if math.dist(start, end) < ZERO_LENGTH_M:
+                self.note(move.line, col, "zero-length move dropped")
+                return
+            segment = Line(np.array(start), np.array(end))
+            extent = [(min(a, b), max(a, b)) for a, b in zip(start, end)]
+        outside = outside_travel(extent, self.bounds)
+        if outside is not None:
+            raise _BlockError(col, f"{outside[2]} (kerf-compensated path)", move.line)
+        self.moves.append(dataclasses.replace(move, segment=segment))
+        self.tool_m = end
+
+    def cutter(self, code: tuple[int, str, int], values: dict[str, tuple[float, int]]) -> None:
+        """G40 (off), G41/G42 D n (left/right, half of the kerf table's width n), G41.1/G42.1 D width."""
+        st = self.state
+        key, name, col = code
+        if key == 400:
+            was_compensating = self.comp.active and not self.comp.first_move
+            try:
+                self.comp.off()
+            except KerfError as exc:
+                raise _BlockError(col, f"{exc} (kerf compensation)") from None
+            st.arc_not_allowed = st.arc_not_allowed or was_compensating
+            return
+        if st.plane != 17:
+            raise _BlockError(col, f"{name} in the G{st.plane} plane is not supported: kerf compensation is in the "
+                              "G17 (XY) plane (LinuxCNC also allows G18, for lathes)")
+        d = values.pop("D", None)
+        if key in (411, 421):
+            if d is None:
+                raise _BlockError(col, f"{name} with no D word (give the kerf width, e.g. D0.2)")
+            radius_m = d[0] * st.unit_m / 2.0
+        elif d is None:
+            radius_m = 0.0
+        else:
+            n = round(d[0])
+            if abs(d[0] - n) >= 1e-4:
+                raise _BlockError(d[1], f"{name} requires D word to be a whole number (a kerf table entry)")
+            if n < 0:
+                raise _BlockError(d[1], "Negative D word tool radius index used")
+            if n > len(self.kerf_widths_m):
+                raise _BlockError(d[1], f"D{n}: requested tool {n} not found in the tool table (the config's "
+                                  f"kerf.kerf_width_m has {len(self.kerf_widths_m)} entries)")
+            radius_m = self.kerf_widths_m[n - 1] / 2.0 if n else 0.0
+        try:
+            self.comp.on(1 if key in (410, 411) else -1, radius_m, st.position_m)
+        except KerfError as exc:
+            raise _BlockError(col, str(exc)) from None
+
+    def arc_centre(self, start: list[float], end: list[float], values: dict[str, tuple[float, int]],
+                   col: int) -> tuple[float, float, int]:
+        """Centre (first, second axis of the plane) and turn (see circle_arc) of the arc of this block."""
         st = self.state
         i, j, k = PLANE_AXES[st.plane]
         ccw = st.motion == 30
@@ -477,7 +574,7 @@ class _Parser:
             if p_turns < 1 or p_turns != int(p_turns):
                 raise _BlockError(pcol, f"P{p_turns:g}: arc turns must be a whole number >= 1")
             turns = int(p_turns)
-        return circle_arc(start, end, ci, cj, st.plane, turns if ccw else -turns)
+        return ci, cj, turns if ccw else -turns
 
     def r_centre(self, si: float, sj: float, ei: float, ej: float, chord: float, r_m: float, ccw: bool,
                  col: int) -> tuple[float, float]:

@@ -6,7 +6,8 @@ plane; every end within 1e-9 m of LinuxCNC's canonical end; for arcs, the same c
 and sweep (turns and direction) within 1e-9 m (angles as arc length: Δφ·r) as the circle our documented rule
 (gcode.circle_arc) makes of LinuxCNC's canonical arc, and LinuxCNC's own centre within 1e-9 m plus what that
 rule moves a centre: along the chord c, |r1² − r0²| / (2c) for the radius mismatch LinuxCNC allowed.
-With both refusing, our first error on the line LinuxCNC stops at. We may refuse earlier or alone only for what we refuse by design (BY_DESIGN).
+With both refusing, our first error on the line LinuxCNC stops at. We may refuse earlier or alone only for
+what we refuse by design (BY_DESIGN).
 """
 
 from __future__ import annotations

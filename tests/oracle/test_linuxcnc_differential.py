@@ -9,19 +9,24 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from hybridpos.config import PROGRAM_DIR
+from hybridpos.geometry import Line
 from hybridpos.programs import shipped_programs
 from tests.oracle.differential import compare
 from tests.unit.test_gcode import MOUSEHOLE
 from tests.unit.test_gcode_errors import ERRORS
 from trajectory_node.bench import sheet_program
+from trajectory_node.gcode import check_program
 from trajectory_node.linuxcnc import LinuxCnc
 
 GENERATED_PROGRAMS = 2000
+KERF_PROGRAMS = 600
+KERF_WIDTHS_M = (0.0002, 0.0003, 0.0005)  # the reference machine's table
 MM = 1.0
 INCH = 25.4
 # plane -> (first, second, normal) axis letters and (first, second) centre-offset letters
@@ -162,6 +167,52 @@ def _refused_block(w: _Writer, draw: st.DrawFn) -> None:
 @given(programs())
 def test_generated_programs_agree_with_linuxcnc(linuxcnc: LinuxCnc, text: str) -> None:
     assert compare(text, "gen.ngc", linuxcnc) is None, text
+
+
+@st.composite
+def kerf_programs(draw: st.DrawFn) -> str:
+    """G41/G42 (D from the table, or G41.1/G42.1 with a width) around random lines and arcs: convex and concave
+    corners, tangent joins, corners too tight for the kerf and entries too short, then G40 and an exit line."""
+    w = _Writer(draw)
+    w.unit = INCH if draw(st.sampled_from(4 * [False] + [True])) else MM
+    w.block("G20" if w.unit == INCH else "G21", "G17", "G90", "F500")
+    w.block("G0", w.axis_word("X", draw(st.floats(-30, 30))), w.axis_word("Y", draw(st.floats(-30, 30))))
+    side = draw(st.sampled_from(["G41", "G42"]))
+    width_mm = draw(st.sampled_from([0.2, 0.5, 1.0, 3.0]))
+    if draw(st.booleans()):
+        w.block(side, f"D{draw(st.integers(0, 3))}")
+    else:
+        w.block(f"{side}.1", f"D{_fmt(width_mm, w.unit):g}")
+    coord = st.floats(-40.0, 40.0, allow_nan=False)
+    for n in range(draw(st.integers(1, 8))):
+        kind = draw(st.sampled_from(["line", "line", "arc", "arc_r", "rapid"] if n else ["line"]))
+        if kind in ("line", "rapid"):
+            w.block("G0" if kind == "rapid" else "G1", w.axis_word("X", draw(coord)), w.axis_word("Y", draw(coord)))
+        else:
+            _arc_block(w, draw, kind)
+    w.block("G40")
+    w.block("G1", w.axis_word("X", draw(coord)), w.axis_word("Y", draw(coord)))
+    w.block("M2")
+    return "\n".join(w.lines) + "\n"
+
+
+@settings(max_examples=KERF_PROGRAMS, derandomize=True, database=None, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@given(kerf_programs())
+def test_generated_kerf_programs_agree_with_linuxcnc(linuxcnc: LinuxCnc, text: str) -> None:
+    assert compare(text, "kerf.ngc", linuxcnc, KERF_WIDTHS_M) is None, text
+
+
+def test_square_with_a_0_2_mm_kerf_is_offset_by_0_1_mm_as_linuxcnc(linuxcnc: LinuxCnc) -> None:
+    text = ("G21 G90 F1000\nG0 X-5 Y-5\nM3\nG41 D1\nG1 X0 Y0\nG1 X10 Y0\nG1 X10 Y10\nG1 X0 Y10\nG1 X0 Y0\n"
+            "G40\nG1 X-5 Y-5\nM5\nM2\n")
+    assert KERF_WIDTHS_M[0] == 0.0002
+    assert compare(text, "square.ngc", linuxcnc, KERF_WIDTHS_M) is None
+    program = check_program(text, "square.ngc", kerf_widths_m=KERF_WIDTHS_M)[0]
+    assert program is not None
+    sides = [m.segment for m in program.moves if m.line in (6, 7, 8, 9) and isinstance(m.segment, Line)]
+    corners = [tuple(np.round(s.end[:2] * 1e3, 12)) for s in sides]
+    assert corners == [(9.9, 0.1), (9.9, 9.9), (0.1, 9.9), (0.1, 0.0)]  # 0.1 mm inside the 10 mm square
 
 
 def test_compare_finds_a_wrong_move(linuxcnc: LinuxCnc, tmp_path: Path) -> None:

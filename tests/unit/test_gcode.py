@@ -123,7 +123,7 @@ def test_zero_length_move_is_dropped_with_a_note() -> None:
 def test_harmless_cam_codes_are_ignored_with_a_note() -> None:
     prog = parse_program("G40 G49 G54 G80 G94 G98 T1 M6 M8\nG0 X1\nM9", "cam.ngc")
     assert len(prog.moves) == 1
-    for code in ("G40", "G49", "G54", "G80", "G94", "G98", "T ", "M6", "M8", "M9"):
+    for code in ("G49", "G54", "G80", "G94", "G98", "T ", "M6", "M8", "M9"):  # G40 is kerf compensation off
         assert any(code in n for n in prog.notes), code
     assert all(n.startswith("cam.ngc:") for n in prog.notes)
 
