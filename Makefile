@@ -18,6 +18,7 @@ demo: $(STAMP)
 	$(BIN)/hybridpos run ros2_ws/programs/mousehole.ngc --strategy frequency_split --bag bags/demo_mousehole.mcap
 
 test: $(STAMP)
+	-$(BIN)/python -m hybridpos.linuxcnc_tree  # the oracle tier's LinuxCNC (cached); if it fails, that tier says why
 	$(BIN)/python -m pytest -q
 
 test-slow: $(STAMP)

@@ -119,7 +119,8 @@ def main() -> int:
     except LinuxCncUnavailable as exc:
         print(f"LinuxCNC's interpreter is not available: {exc}", file=sys.stderr)
         return 2
-    print(f"LinuxCNC's interpreter: {tree.rs274} ({(tree.root / MARKER).read_text().split()[0]})")
+    debs = (tree.root / MARKER).read_text().split()
+    print(f"LinuxCNC's interpreter: {tree.rs274} ({next(d for d in debs if d.startswith('linuxcnc'))})")
     return 0
 
 
