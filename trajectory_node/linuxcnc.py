@@ -59,12 +59,13 @@ class CanonMove:
 
     kind: str  # "traverse" | "feed" | "arc"
     line: int
-    end_m: tuple[float, float, float]
+    end_m: tuple[float, float, float]  # on the machine: work and G92 offsets and XY rotation applied
     plane: int  # 17, 18, 19
     centre_m: tuple[float, float] = (0.0, 0.0)  # arcs: first and second axis of the plane
     turn: int = 0  # arcs: > 0 counter-clockwise, < 0 clockwise, |turn| − 1 extra full turns
     feed_m_s: float = 0.0  # the programmed F in force (0: none)
     path_mode: int = 610  # 610 G61, 611 G61.1, 640 G64
+    printed_m: tuple[float, float] = (0.0, 0.0)  # the first two numbers of the canonical call (what rs274 prints)
 
 
 @dataclass
@@ -84,6 +85,7 @@ class _Rs274Move:
     blend_tolerance_m: float | None
     unit_m: float  # the program's length unit
     coordinates: tuple[float, ...]  # as printed, in program units
+    refused: str = ""  # a canonical call we cannot follow (the program's error)
 
 
 def tool_table_text(kerf_widths_m: Sequence[float]) -> str:
@@ -142,6 +144,7 @@ class LinuxCnc:
         path_mode, plane, feed = 610, 17, 0.0
         axes = PLANE_AXES[plane]
         error: tuple[str, int, object] | None = None
+        place = _Placement()
         for w in self.records(path):  # read to the end (the E record), even after an error
             tag = w[0]
             if error is not None and tag != "E":
@@ -149,14 +152,27 @@ class LinuxCnc:
             if (tag == "F" or tag == "A") and feed == 0.0:  # the module starts with F1 where LinuxCNC has F0
                 error = ("error", int(w[1]), "Cannot do a feed move (G1, G2, G3) with zero feed rate")
             elif tag == "F" or tag == "T":
-                yield CanonMove("traverse" if tag == "T" else "feed", int(w[1]),
-                                (float(w[2]) * INCH_M, float(w[3]) * INCH_M, float(w[4]) * INCH_M),
-                                plane, feed_m_s=feed, path_mode=path_mode)
+                raw = [float(w[2]) * INCH_M, float(w[3]) * INCH_M, float(w[4]) * INCH_M]
+                yield CanonMove("traverse" if tag == "T" else "feed", int(w[1]), place.point(raw), plane,
+                                feed_m_s=feed, path_mode=path_mode, printed_m=(raw[0], raw[1]))
             elif tag == "A":
-                end3 = [0.0, 0.0, 0.0]
+                end3, centre3 = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
                 end3[axes[0]], end3[axes[1]], end3[axes[2]] = (float(w[n]) * INCH_M for n in (2, 3, 7))
-                yield CanonMove("arc", int(w[1]), (end3[0], end3[1], end3[2]), plane,
-                                (float(w[4]) * INCH_M, float(w[5]) * INCH_M), int(w[6]), feed, path_mode)
+                centre3[axes[0]], centre3[axes[1]] = float(w[4]) * INCH_M, float(w[5]) * INCH_M
+                if place.rotation_deg and plane != 17:
+                    error = ("error", int(w[1]), "arcs outside G17 under an XY rotation (G10 L2 R) are not supported")
+                    continue
+                centre = place.point(centre3)
+                yield CanonMove("arc", int(w[1]), place.point(end3), plane, (centre[axes[0]], centre[axes[1]]),
+                                int(w[6]), feed, path_mode, (end3[axes[0]], end3[axes[1]]))
+            elif tag == "G" or tag == "Q":
+                offset = (float(w[1]) * INCH_M, float(w[2]) * INCH_M, float(w[3]) * INCH_M)
+                if tag == "G":
+                    place.g5x = offset
+                else:
+                    place.g92 = offset
+            elif tag == "W":
+                place.rotation_deg = float(w[1])
             elif tag == "M":
                 path_mode = int(w[4])
             elif tag == "R":  # converted by the module with the units of its SET_FEED_RATE call (emccanon's rule)
@@ -217,6 +233,9 @@ class LinuxCnc:
                     continue
                 call = parts[2]
                 name = call[:call.find("(")]
+                if name in _RS274_REFUSED:
+                    yield _Rs274Move(None, None, None, unit, (math.nan, math.nan), _RS274_REFUSED[name])
+                    return
                 if name in _RS274_MOTIONS:
                     first, second = call[len(name) + 1:].split(", ", 2)[:2]
                     yield _Rs274Move(laser, power, tolerance, unit, (float(first), float(second)))
@@ -243,8 +262,30 @@ class LinuxCnc:
 
 
 _RS274_MOTIONS = frozenset(("STRAIGHT_TRAVERSE", "STRAIGHT_FEED", "ARC_FEED"))
+_RS274_REFUSED = {
+    "NURBS_FEED": "splines (G5, G5.1, G5.2) are not supported: LinuxCNC's gcode module gives them as line segments",
+    "START_SPEED_FEED_SYNCH": "spindle-synchronized motion (G33, G33.1, G76) is not supported on a laser",
+    "RIGID_TAP": "rigid tapping (G33.1) is not supported on a laser",
+    "STRAIGHT_PROBE": "probing (G38.x) is not supported",
+}
 _RS274_STATE = frozenset(("START_SPINDLE_CLOCKWISE", "START_SPINDLE_COUNTERCLOCKWISE", "STOP_SPINDLE_TURNING",
                           "SET_SPINDLE_SPEED", "USE_LENGTH_UNITS", "SET_MOTION_CONTROL_MODE"))
+
+
+@dataclass
+class _Placement:
+    """Program to machine coordinates as AXIS places LinuxCNC's canonical moves: rotate(p + g92) + g5x."""
+
+    g5x: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    g92: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rotation_deg: float = 0.0
+
+    def point(self, p: list[float]) -> tuple[float, float, float]:
+        x, y, z = p[0] + self.g92[0], p[1] + self.g92[1], p[2] + self.g92[2]
+        if self.rotation_deg:
+            c, s = math.cos(math.radians(self.rotation_deg)), math.sin(math.radians(self.rotation_deg))
+            x, y = x * c - y * s, x * s + y * c
+        return x + self.g5x[0], y + self.g5x[1], z + self.g5x[2]
 
 
 def canon_segment(start: list[float], move: CanonMove) -> Segment:
@@ -256,12 +297,11 @@ def canon_segment(start: list[float], move: CanonMove) -> Segment:
 
 def _same_move(printed: _Rs274Move, move: CanonMove) -> bool:
     """Whether rs274's printed move (4 decimals, program units) is the module's `move`: the first two numbers
-    rs274 prints, the end in the plane's first and second axis (a line's x and y)."""
-    i, j = PLANE_AXES[move.plane][:2] if move.kind == "arc" else (0, 1)
+    rs274 prints, before work offsets: the end in the plane's first and second axis (a line's x and y)."""
     a, b = printed.coordinates[0], printed.coordinates[1]
     u = printed.unit_m
-    return (abs(a - move.end_m[i] / u) <= RS274_TOLERANCE * max(1.0, abs(a))
-            and abs(b - move.end_m[j] / u) <= RS274_TOLERANCE * max(1.0, abs(b)))
+    return (abs(a - move.printed_m[0] / u) <= RS274_TOLERANCE * max(1.0, abs(a))
+            and abs(b - move.printed_m[1] / u) <= RS274_TOLERANCE * max(1.0, abs(b)))
 
 
 def interpret(path: str | Path, name: str | None = None, *, kerf_widths_m: Sequence[float] = (),
@@ -303,9 +343,12 @@ def _build(events: Iterator[CanonMove | tuple[str, int, object]], rs274: Iterato
                 dwells.append(Dwell(len(moves), float(value), line, laser_on))  # type: ignore[arg-type]
             continue
         printed = next(rs274, None)
+        if printed is not None and printed.refused:
+            return ProgramError(f"{name}:{move.line}:1: {printed.refused} (at or after this line)")
         if printed is None or not _same_move(printed, move):
-            return ProgramError(f"{name}:{move.line}:1: internal error: rs274 and LinuxCNC's gcode module disagree "
-                                f"on the move of this line")
+            return ProgramError(f"{name}:{move.line}:1: rs274 and LinuxCNC's gcode module give different moves here "
+                                "(tool changes and other machine-specific steps differ between them): the LinuxCNC "
+                                "front end cannot follow this program; try --interpreter builtin")
         saw_laser = saw_laser or printed.laser_on is not None
         laser_on = bool(printed.laser_on)
         rapid = move.kind == "traverse"

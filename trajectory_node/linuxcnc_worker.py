@@ -14,6 +14,8 @@ Records (positions in inch and feeds in inch/min, as the module gives them; `lin
   A line end1 end2 centre1 centre2 turn end3   ARC_FEED in the current plane (first, second axis; normal axis)
   R feed | P plane | D line seconds    SET_FEED_RATE, SELECT_PLANE (1 XY, 2 YZ, 3 XZ), DWELL
   O line | X line                      a tool-length offset applied | a move of an axis other than X Y Z
+  G x y z | Q x y z | W degrees        work offset (G54..G59.3, G10 L2), G92 offset, XY rotation (G10 R): the
+                                       canonical moves are in program coordinates, these place them on the machine
   E code line message                  end of the program: code 1-3 = ended (M2/M30, end of file), else an error
 """
 
@@ -86,6 +88,15 @@ class _Canon:
 
     def tool_offset(self, *offsets) -> None:
         self.write(f"O {self.line}\n")
+
+    def set_g5x_offset(self, index, x, y, z, *rest) -> None:
+        self.write(f"G {x!r} {y!r} {z!r}\n")
+
+    def set_g92_offset(self, x, y, z, *rest) -> None:
+        self.write(f"Q {x!r} {y!r} {z!r}\n")
+
+    def set_xy_rotation(self, degrees) -> None:
+        self.write(f"W {degrees!r}\n")
 
     def get_tool(self, pocket):
         diameter = self.tools.get(pocket, 0.0)
