@@ -46,12 +46,12 @@ def _test_programs() -> list[tuple[str, str]]:
 
 @pytest.mark.parametrize("name, text", _repository_programs(), ids=lambda v: v if len(v) < 40 else None)
 def test_repository_programs_agree_with_linuxcnc(linuxcnc: LinuxCnc, name: str, text: str) -> None:
-    assert compare(text, name, linuxcnc) is None
+    assert compare(text, name, linuxcnc, KERF_WIDTHS_M) is None
 
 
 def test_every_test_program_agrees_with_linuxcnc(linuxcnc: LinuxCnc) -> None:
     disagreements = [(name, why) for name, text in _test_programs()
-                     if (why := compare(text, "prog.ngc", linuxcnc)) is not None]
+                     if (why := compare(text, "prog.ngc", linuxcnc, KERF_WIDTHS_M)) is not None]
     assert disagreements == []
 
 
