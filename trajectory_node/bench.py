@@ -4,6 +4,8 @@ The program is a sheet of nested parts as CAM output has them: per part a G0 to 
 and M5. Even parts are rounded rectangles (20 × 10 mm, r = 2 mm corners: lines and tangent arcs, one
 chain at constant F), odd parts are sharp squares (every corner stops at rest). Memory is the peak of
 tracemalloc during parse + plan, measured at 10 000 and 100 000 lines (a separate, untimed pass).
+With LinuxCNC's interpreter in the cache (hybridpos.linuxcnc_tree), the same program is also read through it
+(`check --interpreter linuxcnc`: its two processes stream while the moves are built) and planned.
 """
 
 from __future__ import annotations
@@ -65,6 +67,33 @@ def _peak_memory_mb(text: str, limits: PathLimits) -> float:
         tracemalloc.stop()
 
 
+def _linuxcnc_check_s(text: str, limits: PathLimits) -> dict:
+    """Wall time of reading `text` through LinuxCNC's interpreter and planning it, best of 2 (or why not)."""
+    import tempfile
+    from pathlib import Path
+
+    from hybridpos.linuxcnc_tree import find_tree
+    from trajectory_node.gcode import check_file
+
+    if find_tree() is None:
+        return {"skipped": "LinuxCNC not in the cache (python -m hybridpos.linuxcnc_tree fetches it)"}
+    config = load_config()
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "sheet.ngc"
+        path.write_text(text)
+        best = None
+        for _ in range(2):
+            t0 = time.perf_counter()
+            program, errors = check_file(path, travel=config.travel, interpreter="linuxcnc")
+            t1 = time.perf_counter()
+            assert program is not None, errors
+            plan_path(program, limits)
+            t2 = time.perf_counter()
+            if best is None or t2 - t0 < best[0] + best[1]:
+                best = (t1 - t0, t2 - t1)
+    return {"interpret_s": best[0], "plan_s": best[1], "check_s": best[0] + best[1], "target_s": 3.0}
+
+
 def bench_gcode(n_lines: int = 100_000) -> dict:
     """Time parse + plan of an n_lines program (best of 3 by wall time), peak memory at n/10 and n lines,
     and the cost of sample(): one call with 2 times (the node's 1 ms call) and one 1 kHz batch."""
@@ -99,6 +128,7 @@ def bench_gcode(n_lines: int = 100_000) -> dict:
         "sample_2_times_us": pair_us,
         "sample_batch_1khz_samples": len(t_run),
         "sample_batch_s": batch_s,
+        "linuxcnc": _linuxcnc_check_s(text, limits),
     }
 
 
