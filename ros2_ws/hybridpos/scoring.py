@@ -1,8 +1,9 @@
 """Scoring a run against the exact programmed geometry (DESIGN §9). ROS-free, SI units.
 
 Symbols: q_i = fine TCP sample at absolute time t_i (every physics step, not only the ticks t_k);
-Γ = the cutting geometry (the program's laser-on lines and arcs); w(t) = the setpoint at time t, the
-two-point PVA command of cycle k evaluated by its quintic Hermite for t ∈ (t_k, t_k+1] (DESIGN §3).
+Γ = the cutting geometry (the program's laser-on lines and arcs, kerf-compensated as planned); w(t) = the
+setpoint at time t, the two-point PVA command of cycle k evaluated by its quintic Hermite for t ∈ (t_k, t_k+1]
+(DESIGN §3).
 
 - Cutting window [t_a, t_b]: t_a = first stamp with |w(t_k) − start of the first cutting move| <= 1e-9 m,
   t_b = last stamp with |w(t_k) − end of the last cutting move| <= 1e-9 m (DESIGN §9 literally: a rest

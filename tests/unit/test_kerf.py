@@ -14,7 +14,8 @@ from hybridpos.geometry import Arc, Line
 from trajectory_node.gcode import parse_program
 
 KERF = (0.0002, 0.0003)
-SQUARE = "G21 F1000\nG0 X-5 Y-5\nM3\n{comp}\nG1 X0 Y0\nG1 X10 Y0\nG1 X10 Y10\nG1 X0 Y10\nG1 X0 Y0\nG40\nG1 X-5 Y-5\nM5\n"
+SQUARE = ("G21 F1000\nG0 X-5 Y-5\nM3\n{comp}\nG1 X0 Y0\nG1 X10 Y0\nG1 X10 Y10\nG1 X0 Y10\nG1 X0 Y0\nG40\n"
+          "G1 X-5 Y-5\nM5\n")
 
 
 def _corners_mm(text: str) -> list[tuple[float, float]]:
@@ -66,4 +67,5 @@ def test_check_answers_exit_2_naming_the_line_of_a_corner_tighter_than_the_kerf(
     done = subprocess.run([sys.executable, "-m", "hybridpos.cli", "check", str(program)], capture_output=True,
                           text=True)
     assert done.returncode == 2
-    assert f"{program}:7:1: Straight feed in concave corner cannot be reached by the tool without gouging" in done.stderr
+    expected = f"{program}:7:1: Straight feed in concave corner cannot be reached by the tool without gouging"
+    assert expected in done.stderr
