@@ -346,6 +346,14 @@ class Fault:
 
 
 @dataclass(frozen=True)
+class Kerf:
+    """The tool table of kerf (cutter radius) compensation: G41/G42 D n offsets the path by half of
+    kerf_width_m[n − 1] (D0 or no D: no offset); G41.1/G42.1 D give the width in the program instead."""
+
+    kerf_width_m: tuple[float, ...] = field(default=(), metadata={"range": (0.0, 0.05), "unit": "m"})
+
+
+@dataclass(frozen=True)
 class MachineConfig:
     contract_version: int = _num(1, 1_000_000)
     timing: Timing = None  # type: ignore[assignment]
@@ -354,6 +362,7 @@ class MachineConfig:
     scanner: ScannerConfig = None  # type: ignore[assignment]
     plant: PlantConfig = None  # type: ignore[assignment]
     sensors: Sensors = None  # type: ignore[assignment]
+    kerf: Kerf = field(default_factory=Kerf, metadata={"optional": True})  # absent in older configs and bags
     plant_actual: PlantConfig | None = None  # the simulated machine, where it differs from `plant`
     plant_drift: tuple[PlantDrift, ...] = ()
     faults: tuple[Fault, ...] = ()
@@ -374,15 +383,15 @@ class MachineConfig:
         return hashlib.sha256(yaml.safe_dump(kept, sort_keys=False).encode()).hexdigest()[:16]
 
     def config_hash(self) -> str:
-        """A short hash of the nominal configuration without its `scanner` section (models and caches are keyed
-        by it): the scanner does not act on the plant or the sensors, so the identified models serve every
-        scanner mode and field. The scenario keys are left out too: the controller never sees them."""
-        return self._hash("scanner", *SCENARIO_KEYS)
+        """A short hash of the nominal configuration without its `scanner` and `kerf` sections (models and caches
+        are keyed by it): neither acts on the plant or the sensors, so the identified models serve every scanner
+        mode and field and every kerf table. The scenario keys are left out too: the controller never sees them."""
+        return self._hash("scanner", "kerf", *SCENARIO_KEYS)
 
     def identification_hash(self) -> str:
         """The key of models identified on this configuration's simulated machine: `config_hash()` of the
         nominal machine, a hash of nominal + variation (and faults) when the scenario keys are set."""
-        return self._hash("scanner")
+        return self._hash("scanner", "kerf")
 
     def controller_view(self) -> MachineConfig:
         """What the controller side (trajectory_node, compensator_node) is given: the nominal machine."""
@@ -541,6 +550,8 @@ def _build(cls: type, data: Any, source: str, prefix: str, optional: tuple[str, 
         if name in optional:
             continue
         if name not in data:
+            if f.metadata.get("optional"):
+                continue
             raise ConfigError(f"{source}: missing key '{key}'")
         values[name] = _value(hints[name], f, data[name], source, key)
     return cls(**values)
@@ -552,6 +563,10 @@ def _value(hint: Any, f: dataclasses.Field, raw: Any, source: str, key: str) -> 
     origin = typing.get_origin(hint)
     if origin is tuple:
         args = typing.get_args(hint)
+        if args[1:] == (Ellipsis,):  # a list of any length
+            if not isinstance(raw, (list, tuple)):
+                raise ConfigError(f"{source}: '{key}' must be a list of numbers, got {raw!r}")
+            return tuple(_scalar(args[0], f, v, source, f"{key}[{i}]") for i, v in enumerate(raw))
         if not isinstance(raw, (list, tuple)) or len(raw) != len(args):
             raise ConfigError(f"{source}: '{key}' must be a list of {len(args)} numbers, got {raw!r}")
         return tuple(_scalar(a, f, v, source, f"{key}[{i}]") for i, (a, v) in enumerate(zip(args, raw)))
