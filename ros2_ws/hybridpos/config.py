@@ -1,12 +1,17 @@
 """Typed configuration: ros2_ws/config/*.yaml, one loader for the machine file and scenario overrides.
 
-Every value is declared below with its unit in the name and its allowed range. The loader refuses unknown
-keys, wrong types and out-of-range values, naming the file, the key, the value and the allowed range.
-A scenario (DESIGN §7 `--scenario`) is a partial YAML with the same keys, merged over the machine file and
-validated by the same code. Three keys are for scenarios (DESIGN §10; optional, absent = none): `plant_actual`
-(the simulated machine where it differs from `plant`), `plant_drift` (linear ramps of plant values) and
-`faults` (sensor and scanner faults). Only the machine and its head see them: `node_config` gives the
-controller side `controller_view()`, and `config_hash()` (the model cache key) leaves them out.
+Every value is declared below with its unit in the name and its allowed range (`In`). The classes are frozen
+pydantic models in strict mode that refuse unknown keys, wrong types and out-of-range values; cross-field
+rules are their model validators. `config_from_dict` turns the first error into one line naming the file,
+the key, the value and the allowed range (ConfigError, exit 2). A scenario (DESIGN §7 `--scenario`) is a
+partial YAML with the same keys, merged over the machine file and validated by the same code. Three keys are
+for scenarios (DESIGN §10; optional, absent = none): `plant_actual` (the simulated machine where it differs
+from `plant`), `plant_drift` (linear ramps of plant values) and `faults` (sensor and scanner faults). Only
+the machine and its head see them: `node_config` gives the controller side `controller_view()`, and
+`config_hash()` (the model cache key) leaves them out.
+
+A validator's message says where with the placeholder `{at}`, replaced by the dotted key of the value it
+checked (`plant` or `plant_actual` for the plant's rules).
 """
 
 from __future__ import annotations
@@ -15,13 +20,21 @@ import dataclasses
 import hashlib
 import math
 import re
-import types
 import typing
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal, TypeVar
 
 import yaml
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
+from pydantic_core import PydanticCustomError, core_schema
 
 from hybridpos import contract
 from hybridpos.contract import CONTRACT_VERSION, NS_PER_S
@@ -33,24 +46,62 @@ PROGRAM_DIR = ROOT / "programs"
 DEFAULT_CONFIG = CONFIG_DIR / "reference_machine.yaml"
 
 
-def _num(lo: float, hi: float, unit: str = "") -> Any:
-    return field(metadata={"range": (lo, hi), "unit": unit})
+class StrictModel(BaseModel):
+    """Frozen, strict (1 is no bool, "1" no number, inf no value), no unknown keys."""
+
+    model_config = ConfigDict(strict=True, extra="forbid", frozen=True, allow_inf_nan=False)
 
 
-def _choice(*choices: str) -> Any:
-    return field(metadata={"choices": choices})
+@dataclasses.dataclass(frozen=True)
+class In:
+    """Field constraint lo <= value <= hi, with the unit for the message: `Annotated[float, In(0.0, 1.0, "s")]`."""
+
+    lo: float
+    hi: float
+    unit: str = ""
+    lo_open: bool = False  # lo < value
 
 
-@dataclass(frozen=True)
-class Timing:
-    control_period_s: float = _num(1e-4, 1e-2, "s")
-    physics_period_s: float = _num(1e-6, 1e-2, "s")
-    scanner_period_s: float = _num(1e-7, 1e-2, "s")
-    lockstep_timeout_s: float = _num(0.1, 600.0, "s")
-    startup_timeout_s: float = _num(1.0, 600.0, "s")
-    settle_time_s: float = _num(0.0, 10.0, "s")
-    clock_every_cycles: int = _num(1, 10)
-    mode: str = _choice("lockstep", "realtime")
+    def __get_pydantic_core_schema__(self, source: Any, handler: Any) -> core_schema.CoreSchema:
+        return core_schema.no_info_after_validator_function(self.check, handler(source))
+
+    def check(self, value: float) -> float:
+        if not (self.lo < value if self.lo_open else self.lo <= value) or not value <= self.hi:
+            raise PydanticCustomError("out_of_range", "out of range", dataclasses.asdict(self))
+        return value
+
+    def message(self, key: str, raw: Any) -> str:
+        low, unit = f"{'(' if self.lo_open else '['}{self.lo:g}", f" {self.unit}" if self.unit else ""
+        return f"'{key}' = {raw!r} is out of range {low}, {self.hi:g}]{unit}"
+
+
+def _sequence(n: int | None, non_empty: bool = False) -> BeforeValidator:
+    """A YAML list (of `n` items, or at least one) read as a tuple."""
+
+    def check(raw: Any) -> Any:
+        if not isinstance(raw, list | tuple) or (n is not None and len(raw) != n) or (non_empty and not raw):
+            raise PydanticCustomError("sequence", "not a list", {"n": n, "non_empty": non_empty})
+        return tuple(raw)
+
+    return BeforeValidator(check)
+
+
+T = TypeVar("T")
+Pair = Annotated[tuple[T, T], _sequence(2)]
+Triple = Annotated[tuple[T, T, T], _sequence(3)]
+Many = Annotated[tuple[T, ...], _sequence(None)]
+Some = Annotated[tuple[T, ...], _sequence(None, non_empty=True)]
+
+
+class Timing(StrictModel):
+    control_period_s: Annotated[float, In(1e-4, 1e-2, "s")]
+    physics_period_s: Annotated[float, In(1e-6, 1e-2, "s")]
+    scanner_period_s: Annotated[float, In(1e-7, 1e-2, "s")]
+    lockstep_timeout_s: Annotated[float, In(0.1, 600.0, "s")]
+    startup_timeout_s: Annotated[float, In(1.0, 600.0, "s")]
+    settle_time_s: Annotated[float, In(0.0, 10.0, "s")]
+    clock_every_cycles: Annotated[int, In(1, 10)]
+    mode: Literal["lockstep", "realtime"]
 
     @property
     def control_period_ns(self) -> int:
@@ -64,32 +115,49 @@ class Timing:
     def scanner_steps_per_cycle(self) -> int:
         return round(self.control_period_s / self.scanner_period_s)
 
+    @model_validator(mode="after")
+    def _check_periods(self) -> Timing:
+        """The control period a whole number of ns, the physics and scanner steps dividing it."""
+        if abs(self.control_period_s * NS_PER_S - self.control_period_ns) > 1e-6:
+            raise ValueError(f"'{{at}}.control_period_s' = {self.control_period_s} is not a whole number of "
+                             "nanoseconds")
+        for name in ("physics_period_s", "scanner_period_s"):
+            fine = getattr(self, name)
+            if fine > self.control_period_s or not _divides(fine, self.control_period_s):
+                raise ValueError(f"'{{at}}.{name}' = {fine} must divide '{{at}}.control_period_s' = "
+                                 f"{self.control_period_s} exactly")
+        return self
 
-@dataclass(frozen=True)
-class Travel:
-    x_m: tuple[float, float] = _num(-10.0, 10.0, "m")
-    y_m: tuple[float, float] = _num(-10.0, 10.0, "m")
-    z_m: tuple[float, float] = _num(-2.0, 2.0, "m")
+
+class Travel(StrictModel):
+    x_m: Pair[Annotated[float, In(-10.0, 10.0, "m")]]
+    y_m: Pair[Annotated[float, In(-10.0, 10.0, "m")]]
+    z_m: Pair[Annotated[float, In(-2.0, 2.0, "m")]]
 
     def bounds(self) -> tuple[tuple[float, float], ...]:
         return (self.x_m, self.y_m, self.z_m)
 
+    @model_validator(mode="after")
+    def _check_origin(self) -> Travel:
+        for axis, (lo, hi) in zip("xyz", self.bounds()):
+            if not lo < 0.0 < hi:
+                raise ValueError(f"'{{at}}.{axis}_m' = [{lo}, {hi}] must contain the origin (0) with lower < upper")
+        return self
 
-@dataclass(frozen=True)
-class PathLimits:
+
+class PathLimits(StrictModel):
     """Limits of the hybrid system's TCP path (not of one axis), used by the trajectory planner."""
 
-    max_feed_m_s: float = _num(1e-3, 10.0, "m/s")
-    cutting_acceleration_m_s2: float = _num(0.1, 1000.0, "m/s^2")
-    cutting_jerk_m_s3: float = _num(1.0, 1e6, "m/s^3")
-    rapid_velocity_m_s: float = _num(1e-3, 10.0, "m/s")
-    rapid_acceleration_m_s2: float = _num(0.1, 1000.0, "m/s^2")
-    rapid_jerk_m_s3: float = _num(1.0, 1e6, "m/s^3")
-    centripetal_acceleration_m_s2: float = _num(0.1, 1e4, "m/s^2")  # v²/r on arcs; above it F is reduced
+    max_feed_m_s: Annotated[float, In(1e-3, 10.0, "m/s")]
+    cutting_acceleration_m_s2: Annotated[float, In(0.1, 1000.0, "m/s^2")]
+    cutting_jerk_m_s3: Annotated[float, In(1.0, 1e6, "m/s^3")]
+    rapid_velocity_m_s: Annotated[float, In(1e-3, 10.0, "m/s")]
+    rapid_acceleration_m_s2: Annotated[float, In(0.1, 1000.0, "m/s^2")]
+    rapid_jerk_m_s3: Annotated[float, In(1.0, 1e6, "m/s^3")]
+    centripetal_acceleration_m_s2: Annotated[float, In(0.1, 1e4, "m/s^2")]  # v²/r on arcs; above it F is reduced
 
 
-@dataclass(frozen=True)
-class ScannerConfig:
+class ScannerConfig(StrictModel):
     """The galvo scanner head (DESIGN §4, §6): deflection x, y and focus shift z within ±field_half_width_m.
 
     `ideal` (the paper): massless and infinitely fast, the deflection is the command. `dynamic`: per axis
@@ -97,11 +165,11 @@ class ScannerConfig:
     clamped to the field (scanner_node.scanner); its constant-velocity lag (tracking error) is τ + 2ζ/ω.
     """
 
-    field_half_width_m: tuple[float, float, float] = _num(0.0, 0.5, "m")
-    mode: str = _choice("ideal", "dynamic")
-    natural_frequency_hz: tuple[float, float, float] = _num(1.0, 1e5, "Hz")
-    damping_ratio: tuple[float, float, float] = _num(0.05, 5.0)
-    delay_s: float = _num(0.0, 0.01, "s")
+    field_half_width_m: Triple[Annotated[float, In(0.0, 0.5, "m")]]
+    mode: Literal["ideal", "dynamic"]
+    natural_frequency_hz: Triple[Annotated[float, In(1.0, 1e5, "Hz")]]
+    damping_ratio: Triple[Annotated[float, In(0.05, 5.0)]]
+    delay_s: Annotated[float, In(0.0, 0.01, "s")]
 
     def tracking_error_s(self) -> tuple[float, float, float]:
         """The dynamic scanner's lag at constant velocity per axis, τ + 2ζ/ω (SCANLAB's "tracking error")."""
@@ -109,16 +177,14 @@ class ScannerConfig:
                      for f, z in zip(self.natural_frequency_hz, self.damping_ratio))
 
 
-@dataclass(frozen=True)
-class Guide:
+class Guide(StrictModel):
     """One guide compliance: a spring-damper normal to the guiding direction (the paper's c_gy, c_yx, ...)."""
 
-    stiffness_n_m: float = _num(1e4, 1e11, "N/m")
-    damping_n_s_m: float = _num(0.0, 1e7, "N s/m")
+    stiffness_n_m: Annotated[float, In(1e4, 1e11, "N/m")]
+    damping_n_s_m: Annotated[float, In(0.0, 1e7, "N s/m")]
 
 
-@dataclass(frozen=True)
-class Guides:
+class Guides(StrictModel):
     """Guide compliances: first letter the body (g gantry, y Y slide, z Z slide), second the direction."""
 
     gantry_y: Guide
@@ -129,21 +195,19 @@ class Guides:
     z_slide_y: Guide
 
 
-@dataclass(frozen=True)
-class BendingMode:
+class BendingMode(StrictModel):
     """A first bending mode of the bridge at the centre (FE): c0 = m0 (2π f0)², damping constant."""
 
-    frequency_hz: float = _num(0.5, 1000.0, "Hz")
-    modal_mass_kg: float = _num(0.1, 1e5, "kg")
-    damping_n_s_m: float = _num(0.0, 1e7, "N s/m")
+    frequency_hz: Annotated[float, In(0.5, 1000.0, "Hz")]
+    modal_mass_kg: Annotated[float, In(0.1, 1e5, "kg")]
+    damping_n_s_m: Annotated[float, In(0.0, 1e7, "N s/m")]
 
     @property
     def stiffness_n_m(self) -> float:
         return self.modal_mass_kg * (2.0 * math.pi * self.frequency_hz) ** 2
 
 
-@dataclass(frozen=True)
-class Bridge:
+class Bridge(StrictModel):
     """The bridge (gantry) on the X guides, with its first horizontal (x) and vertical (z) bending modes.
 
     Q(a) = 16 (a/L)² (1 − a/L)², clamped to [q_min, 1], a = y + L/2 the Y slide's position from a support;
@@ -151,11 +215,11 @@ class Bridge:
     body m_z(a) (the Y slide's base), so the x mode carries m_x(a) and the z mode m_z(a) and Σ = m_B.
     """
 
-    mass_kg: float = _num(1.0, 1e5, "kg")
-    span_m: float = _num(0.1, 50.0, "m")
-    q_min: float = _num(0.01, 1.0)
-    horizontal: BendingMode = None  # type: ignore[assignment]
-    vertical: BendingMode = None  # type: ignore[assignment]
+    mass_kg: Annotated[float, In(1.0, 1e5, "kg")]
+    span_m: Annotated[float, In(0.1, 50.0, "m")]
+    q_min: Annotated[float, In(0.01, 1.0)]
+    horizontal: BendingMode
+    vertical: BendingMode
 
     def q(self, y_m: float) -> float:
         """Q(a) at Y slide position y (a = y + L/2), clamped to [q_min, 1]."""
@@ -163,26 +227,24 @@ class Bridge:
         return min(max(16.0 * u * u * (1.0 - u) ** 2, self.q_min), 1.0)
 
 
-@dataclass(frozen=True)
-class Slide:
+class Slide(StrictModel):
     """A rigid slide (the Y slide: carriage, Z guides and Z motor)."""
 
-    mass_kg: float = _num(0.1, 1e5, "kg")
+    mass_kg: Annotated[float, In(0.1, 1e5, "kg")]
 
 
-@dataclass(frozen=True)
-class ZSlide:
+class ZSlide(StrictModel):
     """The Z slide (ram) with the scanner head at its lower end and the focal point below it.
 
     Verification model: 3 equal rigid bodies (length/3 each) joined by rotational springs about x and y.
     """
 
-    mass_kg: float = _num(0.1, 1e5, "kg")
-    length_m: float = _num(0.05, 5.0, "m")
-    width_m: float = _num(0.01, 2.0, "m")
-    focal_distance_m: float = _num(0.0, 2.0, "m")
-    joint_stiffness_n_m_rad: float = _num(1e3, 1e12, "N m/rad")
-    joint_damping_n_m_s_rad: float = _num(0.0, 1e8, "N m s/rad")
+    mass_kg: Annotated[float, In(0.1, 1e5, "kg")]
+    length_m: Annotated[float, In(0.05, 5.0, "m")]
+    width_m: Annotated[float, In(0.01, 2.0, "m")]
+    focal_distance_m: Annotated[float, In(0.0, 2.0, "m")]
+    joint_stiffness_n_m_rad: Annotated[float, In(1e3, 1e12, "N m/rad")]
+    joint_damping_n_m_s_rad: Annotated[float, In(0.0, 1e8, "N m s/rad")]
 
     def segment_inertia_kg_m2(self) -> float:
         """Inertia of one third about its centre (axis normal to the ram): m/3 ((l/3)² + w²)/12."""
@@ -190,40 +252,43 @@ class ZSlide:
         return m * (length * length + w * w) / 12.0
 
 
-@dataclass(frozen=True)
-class Friction:
+class Friction(StrictModel):
     """Stribeck guide friction, the paper's Eq. (4).
 
     F = sign(v) (F_k + (F_S − F_k) e^(−(|v|/v_St)^δ) + σ|v|)
     """
 
-    static_n: float = _num(0.0, 1e5, "N")
-    kinetic_n: float = _num(0.0, 1e5, "N")
-    stribeck_velocity_m_s: float = _num(1e-4, 10.0, "m/s")
-    form_factor: float = _num(0.1, 10.0)
-    viscous_n_s_m: float = _num(0.0, 1e6, "N s/m")
+    static_n: Annotated[float, In(0.0, 1e5, "N")]
+    kinetic_n: Annotated[float, In(0.0, 1e5, "N")]
+    stribeck_velocity_m_s: Annotated[float, In(1e-4, 10.0, "m/s")]
+    form_factor: Annotated[float, In(0.1, 10.0)]
+    viscous_n_s_m: Annotated[float, In(0.0, 1e6, "N s/m")]
+
+    @model_validator(mode="after")
+    def _check_static(self) -> Friction:
+        if self.kinetic_n > self.static_n:
+            raise ValueError(f"'{{at}}.kinetic_n' = {self.kinetic_n:g} must not exceed 'static_n' = {self.static_n:g}")
+        return self
 
 
-@dataclass(frozen=True)
-class AxisDrive:
+class AxisDrive(StrictModel):
     """Cascade drive of one axis: position P, velocity PI, current loop (first order), K_M, current limit.
 
     i_ref = clip((K_vp (k_vff v* + K_v (p* − p) − v) + I + k_aff m a*) / K_M, ±I_max), İ = K_vp/T_n (…),
     di/dt = 2π f_i (i_ref − i), F = K_M i; m is the axis' rigid moving mass.
     """
 
-    position_gain_1_s: float = _num(0.0, 1e4, "1/s")
-    velocity_gain_n_s_m: float = _num(0.0, 1e8, "N s/m")
-    integral_time_s: float = _num(1e-4, 100.0, "s")
-    current_bandwidth_hz: float = _num(10.0, 1e5, "Hz")
-    motor_constant_n_a: float = _num(1e-3, 1e4, "N/A")
-    current_limit_a: float = _num(1e-3, 1e5, "A")
-    velocity_feedforward: float = _num(0.0, 1.0)
-    acceleration_feedforward: float = _num(0.0, 1.0)
+    position_gain_1_s: Annotated[float, In(0.0, 1e4, "1/s")]
+    velocity_gain_n_s_m: Annotated[float, In(0.0, 1e8, "N s/m")]
+    integral_time_s: Annotated[float, In(1e-4, 100.0, "s")]
+    current_bandwidth_hz: Annotated[float, In(10.0, 1e5, "Hz")]
+    motor_constant_n_a: Annotated[float, In(1e-3, 1e4, "N/A")]
+    current_limit_a: Annotated[float, In(1e-3, 1e5, "A")]
+    velocity_feedforward: Annotated[float, In(0.0, 1.0)]
+    acceleration_feedforward: Annotated[float, In(0.0, 1.0)]
 
 
-@dataclass(frozen=True)
-class Drives:
+class Drives(StrictModel):
     x: AxisDrive
     y: AxisDrive
     z: AxisDrive
@@ -232,8 +297,7 @@ class Drives:
         return (self.x, self.y, self.z)
 
 
-@dataclass(frozen=True)
-class AxisFriction:
+class AxisFriction(StrictModel):
     x: Friction
     y: Friction
     z: Friction
@@ -242,19 +306,32 @@ class AxisFriction:
         return (self.x, self.y, self.z)
 
 
-@dataclass(frozen=True)
-class PlantConfig:
+class PlantConfig(StrictModel):
     """The reference machine (DESIGN §6): compliant gantry, Y-dependent bridge modes, cascade drives."""
 
-    structure: str = _choice("flexible", "rigid")
-    z_slide_model: str = _choice("condensed", "three_body")
-    max_mode_step: float = _num(0.05, 2.0, "rad")
-    bridge: Bridge = None  # type: ignore[assignment]
-    y_slide: Slide = None  # type: ignore[assignment]
-    z_slide: ZSlide = None  # type: ignore[assignment]
-    guides: Guides = None  # type: ignore[assignment]
-    drives: Drives = None  # type: ignore[assignment]
-    friction: AxisFriction = None  # type: ignore[assignment]
+    structure: Literal["flexible", "rigid"]
+    z_slide_model: Literal["condensed", "three_body"]
+    max_mode_step: Annotated[float, In(0.05, 2.0, "rad")]
+    bridge: Bridge
+    y_slide: Slide
+    z_slide: ZSlide
+    guides: Guides
+    drives: Drives
+    friction: AxisFriction
+
+    @model_validator(mode="after")
+    def _check_masses(self) -> PlantConfig:
+        """Every body of the flexible bridge has a positive mass at every Y position."""
+        b = self.bridge
+        mx, mz = b.horizontal.modal_mass_kg, b.vertical.modal_mass_kg
+        if self.structure == "flexible" and not mz < mx:
+            raise ValueError(f"'{{at}}.bridge.vertical.modal_mass_kg' = {mz:g} must be below "
+                             f"'{{at}}.bridge.horizontal.modal_mass_kg' = {mx:g} (x-mode body m_x(a) − m_z(a) > 0)")
+        if self.structure == "flexible" and not mx / b.q_min < b.mass_kg:
+            raise ValueError(f"'{{at}}.bridge.q_min' = {b.q_min:g} makes the bridge main body "
+                             f"m_B − m_x/Q = {b.mass_kg - mx / b.q_min:g} kg <= 0 near the supports; "
+                             f"allowed: q_min > m_x/m_B = {mx / b.mass_kg:.4g} (or a larger '{{at}}.bridge.mass_kg')")
+        return self
 
     def axis_masses_kg(self) -> tuple[float, float, float]:
         """Rigid moving mass of each axis (the drives' feed-forward mass): X all, Y both slides, Z the ram."""
@@ -298,78 +375,152 @@ class PlantConfig:
         return out
 
 
-@dataclass(frozen=True)
-class Sensors:
+class Sensors(StrictModel):
     """Linear scales, accelerometer at the scanner head, drive current (seeded noise, switchable)."""
 
     noise_enabled: bool
-    seed: int = _num(0, 2**31 - 1)
-    scale_resolution_m: float = _num(0.0, 1e-3, "m")
-    scale_noise_std_m: float = _num(0.0, 1e-3, "m")
-    accelerometer_noise_density_m_s2_rthz: float = _num(0.0, 1.0, "m/s^2/sqrt(Hz)")
-    accelerometer_bandwidth_hz: float = _num(1.0, 1e5, "Hz")
-    accelerometer_bias_m_s2: tuple[float, float, float] = _num(-10.0, 10.0, "m/s^2")
-    current_noise_std_a: float = _num(0.0, 100.0, "A")
-    current_resolution_a: float = _num(0.0, 10.0, "A")
+    seed: Annotated[int, In(0, 2**31 - 1)]
+    scale_resolution_m: Annotated[float, In(0.0, 1e-3, "m")]
+    scale_noise_std_m: Annotated[float, In(0.0, 1e-3, "m")]
+    accelerometer_noise_density_m_s2_rthz: Annotated[float, In(0.0, 1.0, "m/s^2/sqrt(Hz)")]
+    accelerometer_bandwidth_hz: Annotated[float, In(1.0, 1e5, "Hz")]
+    accelerometer_bias_m_s2: Triple[Annotated[float, In(-10.0, 10.0, "m/s^2")]]
+    current_noise_std_a: Annotated[float, In(0.0, 100.0, "A")]
+    current_resolution_a: Annotated[float, In(0.0, 10.0, "A")]
 
 
-FAULT_SIGNALS = ("linear_scale", "accelerometer", "drive_current", "scanner")
-FAULT_KINDS = ("nan", "stuck", "bias", "drift", "spike", "gain", "delay")
+FaultSignal = Literal["linear_scale", "accelerometer", "drive_current", "scanner"]
+FaultKind = Literal["nan", "stuck", "bias", "drift", "spike", "gain", "delay"]
+FAULT_SIGNALS, FAULT_KINDS = typing.get_args(FaultSignal), typing.get_args(FaultKind)
 VALUED_FAULT_KINDS = ("bias", "drift", "spike", "gain", "delay")  # the kinds that need a `value`
+FAULT_DELAY = In(0.0, 1.0, "s")
 SCENARIO_KEYS = ("plant_actual", "plant_drift", "faults")
 MACHINE_NODES = (contract.SIM, contract.SCANNER)  # the nodes that are the machine: they see SCENARIO_KEYS
+Seconds = Annotated[float, In(0.0, math.inf, "s")]
 
 
-@dataclass(frozen=True)
-class PlantDrift:
+class PlantDrift(StrictModel):
     """A linear ramp of one plant value (DESIGN §10): `key` (dotted below plant:) moves from its actual value
     at `from_s` to `to` at `to_s`."""
 
     key: str
     to: float
-    from_s: float = _num(0.0, math.inf, "s")
-    to_s: float = _num(0.0, math.inf, "s")
+    from_s: Seconds
+    to_s: Seconds
+
+    @field_validator("key")
+    @classmethod
+    def _numeric_key(cls, key: str) -> str:
+        if _plant_range(key) is None:
+            raise ValueError(f"'{{at}}' = {key!r} is not a numeric key below plant: "
+                             "(e.g. bridge.horizontal.frequency_hz)")
+        return key
+
+    @field_validator("to")
+    @classmethod
+    def _in_range_of_key(cls, to: float, info: ValidationInfo) -> float:
+        limits = _plant_range(info.data.get("key", ""))
+        return to if limits is None else limits.check(to)
+
+    @model_validator(mode="after")
+    def _check_order(self) -> PlantDrift:
+        if not self.from_s < self.to_s:
+            raise ValueError(f"'{{at}}.from_s' = {self.from_s!r} must be below '{{at}}.to_s' = {self.to_s!r}")
+        return self
 
 
-@dataclass(frozen=True, kw_only=True)
-class Fault:
+class Fault(StrictModel):
     """An injected fault (DESIGN §10) of one sensor signal (or the scanner) of one axis, from `start_s` for
     `duration_s` (None: to the end). `value` (SI) is None for nan and stuck; a delay is a whole number of
-    control periods."""
+    control periods (a sensor reports once per cycle) up to FAULT_DELAY.hi."""
 
-    signal: str = _choice(*FAULT_SIGNALS)
-    axis: str = _choice(*contract.AXES)
-    kind: str = _choice(*FAULT_KINDS)
+    signal: FaultSignal
+    axis: Literal["x", "y", "z"]
+    kind: FaultKind
     value: float | None = None
-    start_s: float = _num(0.0, math.inf, "s")
-    duration_s: float | None = None
+    start_s: Seconds
+    duration_s: Seconds | None = None
+
+    @model_validator(mode="after")
+    def _check_kind(self) -> Fault:
+        kind = self.kind
+        if self.signal == "scanner" and kind != "stuck":
+            raise ValueError(f"'{{at}}.kind' = {kind!r}: a scanner fault is 'stuck' (the galvo stays where it is); "
+                             "the other kinds are for linear_scale, accelerometer, drive_current")
+        if kind in VALUED_FAULT_KINDS and self.value is None:
+            raise ValueError(f"missing key '{{at}}.value' (a {kind} fault needs one, SI units)")
+        if kind not in VALUED_FAULT_KINDS and self.value is not None:
+            raise ValueError(f"'{{at}}.value' = {self.value!r}: a {kind} fault takes no value")
+        if kind == "delay" and not FAULT_DELAY.lo <= self.value <= FAULT_DELAY.hi:  # type: ignore[operator]
+            raise ValueError(FAULT_DELAY.message("{at}.value", self.value))
+        if kind == "spike" and self.duration_s is not None:
+            raise ValueError("'{at}.duration_s': a spike is one sample (at start_s), it has no duration")
+        if self.duration_s == 0.0:
+            raise ValueError("'{at}.duration_s' = 0.0 must be > 0 s (leave it out for a fault to the end)")
+        return self
 
 
-@dataclass(frozen=True)
-class Kerf:
+class Kerf(StrictModel):
     """The tool table of kerf (cutter radius) compensation: G41/G42 D n offsets the path by half of
     kerf_width_m[n − 1] (D0 or no D: no offset); G41.1/G42.1 D give the width in the program instead."""
 
-    kerf_width_m: tuple[float, ...] = field(default=(), metadata={"range": (0.0, 0.05), "unit": "m"})
+    kerf_width_m: Many[Annotated[float, In(0.0, 0.05, "m")]] = ()
 
 
-@dataclass(frozen=True)
-class MachineConfig:
-    contract_version: int = _num(1, 1_000_000)
-    timing: Timing = None  # type: ignore[assignment]
-    travel: Travel = None  # type: ignore[assignment]
-    path_limits: PathLimits = None  # type: ignore[assignment]
-    scanner: ScannerConfig = None  # type: ignore[assignment]
-    plant: PlantConfig = None  # type: ignore[assignment]
-    sensors: Sensors = None  # type: ignore[assignment]
-    kerf: Kerf = field(default_factory=Kerf, metadata={"optional": True})  # absent in older configs and bags
+class MachineConfig(StrictModel):
+    contract_version: Annotated[int, In(1, 1_000_000)]
+    timing: Timing
+    travel: Travel
+    path_limits: PathLimits
+    scanner: ScannerConfig
+    plant: PlantConfig
+    sensors: Sensors
+    kerf: Kerf = Kerf()  # absent in older configs and bags
     plant_actual: PlantConfig | None = None  # the simulated machine, where it differs from `plant`
-    plant_drift: tuple[PlantDrift, ...] = ()
-    faults: tuple[Fault, ...] = ()
+    plant_drift: Many[PlantDrift] = ()
+    faults: Many[Fault] = ()
+
+    @model_validator(mode="before")
+    @classmethod
+    def _merge_actual(cls, data: Any) -> Any:
+        """`plant_actual` is read as `plant` with the scenario's values merged over it (None if none differs)."""
+        actual, plant = (data.get("plant_actual"), data.get("plant")) if isinstance(data, dict) else (None, None)
+        if isinstance(actual, dict) and isinstance(plant, dict):
+            merged = merge(plant, actual)
+            data = {**data, "plant_actual": None if merged == plant else merged}
+        return data
+
+    @model_validator(mode="after")
+    def _check_machine(self) -> MachineConfig:
+        """The contract version; the travel and the physics step for the nominal, actual and drifting plant; the
+        drift ramps of one key apart; fault delays on the control grid."""
+        if self.contract_version != CONTRACT_VERSION:
+            raise ValueError(f"contract_version {self.contract_version} does not match this software's contract "
+                             f"version {CONTRACT_VERSION}")
+        _check_plant_fits(self.plant, self, "plant")
+        if self.plant_actual is not None:
+            _check_plant_fits(self.plant_actual, self, "plant_actual")
+        for i, d in enumerate(self.plant_drift):
+            for e in self.plant_drift[:i]:
+                if e.key == d.key and e.from_s < d.to_s and d.from_s < e.to_s:
+                    raise ValueError(f"'plant_drift[{i}]' ramps '{d.key}' over [{d.from_s:g}, {d.to_s:g}] s, "
+                                     f"overlapping an earlier ramp over [{e.from_s:g}, {e.to_s:g}] s")
+        for t_s in sorted({t for d in self.plant_drift for t in (d.from_s, d.to_s)}):
+            try:
+                _check_plant_fits(self.plant_at(t_s), self, "plant")
+            except (ValueError, ValidationError) as exc:
+                text = validation_message(exc, "plant") if isinstance(exc, ValidationError) else str(exc)
+                raise ValueError(f"under 'plant_drift' at t = {t_s:g} s: {text}") from None
+        period_s = self.timing.control_period_s
+        for i, f in enumerate(self.faults):
+            if f.kind == "delay" and abs(f.value / period_s - round(f.value / period_s)) > 1e-9:  # type: ignore[operator]
+                raise ValueError(f"'faults[{i}].value' = {f.value!r} must be a whole number of control periods "
+                                 f"({period_s:g} s): a sensor reports once per cycle")
+        return self
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data; the scenario keys only where set, `plant_actual` as the values that differ from `plant`."""
-        out = _plain(dataclasses.asdict(self))
+        out = self.model_dump(mode="json", exclude_none=False)
         if self.plant_actual is not None:
             out["plant_actual"] = _difference(out["plant_actual"], out["plant"])
         out["faults"] = [{k: v for k, v in f.items() if v is not None} for f in out["faults"]]
@@ -395,7 +546,7 @@ class MachineConfig:
 
     def controller_view(self) -> MachineConfig:
         """What the controller side (trajectory_node, compensator_node) is given: the nominal machine."""
-        return dataclasses.replace(self, plant_actual=None, plant_drift=(), faults=())
+        return self.model_copy(update={"plant_actual": None, "plant_drift": (), "faults": ()})
 
     def actual_plant(self) -> PlantConfig:
         """The simulated machine at t = 0: `plant` with `plant_actual` merged."""
@@ -408,16 +559,15 @@ class MachineConfig:
         for ramp in sorted((d for d in self.plant_drift if d.key == key), key=lambda d: d.from_s):
             if t_s <= ramp.from_s:
                 break
-            u = min((t_s - ramp.from_s) / (ramp.to_s - ramp.from_s), 1.0)
-            value += (ramp.to - value) * u
+            value += (ramp.to - value) * min((t_s - ramp.from_s) / (ramp.to_s - ramp.from_s), 1.0)
         return value
 
     def plant_at(self, t_s: float) -> PlantConfig:
         """The simulated machine at time t: `actual_plant()` with every drifting key at its value at t."""
-        plant = self.actual_plant()
+        data = self.actual_plant().model_dump()
         for key in dict.fromkeys(d.key for d in self.plant_drift):
-            plant = _with_leaf(plant, key, self.plant_drift_value(key, t_s))
-        return plant
+            data = merge(data, nested(key, self.plant_drift_value(key, t_s)))
+        return PlantConfig.model_validate(data)
 
 
 def node_config(config: MachineConfig, node: str) -> MachineConfig:
@@ -430,12 +580,9 @@ def _difference(actual: dict[str, Any], nominal: dict[str, Any]) -> dict[str, An
     """The entries of `actual` whose values differ from `nominal`, nested."""
     out = {}
     for key, value in actual.items():
-        if isinstance(value, dict):
-            sub = _difference(value, nominal[key])
-            if sub:
-                out[key] = sub
-        elif value != nominal[key]:
-            out[key] = value
+        sub = _difference(value, nominal[key]) if isinstance(value, dict) else value
+        if sub != nominal[key] and sub != {}:
+            out[key] = sub
     return out
 
 
@@ -445,17 +592,46 @@ def _leaf(obj: Any, dotted: str) -> Any:
     return obj
 
 
-def _with_leaf(obj: Any, dotted: str, value: Any) -> Any:
+def nested(dotted: str, value: Any) -> dict[str, Any]:
+    """{'a': {'b': value}} for 'a.b'."""
     head, _, rest = dotted.partition(".")
-    return dataclasses.replace(obj, **{head: _with_leaf(getattr(obj, head), rest, value) if rest else value})
+    return {head: nested(rest, value) if rest else value}
 
 
-def _plain(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {k: _plain(v) for k, v in value.items()}
-    if isinstance(value, (tuple, list)):
-        return [_plain(v) for v in value]
-    return value
+def _plant_range(key: str) -> In | None:
+    """The range of the number `key` names (dotted below plant:), None if it names none."""
+    model: Any = PlantConfig
+    for part in key.split("."):
+        fields = model.model_fields if isinstance(model, type) and issubclass(model, BaseModel) else {}
+        if part not in fields:
+            return None
+        info = fields[part]
+        model = info.annotation
+    return next((m for m in info.metadata if isinstance(m, In)), None) if model is float else None
+
+
+def _divides(fine_s: float, coarse_s: float) -> bool:
+    fine_ns, coarse_ns = fine_s * NS_PER_S, coarse_s * NS_PER_S
+    if abs(fine_ns - round(fine_ns)) > 1e-6 * max(1.0, fine_ns):
+        return abs(coarse_s / fine_s - round(coarse_s / fine_s)) < 1e-9
+    return round(coarse_ns) % round(fine_ns) == 0 if round(fine_ns) > 0 else False
+
+
+def _check_plant_fits(plant: PlantConfig, config: MachineConfig, key: str) -> None:
+    """The Y travel inside the bridge span, and a physics period short enough for the stiffest element."""
+    half_span = plant.bridge.span_m / 2.0
+    y0, y1 = config.travel.y_m
+    if not (-half_span < y0 and y1 < half_span):
+        raise ValueError(f"'travel.y_m' = {list(config.travel.y_m)} must lie inside the bridge span "
+                         f"(-{half_span:g}, {half_span:g}) m of '{key}.bridge.span_m'")
+    dt, limit = config.timing.physics_period_s, plant.max_mode_step
+    for q in (plant.bridge.q_min, 1.0):
+        for name, omega in plant.stiffness_bounds(q):
+            if omega * dt > limit:
+                raise ValueError(
+                    f"'timing.physics_period_s' = {dt:g} is too long for the {name} "
+                    f"(ω ≈ {omega:.4g} rad/s, {omega / (2 * math.pi):.4g} Hz at Q = {q:g}); allowed: "
+                    f"physics_period_s <= {limit / omega:.3g} s ({key}.max_mode_step = {limit:g} rad per step)")
 
 
 # --- loading ------------------------------------------------------------------------------------
@@ -466,13 +642,9 @@ def load_config(path: str | Path = DEFAULT_CONFIG, *, overrides: dict[str, Any] 
     """Load and validate a machine configuration; `overrides` (a scenario) is merged over it first."""
     path = Path(path)
     data = read_yaml_mapping(path)
-    source = str(path)
     if overrides:
-        known = {**data, "plant_actual": data.get("plant", {}), "plant_drift": [], "faults": []}
-        _check_override_keys(overrides, known, overrides_source, "")
-        data = _merge(data, overrides)
-        source = f"{path} + {overrides_source}"
-    return config_from_dict(data, source)
+        return config_from_dict(merge(data, overrides), f"{path} + {overrides_source}")
+    return config_from_dict(data, str(path))
 
 
 def load_scenario(path: str | Path, base: str | Path = DEFAULT_CONFIG) -> MachineConfig:
@@ -511,277 +683,62 @@ def read_yaml_mapping(path: Path) -> dict[str, Any]:
 
 
 def config_from_dict(data: dict[str, Any], source: str = "<config>") -> MachineConfig:
-    config = _build(MachineConfig, data, source, "", optional=SCENARIO_KEYS)
-    _check_consistency(config, source)
-    return _with_scenario(config, data, source)
+    try:
+        return MachineConfig.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(f"{source}: {validation_message(exc)}") from None
 
 
-def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+def merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    """`over` merged into `base`, mappings key by key (a scenario over a machine file)."""
     out = dict(base)
     for key, value in over.items():
-        if isinstance(value, dict) and isinstance(base.get(key), dict):
-            out[key] = _merge(base[key], value)
-        else:
-            out[key] = value
+        out[key] = merge(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
     return out
 
 
-def _check_override_keys(over: dict[str, Any], base: dict[str, Any], source: str, prefix: str) -> None:
-    for key, value in over.items():
-        if key not in base:
-            raise ConfigError(f"{source}: unknown key '{prefix}{key}' (allowed: {', '.join(base)})")
-        if isinstance(value, dict) and isinstance(base[key], dict):
-            _check_override_keys(value, base[key], source, f"{prefix}{key}.")
+_MUST = {"bool_type": "must be true or false", "int_type": "must be an integer", "float_type": "must be a number",
+         "string_type": "must be a string", "model_type": "must be a mapping", "dict_type": "must be a mapping",
+         "list_type": "must be a list"}
 
 
-def _build(cls: type, data: Any, source: str, prefix: str, optional: tuple[str, ...] = ()) -> Any:
-    """An instance of `cls` from `data`; the `optional` fields are allowed in `data` and left at their default."""
-    where = prefix.rstrip(".") or "top level"
-    if not isinstance(data, dict):
-        raise ConfigError(f"{source}: '{where}' must be a mapping, got {data!r}")
-    hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    for key in data:
-        if key not in fields:
-            raise ConfigError(f"{source}: unknown key '{prefix}{key}' (allowed: {', '.join(fields)})")
-    values = {}
-    for name, f in fields.items():
-        key = prefix + name
-        if name in optional:
-            continue
-        if name not in data:
-            if f.metadata.get("optional"):
-                continue
-            raise ConfigError(f"{source}: missing key '{key}'")
-        values[name] = _value(hints[name], f, data[name], source, key)
-    return cls(**values)
+def validation_message(exc: ValidationError, root: str = "") -> str:
+    """The first error of `exc` as one line: the dotted key (below `root`), the value, what is allowed.
+
+    An unknown key comes first: a misspelt key also leaves the right one missing."""
+    error = min(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")
+    loc, raw, kind, ctx = error["loc"], error["input"], error["type"], error.get("ctx", {})
+    key = root
+    for part in loc:
+        key += f"[{part}]" if isinstance(part, int) else f".{part}" if key else str(part)
+    if kind == "extra_forbidden":
+        return f"unknown key '{key}' (allowed: {', '.join(_model_at(exc.title, loc[:-1]).model_fields)})"
+    if kind == "missing":
+        return f"missing key '{key}'"
+    if kind == "out_of_range":
+        return In(**ctx).message(key, raw)
+    if kind == "sequence":
+        what = f"a list of {ctx['n']} numbers" if ctx["n"] else "a non-empty list" if ctx["non_empty"] else "a list"
+        return f"'{key}' must be {what}, got {raw!r}"
+    if kind == "literal_error":  # expected: "'a', 'b' or 'c'"
+        choices = ctx["expected"].replace("'", "").replace(" or ", ", ")
+        return f"'{key}' = {raw!r} is not one of {choices}"
+    if kind == "finite_number":
+        return f"'{key}' = {raw!r} is not a finite number"
+    if kind == "value_error":
+        return str(ctx["error"]).replace("{at}", key)
+    return f"'{key or 'top level'}' {_MUST.get(kind, error['msg'].lower())}, got {raw!r}"
 
 
-def _value(hint: Any, f: dataclasses.Field, raw: Any, source: str, key: str) -> Any:
-    if dataclasses.is_dataclass(hint):
-        return _build(hint, raw, source, key + ".")
-    origin = typing.get_origin(hint)
-    if origin is tuple:
-        args = typing.get_args(hint)
-        if args[1:] == (Ellipsis,):  # a list of any length
-            if not isinstance(raw, (list, tuple)):
-                raise ConfigError(f"{source}: '{key}' must be a list of numbers, got {raw!r}")
-            return tuple(_scalar(args[0], f, v, source, f"{key}[{i}]") for i, v in enumerate(raw))
-        if not isinstance(raw, (list, tuple)) or len(raw) != len(args):
-            raise ConfigError(f"{source}: '{key}' must be a list of {len(args)} numbers, got {raw!r}")
-        return tuple(_scalar(a, f, v, source, f"{key}[{i}]") for i, (a, v) in enumerate(zip(args, raw)))
-    if isinstance(hint, types.UnionType):
-        raise TypeError(f"unsupported config type for {key}")
-    return _scalar(hint, f, raw, source, key)
+def _model_at(title: str, loc: tuple[int | str, ...]) -> type[BaseModel]:
+    """The model class at `loc` below the model named `title`."""
+    models = StrictModel.__subclasses__()
+    model: Any = next(m for m in models if m.__name__ == title)
+    for part in loc:
+        if isinstance(part, str):
+            model = next(a for a in _flatten(model.model_fields[part].annotation) if a in models)
+    return model
 
 
-def _scalar(hint: Any, f: dataclasses.Field, raw: Any, source: str, key: str) -> Any:
-    if hint is bool:
-        if not isinstance(raw, bool):
-            raise ConfigError(f"{source}: '{key}' must be true or false, got {raw!r}")
-        return raw
-    if hint is str:
-        choices = f.metadata.get("choices", ())
-        if not isinstance(raw, str) or (choices and raw not in choices):
-            raise ConfigError(f"{source}: '{key}' = {raw!r} is not one of {', '.join(choices)}")
-        return raw
-    if hint is int:
-        if isinstance(raw, bool) or not isinstance(raw, int):
-            raise ConfigError(f"{source}: '{key}' must be an integer, got {raw!r}")
-        value: float = raw
-    else:
-        if isinstance(raw, bool) or not isinstance(raw, (int, float)):
-            raise ConfigError(f"{source}: '{key}' must be a number, got {raw!r}")
-        value = float(raw)
-        if not math.isfinite(value):
-            raise ConfigError(f"{source}: '{key}' = {raw!r} is not a finite number")
-    lo, hi = f.metadata.get("range", (-math.inf, math.inf))
-    if not lo <= value <= hi:
-        unit = f.metadata.get("unit", "")
-        raise ConfigError(f"{source}: '{key}' = {raw!r} is out of range [{lo:g}, {hi:g}]{' ' + unit if unit else ''}")
-    return value
-
-
-def _divides(fine_s: float, coarse_s: float) -> bool:
-    fine_ns, coarse_ns = fine_s * NS_PER_S, coarse_s * NS_PER_S
-    if abs(fine_ns - round(fine_ns)) > 1e-6 * max(1.0, fine_ns):
-        return abs(coarse_s / fine_s - round(coarse_s / fine_s)) < 1e-9
-    return round(coarse_ns) % round(fine_ns) == 0 if round(fine_ns) > 0 else False
-
-
-def _check_consistency(config: MachineConfig, source: str) -> None:
-    if config.contract_version != CONTRACT_VERSION:
-        raise ConfigError(f"{source}: contract_version {config.contract_version} does not match this "
-                          f"software's contract version {CONTRACT_VERSION}")
-    t = config.timing
-    if abs(t.control_period_s * NS_PER_S - t.control_period_ns) > 1e-6:
-        raise ConfigError(f"{source}: 'timing.control_period_s' = {t.control_period_s} is not a whole "
-                          "number of nanoseconds")
-    for name in ("physics_period_s", "scanner_period_s"):
-        fine = getattr(t, name)
-        if fine > t.control_period_s or not _divides(fine, t.control_period_s):
-            raise ConfigError(f"{source}: 'timing.{name}' = {fine} must divide 'timing.control_period_s' = "
-                              f"{t.control_period_s} exactly")
-    for axis, (lo, hi) in zip("xyz", config.travel.bounds()):
-        if not lo < 0.0 < hi:
-            raise ConfigError(f"{source}: 'travel.{axis}_m' = [{lo}, {hi}] must contain the origin (0) "
-                              "with lower < upper")
-    half_span = config.plant.bridge.span_m / 2.0
-    if not -half_span < config.travel.y_m[0] and config.travel.y_m[1] < half_span:
-        raise ConfigError(f"{source}: 'travel.y_m' = {list(config.travel.y_m)} must lie inside the bridge "
-                          f"span (-{half_span:g}, {half_span:g}) m of 'plant.bridge.span_m'")
-    _check_plant(config.plant, t.physics_period_s, source)
-
-
-def _check_plant(plant: PlantConfig, physics_period_s: float, source: str, key: str = "plant") -> None:
-    """Masses positive at every Y position and a physics period short enough for the stiffest element;
-    `key` is where `plant` comes from (plant, plant_actual) in messages."""
-    b = plant.bridge
-    mx, mz = b.horizontal.modal_mass_kg, b.vertical.modal_mass_kg
-    if plant.structure == "flexible":
-        if not mz < mx:
-            raise ConfigError(f"{source}: '{key}.bridge.vertical.modal_mass_kg' = {mz:g} must be below "
-                              f"'{key}.bridge.horizontal.modal_mass_kg' = {mx:g} "
-                              "(x-mode body m_x(a) − m_z(a) > 0)")
-        if not mx / b.q_min < b.mass_kg:
-            raise ConfigError(f"{source}: '{key}.bridge.q_min' = {b.q_min:g} makes the bridge main body "
-                              f"m_B − m_x/Q = {b.mass_kg - mx / b.q_min:g} kg <= 0 near the supports; "
-                              f"allowed: q_min > m_x/m_B = {mx / b.mass_kg:.4g} "
-                              f"(or a larger '{key}.bridge.mass_kg')")
-    for axis, fr in zip("xyz", plant.friction.axes()):
-        if fr.kinetic_n > fr.static_n:
-            raise ConfigError(f"{source}: '{key}.friction.{axis}.kinetic_n' = {fr.kinetic_n:g} must not "
-                              f"exceed 'static_n' = {fr.static_n:g}")
-    limit = plant.max_mode_step
-    for q in (b.q_min, 1.0):
-        for name, omega in plant.stiffness_bounds(q):
-            if omega * physics_period_s > limit:
-                raise ConfigError(
-                    f"{source}: 'timing.physics_period_s' = {physics_period_s:g} is too long for the {name} "
-                    f"(ω ≈ {omega:.4g} rad/s, {omega / (2 * math.pi):.4g} Hz at Q = {q:g}); allowed: "
-                    f"physics_period_s <= {limit / omega:.3g} s "
-                    f"({key}.max_mode_step = {limit:g} rad per step)")
-
-
-# --- scenario keys (DESIGN §10) -----------------------------------------------------------------
-
-
-def _with_scenario(config: MachineConfig, data: dict[str, Any], source: str) -> MachineConfig:
-    """`config` with the scenario keys of `data` validated: plant_actual like plant (merged over it, cross-field
-    checks included), every plant_drift ramp on a numeric plant key within its range, every fault complete."""
-    period_s = config.timing.physics_period_s
-    actual = None
-    if data.get("plant_actual"):
-        if not isinstance(data["plant_actual"], dict):
-            raise ConfigError(f"{source}: 'plant_actual' must be a mapping of plant keys, got {data['plant_actual']!r}")
-        merged = _merge(data["plant"], data["plant_actual"])
-        actual = _build(PlantConfig, merged, source, "plant_actual.")
-        _check_plant(actual, period_s, source, "plant_actual")
-    drifts = tuple(_drift(raw, source, f"plant_drift[{i}]") for i, raw in enumerate(_list(data, "plant_drift", source)))
-    faults = tuple(_fault(raw, config.timing.control_period_s, source, f"faults[{i}]")
-                   for i, raw in enumerate(_list(data, "faults", source)))
-    config = dataclasses.replace(config, plant_actual=None if actual == config.plant else actual,
-                                 plant_drift=drifts, faults=faults)
-    for i, d in enumerate(drifts):
-        for e in drifts[:i]:
-            if e.key == d.key and e.from_s < d.to_s and d.from_s < e.to_s:
-                raise ConfigError(f"{source}: 'plant_drift[{i}]' ramps '{d.key}' over [{d.from_s:g}, {d.to_s:g}] s, "
-                                  f"overlapping an earlier ramp over [{e.from_s:g}, {e.to_s:g}] s")
-    for t_s in sorted({t for d in drifts for t in (d.from_s, d.to_s)}):
-        try:
-            _check_plant(config.plant_at(t_s), period_s, source, "plant")
-        except ConfigError as exc:
-            raise ConfigError(f"{source}: under 'plant_drift' at t = {t_s:g} s: {str(exc)[len(source) + 2:]}") from None
-    return config
-
-
-def _list(data: dict[str, Any], key: str, source: str) -> list[Any]:
-    raw = data.get(key) or []
-    if not isinstance(raw, list):
-        raise ConfigError(f"{source}: '{key}' must be a list, got {raw!r}")
-    return raw
-
-
-def _entry(cls: type, raw: Any, source: str, where: str, optional: tuple[str, ...] = ()) -> dict[str, Any]:
-    """The keys of one list entry, checked against the fields of `cls` (all required but `optional`)."""
-    if not isinstance(raw, dict):
-        raise ConfigError(f"{source}: '{where}' must be a mapping, got {raw!r}")
-    names = [f.name for f in dataclasses.fields(cls)]
-    for key in raw:
-        if key not in names:
-            raise ConfigError(f"{source}: unknown key '{where}.{key}' (allowed: {', '.join(names)})")
-    for name in names:
-        if name not in raw and name not in optional:
-            raise ConfigError(f"{source}: missing key '{where}.{name}'")
-    return raw
-
-
-def _plant_leaf(key: Any) -> tuple[Any, dataclasses.Field] | None:
-    """(type, field) of the numeric leaf `key` (dotted below plant:), None if there is none."""
-    cls: Any = PlantConfig
-    parts = key.split(".") if isinstance(key, str) else [None]
-    for i, part in enumerate(parts):
-        fields = {f.name: f for f in dataclasses.fields(cls)} if dataclasses.is_dataclass(cls) else {}
-        if part not in fields:
-            return None
-        cls = typing.get_type_hints(cls)[part]
-        if i == len(parts) - 1:
-            return (cls, fields[part]) if cls is float else None
-    return None
-
-
-def _drift(raw: Any, source: str, where: str) -> PlantDrift:
-    entry = _entry(PlantDrift, raw, source, where)
-    leaf = _plant_leaf(entry["key"])
-    if leaf is None:
-        raise ConfigError(f"{source}: '{where}.key' = {entry['key']!r} is not a numeric key below plant: "
-                          "(e.g. bridge.horizontal.frequency_hz)")
-    hint, f = leaf
-    to = _scalar(hint, f, entry["to"], source, f"{where}.to")
-    spans = {name: _scalar(float, _field(PlantDrift, name), entry[name], source, f"{where}.{name}")
-             for name in ("from_s", "to_s")}
-    if not spans["from_s"] < spans["to_s"]:
-        raise ConfigError(f"{source}: '{where}.from_s' = {entry['from_s']!r} must be below "
-                          f"'{where}.to_s' = {entry['to_s']!r}")
-    return PlantDrift(entry["key"], to, **spans)
-
-
-MAX_FAULT_DELAY_S = 1.0
-
-
-def _fault(raw: Any, control_period_s: float, source: str, where: str) -> Fault:
-    entry = _entry(Fault, raw, source, where, optional=("value", "duration_s"))
-    text = {name: _scalar(str, _field(Fault, name), entry[name], source, f"{where}.{name}")
-            for name in ("signal", "axis", "kind")}
-    signal, kind = text["signal"], text["kind"]
-    if signal == "scanner" and kind != "stuck":
-        raise ConfigError(f"{source}: '{where}.kind' = {kind!r}: a scanner fault is 'stuck' (the galvo stays "
-                          "where it is); the other kinds are for linear_scale, accelerometer, drive_current")
-    value = None
-    if kind in VALUED_FAULT_KINDS:
-        if "value" not in entry:
-            raise ConfigError(f"{source}: missing key '{where}.value' (a {kind} fault needs one, SI units)")
-        limits = field(metadata={"range": (0.0, MAX_FAULT_DELAY_S), "unit": "s"}) if kind == "delay" else field()
-        value = _scalar(float, limits, entry["value"], source, f"{where}.value")
-        periods = value / control_period_s
-        if kind == "delay" and abs(periods - round(periods)) > 1e-9 * max(1.0, periods):
-            raise ConfigError(f"{source}: '{where}.value' = {entry['value']!r} must be a whole number of control "
-                              f"periods ({control_period_s:g} s): a sensor reports once per cycle")
-    elif "value" in entry:
-        raise ConfigError(f"{source}: '{where}.value' = {entry['value']!r}: a {kind} fault takes no value")
-    duration = None
-    if "duration_s" in entry:
-        if kind == "spike":
-            raise ConfigError(f"{source}: '{where}.duration_s': a spike is one sample (at start_s), it has no "
-                              "duration")
-        duration = _scalar(float, field(metadata={"range": (0.0, math.inf), "unit": "s"}), entry["duration_s"],
-                           source, f"{where}.duration_s")
-        if not duration > 0.0:
-            raise ConfigError(f"{source}: '{where}.duration_s' = {entry['duration_s']!r} must be > 0 s "
-                              "(leave it out for a fault to the end)")
-    start = _scalar(float, _field(Fault, "start_s"), entry["start_s"], source, f"{where}.start_s")
-    return Fault(signal=signal, axis=text["axis"], kind=kind, value=value, start_s=start, duration_s=duration)
-
-
-def _field(cls: type, name: str) -> dataclasses.Field:
-    return next(f for f in dataclasses.fields(cls) if f.name == name)
+def _flatten(hint: Any) -> list[Any]:
+    return [hint, *(x for a in typing.get_args(hint) for x in _flatten(a))]

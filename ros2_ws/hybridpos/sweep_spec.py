@@ -31,21 +31,41 @@ import hashlib
 import itertools
 import json
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal
 
 import numpy as np
 import yaml
+from pydantic import (
+    AfterValidator,
+    BeforeValidator,
+    Field,
+    TypeAdapter,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 
 from compensator_node.registry import STRATEGY_NAMES, validate
 from compensator_node.strategy import SettingsError, StrategySettings, check_setting
-from hybridpos.config import DEFAULT_CONFIG, MachineConfig, load_config, parse_yaml
+from hybridpos.config import (
+    DEFAULT_CONFIG,
+    In,
+    MachineConfig,
+    Pair,
+    Some,
+    StrictModel,
+    load_config,
+    merge,
+    nested,
+    parse_yaml,
+    validation_message,
+)
 from hybridpos.errors import BadInputError
 from hybridpos.programs import LEG_MM, corner_gcode, mousehole_gcode
 
-SPEC_KEYS = ("search", "samples", "random_seed", "config", "scenario", "parameters", "bags")
 CONFIG_PREFIX = "config."
 DEFAULT_FEED_M_MIN = 21.0
 # result columns of a case's parameters (plus one `config.<key>` column per swept config key)
@@ -57,26 +77,86 @@ class SpecError(BadInputError):
     """A sweep spec is invalid; the message names the file and the key."""
 
 
-@dataclass(frozen=True)
-class Range:
+Count = Annotated[int, In(0, math.inf)]
+PositiveMm = Annotated[float, In(0.0, math.inf, "mm", lo_open=True)]
+
+
+class Range(StrictModel):
     """Numeric range: `num` values lin/geometric-spaced for a grid, uniform/log-uniform draws for random."""
 
-    lo: float
-    hi: float
-    num: int | None
-    log: bool
-    integer: bool
+    min: float
+    max: float
+    num: Annotated[int, In(1, math.inf)] | None = None  # grid only
+    log: bool = False
+    integer: bool = False
+
+    @model_validator(mode="after")
+    def _check(self, info: ValidationInfo) -> Range:
+        search = info.context["search"]
+        if search == "grid" and self.num is None:
+            raise ValueError("'{at}': a range for grid search needs 'num'")
+        if search == "random" and self.num is not None:
+            raise ValueError("'{at}': unknown key 'num' in a range for random search (allowed: min, max, log, integer)")
+        if not self.min <= self.max or (self.log and not self.min > 0):
+            raise ValueError(f"'{{at}}': needs min <= max{' and min > 0 (log)' if self.log else ''}, got "
+                             f"{self.min:g}, {self.max:g}")
+        return self
+
+    def values(self) -> list[float | int]:
+        assert self.num is not None
+        values = (np.geomspace if self.log else np.linspace)(self.min, self.max, self.num)
+        return sorted({round(float(v)) for v in values}) if self.integer else [float(v) for v in values]
+
+    def draw(self, rng: np.random.Generator) -> float | int:
+        u = rng.uniform(math.log(self.min), math.log(self.max)) if self.log else rng.uniform(self.min, self.max)
+        value = math.exp(u) if self.log else u
+        return round(value) if self.integer else float(value)
 
 
-@dataclass(frozen=True)
-class ProgramChoice:
-    """One program of the sweep: the mousehole or a corner (generated at the case's feed and placement) or a file."""
+PROGRAM_KEYS = {"mousehole": ("kind",), "corner": ("kind", "radius_mm", "leg_mm"), "file": ("kind", "path")}
 
-    kind: str  # "mousehole" | "corner" | "file"
-    radius_mm: float | None = None
-    leg_mm: float | None = None
+
+class ProgramChoice(StrictModel):
+    """One program of the sweep: the mousehole or a corner (generated at the case's feed and placement) or a file
+    (`path` relative to the spec, read into `name` and `text`)."""
+
+    kind: Literal["mousehole", "corner", "file"]
+    radius_mm: PositiveMm | None = None
+    leg_mm: PositiveMm | None = None
     name: str = ""  # file programs: the file name
     text: str = ""  # file programs: the G-code
+
+    @model_validator(mode="before")
+    @classmethod
+    def _read(cls, raw: Any, info: ValidationInfo) -> Any:
+        entry = {"kind": raw} if isinstance(raw, str) else raw
+        kind = entry.get("kind") if isinstance(entry, dict) else None
+        if kind not in PROGRAM_KEYS:
+            raise ValueError(f"'{{at}}' = {raw!r} must be mousehole, {{kind: corner, radius_mm: R[, leg_mm: L]}} "
+                             "or {kind: file, path: FILE}")
+        unknown = [k for k in entry if k not in PROGRAM_KEYS[kind]]
+        if unknown:
+            raise ValueError(f"unknown key '{{at}}.{unknown[0]}' for a {kind} "
+                             f"(allowed: {', '.join(PROGRAM_KEYS[kind])})")
+        if kind == "corner":
+            return {"leg_mm": LEG_MM, **entry}
+        if kind == "file":
+            if not isinstance(entry.get("path"), str):
+                raise ValueError("'{at}': a file program needs 'path' (relative to the spec)")
+            path = info.context["spec_dir"] / entry["path"]
+            try:
+                return {"kind": kind, "name": path.name, "text": path.read_text()}
+            except OSError as exc:
+                raise ValueError(f"'{{at}}.path': cannot read {path} ({exc.strerror})") from None
+        return entry
+
+    @model_validator(mode="after")
+    def _check_corner(self) -> ProgramChoice:
+        if self.kind == "corner" and self.radius_mm is None:
+            raise ValueError("'{at}': a corner needs 'radius_mm'")
+        if self.kind == "corner" and not self.radius_mm < self.leg_mm:  # type: ignore[operator]
+            raise ValueError(f"'{{at}}': radius_mm = {self.radius_mm:g} must be below leg_mm = {self.leg_mm:g}")
+        return self
 
     @property
     def label(self) -> str:
@@ -95,6 +175,127 @@ class ProgramChoice:
         return corner_gcode(self.radius_mm, feed_m_min, at_mm, self.leg_mm)
 
 
+MOUSEHOLE = ProgramChoice(kind="mousehole")
+
+
+def _strategy(name: str) -> str:
+    if name not in STRATEGY_NAMES:
+        raise ValueError(f"'{{at}}' = {name!r} is not a strategy (known: {', '.join(STRATEGY_NAMES)})")
+    return name
+
+
+def _setting(name: str) -> BeforeValidator:
+    """A strategy setting's value, checked by the one StrategySettings model (the same message everywhere)."""
+
+    def check(raw: Any) -> Any:
+        try:
+            return check_setting(name, raw)
+        except SettingsError as exc:
+            raise ValueError(f"'{{at}}': {exc}") from None
+
+    return BeforeValidator(check)
+
+
+def _config_value(raw: Any) -> Any:
+    """Any YAML scalar or list; the config loader checks it when the cases are expanded."""
+    if isinstance(raw, dict):
+        raise ValueError(f"'{{at}}' = {raw!r} must be a value, not a mapping (use a dotted key)")
+    return raw
+
+
+# parameter -> (the type of one value, a numeric range allowed); `config.<key>` takes any value but a mapping
+PARAMETERS: dict[str, tuple[Any, bool]] = {
+    "strategy": (Annotated[str, AfterValidator(_strategy)], False),
+    "program": (ProgramChoice, False),
+    "feed_m_min": (Annotated[float, In(0.0, math.inf, "m/min", lo_open=True)], True),
+    "at_mm": (Pair[float], False),
+    "cutoff_frequency_hz": (Annotated[Any, _setting("cutoff_frequency_hz")], True),
+    "filter_order": (Annotated[Any, _setting("filter_order")], False),
+    "noise_enabled": (bool, False),
+    "seed": (Count, True),
+}
+CONFIG_PARAMETER = (Annotated[Any, AfterValidator(_config_value)], True)
+
+
+class SpecFile(StrictModel):
+    """The keys of a spec file (module docstring); the context gives `spec_dir`."""
+
+    search: Literal["grid", "random"] = "grid"
+    samples: Count | None = None
+    random_seed: Count | None = None
+    config: str | None = None
+    scenario: Any = Field(default_factory=dict)  # config overrides, or a YAML file of them relative to the spec
+    parameters: dict[str, Any] = Field(default_factory=dict)
+    bags: Any = False
+
+    @field_validator("scenario")
+    @classmethod
+    def _read_scenario(cls, raw: Any, info: ValidationInfo) -> dict[str, Any]:
+        if isinstance(raw, str):
+            path = info.context["spec_dir"] / raw
+            try:
+                raw = parse_yaml(path.read_text())
+            except (OSError, yaml.YAMLError) as exc:
+                raise ValueError(f"'scenario': cannot read {path} ({exc})") from None
+        if not isinstance(raw, dict):
+            raise ValueError("'scenario' must be a mapping of config overrides or a YAML file")
+        return raw
+
+    @field_validator("parameters")
+    @classmethod
+    def _check_parameters(cls, raw: dict[str, Any], info: ValidationInfo) -> dict[str, tuple[Any, ...] | Range]:
+        out: dict[str, tuple[Any, ...] | Range] = {}
+        for name, values in raw.items():
+            at = f"parameters.{name}"
+            configured = isinstance(name, str) and name.startswith(CONFIG_PREFIX) and len(name) > len(CONFIG_PREFIX)
+            if name not in PARAMETERS and not configured:
+                raise ValueError(f"unknown parameter {at} (allowed: {', '.join(PARAMETERS)}, or "
+                                 f"{CONFIG_PREFIX}<dotted config key>)")
+            item, ranges = PARAMETERS.get(name, CONFIG_PARAMETER)
+            context = {**info.context, "search": info.data.get("search", "grid")}
+            if isinstance(values, dict) and ranges:
+                out[name] = r = _valid(Range, values, at, context)
+                for end in ("min", "max"):
+                    _valid(item, int(getattr(r, end)) if r.integer else getattr(r, end), f"{at}.{end}", context)
+            elif isinstance(values, list) and values:
+                out[name] = _valid(Some[item], values, at, context)  # type: ignore[valid-type]
+            else:
+                raise ValueError(f"'{at}' must be a non-empty list{' or a range {min, max, ...}' * ranges}, "
+                                 f"got {values!r}")
+        return out
+
+    @field_validator("bags")
+    @classmethod
+    def _check_bags(cls, raw: Any) -> bool | dict[str, list[Any]]:
+        if not isinstance(raw, bool | dict):
+            raise ValueError(f"'bags' = {raw!r} must be true, false or a mapping parameter -> [values]")
+        for name, values in (raw.items() if isinstance(raw, dict) else ()):
+            if name not in PARAMETER_COLUMNS and not str(name).startswith(CONFIG_PREFIX):
+                raise ValueError(f"'bags.{name}': unknown parameter (allowed: {', '.join(PARAMETER_COLUMNS)}, "
+                                 f"{CONFIG_PREFIX}<key>)")
+            if not isinstance(values, list):
+                raise ValueError(f"'bags.{name}' = {values!r} must be a list of values")
+        return raw
+
+    @model_validator(mode="after")
+    def _check_search(self) -> SpecFile:
+        if self.search == "random" and self.samples is None:
+            raise ValueError("random search needs 'samples' (the number of draws)")
+        if self.search == "grid" and (self.samples is not None or self.random_seed is not None):
+            raise ValueError("'samples' and 'random_seed' are for search: random")
+        return self
+
+
+def _valid(kind: Any, raw: Any, at: str, context: dict[str, Any]) -> Any:
+    """`raw` validated as `kind` (strict); the first error as ValueError naming `at`."""
+    try:
+        if isinstance(kind, type) and issubclass(kind, StrictModel):
+            return kind.model_validate(raw, context=context)
+        return TypeAdapter(kind, config=StrictModel.model_config).validate_python(raw, context=context)
+    except ValidationError as exc:
+        raise ValueError(validation_message(exc, at)) from None
+
+
 @dataclass(frozen=True)
 class SweepSpec:
     path: Path
@@ -103,7 +304,7 @@ class SweepSpec:
     random_seed: int
     config_path: Path
     scenario: dict[str, Any]
-    parameters: dict[str, list[Any] | Range]  # validated values (ProgramChoice for `program`)
+    parameters: dict[str, tuple[Any, ...] | Range]  # validated values (ProgramChoice for `program`)
     bags: bool | dict[str, list[Any]] = False  # which cases get a bag: all, none, or those matching
 
     def wants_bag(self, case: Case) -> bool:
@@ -125,152 +326,6 @@ class Case:
     bag_dir: str = ""  # write the program and an MCAP bag of the run here ("" = no bag)
 
 
-# --- parameter values --------------------------------------------------------------------------
-
-
-def _number(where: str, raw: Any, *, positive: bool = False) -> float:
-    if isinstance(raw, bool) or not isinstance(raw, (int, float)) or not math.isfinite(raw):
-        raise SpecError(f"{where} = {raw!r} must be a finite number")
-    if positive and not raw > 0:
-        raise SpecError(f"{where} = {raw!r} must be > 0")
-    return float(raw)
-
-
-def _integer(where: str, raw: Any) -> int:
-    if isinstance(raw, bool) or not isinstance(raw, int) or raw < 0:
-        raise SpecError(f"{where} = {raw!r} must be an integer >= 0")
-    return raw
-
-
-def _strategy(where: str, raw: Any) -> str:
-    if raw not in STRATEGY_NAMES:
-        raise SpecError(f"{where} = {raw!r} is not a strategy (known: {', '.join(STRATEGY_NAMES)})")
-    return str(raw)
-
-
-def _setting(name: str) -> Parser:
-    """A strategy setting's value, checked by the one StrategySettings model (the same message everywhere)."""
-
-    def parse(where: str, raw: Any) -> Any:
-        try:
-            return check_setting(name, raw)
-        except SettingsError as exc:
-            raise SpecError(f"{where}: {exc}") from None
-
-    return parse
-
-
-def _boolean(where: str, raw: Any) -> bool:
-    if not isinstance(raw, bool):
-        raise SpecError(f"{where} = {raw!r} must be true or false")
-    return raw
-
-
-def _at_mm(where: str, raw: Any) -> tuple[float, float]:
-    if not isinstance(raw, (list, tuple)) or len(raw) != 2:
-        raise SpecError(f"{where} = {raw!r} must be a placement [X, Y] in mm")
-    return (_number(f"{where}[0]", raw[0]), _number(f"{where}[1]", raw[1]))
-
-
-def _config_value(where: str, raw: Any) -> Any:
-    """Any YAML scalar or list; the config loader checks it when the cases are expanded."""
-    if isinstance(raw, dict):
-        raise SpecError(f"{where} = {raw!r} must be a value, not a mapping (use a dotted key)")
-    return raw
-
-
-PROGRAM_KEYS = {"mousehole": ("kind",), "corner": ("kind", "radius_mm", "leg_mm"), "file": ("kind", "path")}
-
-
-def _program(spec_dir: Path) -> Callable[[str, Any], ProgramChoice]:
-    def parse(where: str, raw: Any) -> ProgramChoice:
-        entry = {"kind": raw} if isinstance(raw, str) else raw
-        if not isinstance(entry, dict) or entry.get("kind") not in PROGRAM_KEYS:
-            raise SpecError(f"{where} = {raw!r} must be mousehole, {{kind: corner, radius_mm: R[, leg_mm: L]}} "
-                            "or {kind: file, path: FILE}")
-        kind = entry["kind"]
-        unknown = [k for k in entry if k not in PROGRAM_KEYS[kind]]
-        if unknown:
-            raise SpecError(f"{where}: unknown key '{unknown[0]}' for a {kind} "
-                            f"(allowed: {', '.join(PROGRAM_KEYS[kind])})")
-        if kind == "corner":
-            if "radius_mm" not in entry:
-                raise SpecError(f"{where}: a corner needs 'radius_mm'")
-            radius = _number(f"{where}.radius_mm", entry["radius_mm"], positive=True)
-            leg = _number(f"{where}.leg_mm", entry.get("leg_mm", LEG_MM), positive=True)
-            if not radius < leg:
-                raise SpecError(f"{where}: radius_mm = {radius:g} must be below leg_mm = {leg:g}")
-            return ProgramChoice("corner", radius, leg)
-        if kind == "file":
-            if not isinstance(entry.get("path"), str):
-                raise SpecError(f"{where}: a file program needs 'path' (relative to the spec)")
-            path = spec_dir / entry["path"]
-            try:
-                text = path.read_text()
-            except OSError as exc:
-                raise SpecError(f"{where}.path: cannot read {path} ({exc.strerror})") from None
-            return ProgramChoice("file", name=path.name, text=text)
-        return ProgramChoice("mousehole")
-
-    return parse
-
-
-Parser = Callable[[str, Any], Any]
-
-
-def _parsers(spec_dir: Path) -> dict[str, tuple[Parser, bool]]:
-    """Parameter -> (value parser, numeric ranges allowed)."""
-    return {
-        "strategy": (_strategy, False),
-        "program": (_program(spec_dir), False),
-        "feed_m_min": (lambda w, v: _number(w, v, positive=True), True),
-        "at_mm": (_at_mm, False),
-        "cutoff_frequency_hz": (_setting("cutoff_frequency_hz"), True),
-        "filter_order": (_setting("filter_order"), False),
-        "noise_enabled": (_boolean, False),
-        "seed": (_integer, True),
-    }
-
-
-def _range(where: str, raw: dict[str, Any], search: str, parse: Parser) -> Range:
-    allowed = ("min", "max", "num", "log", "integer") if search == "grid" else ("min", "max", "log", "integer")
-    unknown = [k for k in raw if k not in allowed]
-    if unknown:
-        raise SpecError(f"{where}: unknown key '{unknown[0]}' in a range for {search} search "
-                        f"(allowed: {', '.join(allowed)})")
-    for key in ("min", "max") + (("num",) if search == "grid" else ()):
-        if key not in raw:
-            raise SpecError(f"{where}: a range for {search} search needs '{key}'")
-    lo, hi = _number(f"{where}.min", raw["min"]), _number(f"{where}.max", raw["max"])
-    log = _boolean(f"{where}.log", raw.get("log", False))
-    integer = _boolean(f"{where}.integer", raw.get("integer", False))
-    if not lo <= hi or (log and not lo > 0):
-        raise SpecError(f"{where}: needs min <= max{' and min > 0 (log)' if log else ''}, got {lo:g}, {hi:g}")
-    num = None
-    if search == "grid":
-        num = raw["num"]
-        if isinstance(num, bool) or not isinstance(num, int) or num < 1:
-            raise SpecError(f"{where}.num = {num!r} must be an integer >= 1")
-    for end in (lo, hi):
-        parse(where, int(end) if integer else end)
-    return Range(lo, hi, num, log, integer)
-
-
-def _range_values(r: Range) -> list[float | int]:
-    assert r.num is not None
-    values = (np.geomspace if r.log else np.linspace)(r.lo, r.hi, r.num)
-    return sorted({round(float(v)) for v in values}) if r.integer else [float(v) for v in values]
-
-
-def _draw(r: Range, rng: np.random.Generator) -> float | int:
-    u = rng.uniform(math.log(r.lo), math.log(r.hi)) if r.log else rng.uniform(r.lo, r.hi)
-    value = math.exp(u) if r.log else u
-    return round(value) if r.integer else float(value)
-
-
-# --- the spec file -----------------------------------------------------------------------------
-
-
 def load_spec(path: str | Path) -> SweepSpec:
     """Read and validate a sweep spec; every error names the file and the key."""
     path = Path(path)
@@ -284,71 +339,14 @@ def load_spec(path: str | Path) -> SweepSpec:
 
 
 def spec_from_dict(data: Any, path: Path) -> SweepSpec:
-    if not isinstance(data, dict):
-        raise SpecError(f"{path}: expected a mapping with keys {', '.join(SPEC_KEYS)}")
-    unknown = [k for k in data if k not in SPEC_KEYS]
-    if unknown:
-        raise SpecError(f"{path}: unknown key '{unknown[0]}' (allowed: {', '.join(SPEC_KEYS)})")
-    search = data.get("search", "grid")
-    if search not in ("grid", "random"):
-        raise SpecError(f"{path}: 'search' = {search!r} must be grid or random")
-    samples = None
-    if search == "random":
-        if "samples" not in data:
-            raise SpecError(f"{path}: random search needs 'samples' (the number of draws)")
-        samples = _integer(f"{path}: samples", data["samples"])
-    elif "samples" in data or "random_seed" in data:
-        raise SpecError(f"{path}: 'samples' and 'random_seed' are for search: random")
-    random_seed = _integer(f"{path}: random_seed", data.get("random_seed", 0))
-    config_path = path.parent / data["config"] if "config" in data else DEFAULT_CONFIG
-    scenario = data.get("scenario", {})
-    if isinstance(scenario, str):
-        scenario_path = path.parent / scenario
-        try:
-            scenario = parse_yaml(scenario_path.read_text())
-        except (OSError, yaml.YAMLError) as exc:
-            raise SpecError(f"{path}: 'scenario': cannot read {scenario_path} ({exc})") from None
-    if not isinstance(scenario, dict):
-        raise SpecError(f"{path}: 'scenario' must be a mapping of config overrides or a YAML file")
-    raw_parameters = data.get("parameters", {})
-    if not isinstance(raw_parameters, dict):
-        raise SpecError(f"{path}: 'parameters' must be a mapping of parameter -> values")
-    parsers = _parsers(path.parent)
-    parameters: dict[str, list[Any] | Range] = {}
-    for name, raw in raw_parameters.items():
-        where = f"{path}: parameters.{name}"
-        if name in parsers:
-            parse, ranges = parsers[name]
-        elif isinstance(name, str) and name.startswith(CONFIG_PREFIX) and len(name) > len(CONFIG_PREFIX):
-            parse, ranges = _config_value, True
-        else:
-            raise SpecError(f"{path}: unknown parameter parameters.{name} (allowed: {', '.join(parsers)}, "
-                            f"or {CONFIG_PREFIX}<dotted config key>)")
-        if isinstance(raw, dict) and ranges:
-            parameters[name] = _range(where, raw, search, parse)
-        elif isinstance(raw, list) and raw:
-            parameters[name] = [parse(f"{where}[{i}]", v) for i, v in enumerate(raw)]
-        else:
-            kind = "a non-empty list" + (" or a range {min, max, ...}" if ranges else "")
-            raise SpecError(f"{where} must be {kind}, got {raw!r}")
-    spec = SweepSpec(path, search, samples, random_seed, config_path, scenario, parameters,
-                     _bags(data.get("bags", False), path))
+    try:
+        f = SpecFile.model_validate(data, context={"spec_dir": path.parent})
+    except ValidationError as exc:
+        raise SpecError(f"{path}: {validation_message(exc)}") from None
+    spec = SweepSpec(path, f.search, f.samples, f.random_seed or 0,
+                     DEFAULT_CONFIG if f.config is None else path.parent / f.config, f.scenario, f.parameters, f.bags)
     base_config(spec)
     return spec
-
-
-def _bags(raw: Any, path: Path) -> bool | dict[str, list[Any]]:
-    if isinstance(raw, bool):
-        return raw
-    if not isinstance(raw, dict):
-        raise SpecError(f"{path}: bags = {raw!r} must be true, false or a mapping parameter -> [values]")
-    for name, values in raw.items():
-        if name not in PARAMETER_COLUMNS and not str(name).startswith(CONFIG_PREFIX):
-            raise SpecError(f"{path}: bags.{name}: unknown parameter (allowed: {', '.join(PARAMETER_COLUMNS)}, "
-                            f"{CONFIG_PREFIX}<key>)")
-        if not isinstance(values, list):
-            raise SpecError(f"{path}: bags.{name} = {values!r} must be a list of values")
-    return raw
 
 
 def base_config(spec: SweepSpec) -> MachineConfig:
@@ -363,32 +361,15 @@ def _choices(spec: SweepSpec) -> list[dict[str, Any]]:
     """Raw parameter choices, one dict per grid point or random draw (before defaults and normalisation)."""
     if spec.search == "grid":
         names = list(spec.parameters)
-        axes = [v if isinstance(v, list) else _range_values(v) for v in spec.parameters.values()]
+        axes = [v.values() if isinstance(v, Range) else v for v in spec.parameters.values()]
         return [dict(zip(names, combo)) for combo in itertools.product(*axes)]
     rng = np.random.default_rng(spec.random_seed)
     assert spec.samples is not None
     draws = []
     for _ in range(spec.samples):
-        draws.append({name: (_draw(v, rng) if isinstance(v, Range) else v[int(rng.integers(len(v)))])
+        draws.append({name: (v.draw(rng) if isinstance(v, Range) else v[int(rng.integers(len(v)))])
                       for name, v in spec.parameters.items()})
     return draws
-
-
-def _nested(dotted: str, value: Any) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    node = out
-    keys = dotted.split(".")
-    for key in keys[:-1]:
-        node = node.setdefault(key, {})
-    node[keys[-1]] = value
-    return out
-
-
-def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
-    out = dict(base)
-    for key, value in over.items():
-        out[key] = _merge(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
-    return out
 
 
 def _canonical(value: Any) -> str:
@@ -398,7 +379,7 @@ def _canonical(value: Any) -> str:
 def _case_parameters(choice: dict[str, Any], base: MachineConfig) -> dict[str, Any]:
     """The result columns of one choice: defaults filled in, None where a parameter does not apply."""
     strategy = choice.get("strategy", "none")
-    program: ProgramChoice = choice.get("program", ProgramChoice("mousehole"))
+    program: ProgramChoice = choice.get("program", MOUSEHOLE)
     generated = program.kind != "file"
     at = choice.get("at_mm", (0.0, 0.0))
     split = strategy == "frequency_split"
@@ -420,12 +401,12 @@ def _case_parameters(choice: dict[str, Any], base: MachineConfig) -> dict[str, A
 
 def _config_overrides(params: dict[str, Any]) -> dict[str, Any]:
     """The case's config overrides: noise, seed (where noise is on) and the `config.<key>` parameters."""
-    overrides = _nested("sensors.noise_enabled", params["noise_enabled"])
+    overrides = nested("sensors.noise_enabled", params["noise_enabled"])
     if params["noise_enabled"]:
-        overrides = _merge(overrides, _nested("sensors.seed", params["seed"]))
+        overrides = merge(overrides, nested("sensors.seed", params["seed"]))
     for name, value in params.items():
         if name.startswith(CONFIG_PREFIX):
-            overrides = _merge(overrides, _nested(name[len(CONFIG_PREFIX):], value))
+            overrides = merge(overrides, nested(name[len(CONFIG_PREFIX):], value))
     return overrides
 
 
@@ -436,13 +417,13 @@ def expand_cases(spec: SweepSpec) -> list[Case]:
     cases: dict[str, Case] = {}
     for choice in _choices(spec):
         params = _case_parameters(choice, base)
-        merged = _merge(spec.scenario, _config_overrides(params))
+        merged = merge(spec.scenario, _config_overrides(params))
         key = _canonical(merged)
         if key not in configs:
             configs[key] = load_config(spec.config_path, overrides=merged,
                                        overrides_source=f"{spec.path}: 'scenario' + 'parameters'")
         config = configs[key]
-        program: ProgramChoice = choice.get("program", ProgramChoice("mousehole"))
+        program: ProgramChoice = choice.get("program", MOUSEHOLE)
         at = None if params["at_x_mm"] is None else (params["at_x_mm"], params["at_y_mm"])
         text = program.gcode(params["feed_m_min"], at)
         case_id = hashlib.sha256(_canonical({

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 
@@ -141,7 +139,7 @@ def test_status_follows_lines_laser_and_completion() -> None:
 
 
 def test_feed_reductions_are_reported_with_line_value_and_reason() -> None:
-    limits = dataclasses.replace(LIMITS, max_feed_m_s=0.5)
+    limits = LIMITS.model_copy(update={"max_feed_m_s": 0.5})
     text = "G1 X100 F60000\nG1 X200 F21000\nG3 X201 Y1 I0 J1\nG1 X201 Y50\nG1 X220\nG1 Y50.01"
     _, path = _plan(text, limits)
     reasons = {r.line: r for r in path.feed_reductions}

@@ -118,7 +118,7 @@ def test_cli_sweep_writes_the_tables_and_refuses_a_bad_spec(tmp_path: Path, caps
     assert (tmp_path / "out" / "results.parquet").is_file() and (tmp_path / "out" / "summary.png").is_file()
     bad = write_spec(tmp_path, {"parameters": {"strategy": ["fast"]}}, "bad.yaml")
     assert main(["sweep", str(bad), "--out", str(tmp_path / "bad")]) == 2
-    assert "parameters.strategy[0] = 'fast' is not a strategy" in capsys.readouterr().err
+    assert "'parameters.strategy[0]' = 'fast' is not a strategy" in capsys.readouterr().err
 
 
 def test_bags_are_written_for_the_selected_cases_and_score_like_the_row(tmp_path: Path) -> None:
