@@ -1,8 +1,8 @@
 """Reading hybridpos bags: `open_bag` (topics, counts, stamps, attachments, metadata, raw messages) and
 `load_recording` (every contract topic decoded into the arrays of hybridpos.recording).
 
-A bag whose recorder was killed is recovered up to its last complete record and marked `cut`
-(see hybridpos.mcapscan). Decoding is vectorised per topic (hybridpos.cdrread).
+The file is read by mcap's StreamReader (hybridpos.mcapscan); a bag whose recorder was killed is recovered
+up to its last complete record and marked `cut`. Decoding is vectorised per topic (hybridpos.cdrread).
 """
 
 from __future__ import annotations

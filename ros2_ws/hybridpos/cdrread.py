@@ -1,7 +1,8 @@
 """Vectorised decoding of the contract's CDR messages with numpy (ROS-free).
 
-Decoding 20 000+ messages one by one in Python is slow, but the messages of one topic nearly always share
-one byte layout: the same joint names, sequence lengths and point fields. A `Cursor` walks the first
+Decoding message by message is slow (`hybridpos bench bagread`: the mousehole bag's per-cycle topics, 8660
+messages, take 0.45-0.7 s with rosbags or mcap-ros2-support and 0.012 s here), and the messages of one topic
+nearly always share one byte layout: the same joint names, sequence lengths and point fields. A `Cursor` walks the first
 message (CDR: little-endian, each primitive aligned to its size counted from the end of the 4-byte
 encapsulation header) and records two things: where the wanted values lie (`values`) and which bytes decide
 the layout (`fixed`: sequence and string lengths, string contents, PointCloud2 field tables). Every message

@@ -145,3 +145,21 @@ def test_bag_errors_name_the_file_and_the_problem(complete: bytes, tmp_path: Pat
             open_bag(path)
         assert str(path) in str(err.value)
     assert cli.main(["inspect", str(tmp_path / "notes.txt")]) == 2
+
+
+def test_a_complete_bag_reads_as_mcaps_indexed_reader_reads_it(complete: bytes, tmp_path: Path) -> None:
+    info = open_bag_bytes(complete, tmp_path)
+    by_topic: dict[str, list[bytes]] = {}
+    for _schema, channel, message in make_reader(io.BytesIO(complete)).iter_messages(log_time_order=False):
+        by_topic.setdefault(channel.topic, []).append(message.data)
+    assert {name: ch.data for name, ch in info.messages.items() if ch.data} == by_topic
+    assert not info.cut and info.recovered_bytes < info.file_bytes == len(complete)
+
+
+def test_a_zero_filled_tail_is_a_cut(complete: bytes, tmp_path: Path) -> None:
+    ends = chunk_ends(complete)
+    path = tmp_path / "zeros.mcap"
+    path.write_bytes(complete[: ends[2][0]] + bytes(4096))  # a preallocated file whose writer died
+    info = open_bag(path)
+    assert info.cut and info.recovered_bytes == ends[2][0]
+    assert sum(t.count for t in info.topics.values()) == sum(n for _e, _t, n in ends[:3])

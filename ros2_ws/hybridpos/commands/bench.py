@@ -1,4 +1,4 @@
-"""`hybridpos bench graph|plant|gcode|compensator|sweep|accuracy`: figures as a table and JSON."""
+"""`hybridpos bench graph|plant|gcode|compensator|sweep|accuracy|bagread`: figures as a table and JSON."""
 
 from __future__ import annotations
 
@@ -16,13 +16,15 @@ BENCHMARKS = {
     "compensator": ("hybridpos.bench.compensator_speed", "bench_compensator"),
     "sweep": ("hybridpos.bench.sweep_speed", "bench_sweep"),
     "accuracy": ("hybridpos.bench.accuracy", "bench_accuracy"),
+    "bagread": ("hybridpos.bench.bagread_speed", "bench_bagread"),
 }
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("bench", help="speed benchmarks (table + JSON in reports/bench/)",
                        description="Measure speed: graph (lockstep cycles/s of the node processes), plant "
-                                   "(real-time factor), gcode (parse + plan), compensator (filter step).")
+                                   "(real-time factor), gcode (parse + plan), compensator (filter step), bagread (a "
+                                   "bag's bulk decode: cdrread against rosbags and mcap-ros2-support).")
     p.add_argument("name", choices=sorted(BENCHMARKS))
     p.add_argument("--json", action="store_true", help="print JSON only")
     p.add_argument("--out-dir", type=Path, default=Path("reports") / "bench")
