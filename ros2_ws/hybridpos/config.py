@@ -115,19 +115,6 @@ class Timing(StrictModel):
     def scanner_steps_per_cycle(self) -> int:
         return round(self.control_period_s / self.scanner_period_s)
 
-    @model_validator(mode="after")
-    def _check_periods(self) -> Timing:
-        """The control period a whole number of ns, the physics and scanner steps dividing it."""
-        if abs(self.control_period_s * NS_PER_S - self.control_period_ns) > 1e-6:
-            raise ValueError(f"'{{at}}.control_period_s' = {self.control_period_s} is not a whole number of "
-                             "nanoseconds")
-        for name in ("physics_period_s", "scanner_period_s"):
-            fine = getattr(self, name)
-            if fine > self.control_period_s or not _divides(fine, self.control_period_s):
-                raise ValueError(f"'{{at}}.{name}' = {fine} must divide '{{at}}.control_period_s' = "
-                                 f"{self.control_period_s} exactly")
-        return self
-
 
 class Travel(StrictModel):
     x_m: Pair[Annotated[float, In(-10.0, 10.0, "m")]]
@@ -136,14 +123,6 @@ class Travel(StrictModel):
 
     def bounds(self) -> tuple[tuple[float, float], ...]:
         return (self.x_m, self.y_m, self.z_m)
-
-    @model_validator(mode="after")
-    def _check_origin(self) -> Travel:
-        for axis, (lo, hi) in zip("xyz", self.bounds()):
-            if not lo < 0.0 < hi:
-                raise ValueError(f"'{{at}}.{axis}_m' = [{lo}, {hi}] must contain the origin (0) with lower < upper")
-        return self
-
 
 class PathLimits(StrictModel):
     """Limits of the hybrid system's TCP path (not of one axis), used by the trajectory planner."""
@@ -264,13 +243,6 @@ class Friction(StrictModel):
     form_factor: Annotated[float, In(0.1, 10.0)]
     viscous_n_s_m: Annotated[float, In(0.0, 1e6, "N s/m")]
 
-    @model_validator(mode="after")
-    def _check_static(self) -> Friction:
-        if self.kinetic_n > self.static_n:
-            raise ValueError(f"'{{at}}.kinetic_n' = {self.kinetic_n:g} must not exceed 'static_n' = {self.static_n:g}")
-        return self
-
-
 class AxisDrive(StrictModel):
     """Cascade drive of one axis: position P, velocity PI, current loop (first order), K_M, current limit.
 
@@ -318,20 +290,6 @@ class PlantConfig(StrictModel):
     guides: Guides
     drives: Drives
     friction: AxisFriction
-
-    @model_validator(mode="after")
-    def _check_masses(self) -> PlantConfig:
-        """Every body of the flexible bridge has a positive mass at every Y position."""
-        b = self.bridge
-        mx, mz = b.horizontal.modal_mass_kg, b.vertical.modal_mass_kg
-        if self.structure == "flexible" and not mz < mx:
-            raise ValueError(f"'{{at}}.bridge.vertical.modal_mass_kg' = {mz:g} must be below "
-                             f"'{{at}}.bridge.horizontal.modal_mass_kg' = {mx:g} (x-mode body m_x(a) − m_z(a) > 0)")
-        if self.structure == "flexible" and not mx / b.q_min < b.mass_kg:
-            raise ValueError(f"'{{at}}.bridge.q_min' = {b.q_min:g} makes the bridge main body "
-                             f"m_B − m_x/Q = {b.mass_kg - mx / b.q_min:g} kg <= 0 near the supports; "
-                             f"allowed: q_min > m_x/m_B = {mx / b.mass_kg:.4g} (or a larger '{{at}}.bridge.mass_kg')")
-        return self
 
     def axis_masses_kg(self) -> tuple[float, float, float]:
         """Rigid moving mass of each axis (the drives' feed-forward mass): X all, Y both slides, Z the ram."""
@@ -492,14 +450,26 @@ class MachineConfig(StrictModel):
 
     @model_validator(mode="after")
     def _check_machine(self) -> MachineConfig:
-        """The contract version; the travel and the physics step for the nominal, actual and drifting plant; the
-        drift ramps of one key apart; fault delays on the control grid."""
+        """The cross-field rules: contract version, periods on the control grid, travel around the origin; for
+        the nominal, the actual and the drifting plant `_check_plant`; drift ramps of one key apart; fault
+        delays on the control grid."""
+        t = self.timing
         if self.contract_version != CONTRACT_VERSION:
             raise ValueError(f"contract_version {self.contract_version} does not match this software's contract "
                              f"version {CONTRACT_VERSION}")
-        _check_plant_fits(self.plant, self, "plant")
+        if abs(t.control_period_s * NS_PER_S - t.control_period_ns) > 1e-6:
+            raise ValueError(f"'timing.control_period_s' = {t.control_period_s} is not a whole number of nanoseconds")
+        for name in ("physics_period_s", "scanner_period_s"):
+            fine = getattr(t, name)
+            if fine > t.control_period_s or not _divides(fine, t.control_period_s):
+                raise ValueError(f"'timing.{name}' = {fine} must divide 'timing.control_period_s' = "
+                                 f"{t.control_period_s} exactly")
+        for axis, (lo, hi) in zip("xyz", self.travel.bounds()):
+            if not lo < 0.0 < hi:
+                raise ValueError(f"'travel.{axis}_m' = [{lo}, {hi}] must contain the origin (0) with lower < upper")
+        _check_plant(self.plant, self, "plant")
         if self.plant_actual is not None:
-            _check_plant_fits(self.plant_actual, self, "plant_actual")
+            _check_plant(self.plant_actual, self, "plant_actual")
         for i, d in enumerate(self.plant_drift):
             for e in self.plant_drift[:i]:
                 if e.key == d.key and e.from_s < d.to_s and d.from_s < e.to_s:
@@ -507,15 +477,14 @@ class MachineConfig(StrictModel):
                                      f"overlapping an earlier ramp over [{e.from_s:g}, {e.to_s:g}] s")
         for t_s in sorted({t for d in self.plant_drift for t in (d.from_s, d.to_s)}):
             try:
-                _check_plant_fits(self.plant_at(t_s), self, "plant")
-            except (ValueError, ValidationError) as exc:
-                text = validation_message(exc, "plant") if isinstance(exc, ValidationError) else str(exc)
-                raise ValueError(f"under 'plant_drift' at t = {t_s:g} s: {text}") from None
-        period_s = self.timing.control_period_s
+                _check_plant(self.plant_at(t_s), self, "plant")
+            except ValueError as exc:
+                raise ValueError(f"under 'plant_drift' at t = {t_s:g} s: {exc}") from None
         for i, f in enumerate(self.faults):
-            if f.kind == "delay" and abs(f.value / period_s - round(f.value / period_s)) > 1e-9:  # type: ignore[operator]
+            periods = (f.value or 0.0) / t.control_period_s
+            if f.kind == "delay" and abs(periods - round(periods)) > 1e-9:
                 raise ValueError(f"'faults[{i}].value' = {f.value!r} must be a whole number of control periods "
-                                 f"({period_s:g} s): a sensor reports once per cycle")
+                                 f"({t.control_period_s:g} s): a sensor reports once per cycle")
         return self
 
     def to_dict(self) -> dict[str, Any]:
@@ -564,10 +533,10 @@ class MachineConfig(StrictModel):
 
     def plant_at(self, t_s: float) -> PlantConfig:
         """The simulated machine at time t: `actual_plant()` with every drifting key at its value at t."""
-        data = self.actual_plant().model_dump()
+        plant = self.actual_plant()
         for key in dict.fromkeys(d.key for d in self.plant_drift):
-            data = merge(data, nested(key, self.plant_drift_value(key, t_s)))
-        return PlantConfig.model_validate(data)
+            plant = _with_leaf(plant, key, self.plant_drift_value(key, t_s))
+        return plant
 
 
 def node_config(config: MachineConfig, node: str) -> MachineConfig:
@@ -590,6 +559,11 @@ def _leaf(obj: Any, dotted: str) -> Any:
     for part in dotted.split("."):
         obj = getattr(obj, part)
     return obj
+
+
+def _with_leaf(model: Any, dotted: str, value: Any) -> Any:
+    head, _, rest = dotted.partition(".")
+    return model.model_copy(update={head: _with_leaf(getattr(model, head), rest, value) if rest else value})
 
 
 def nested(dotted: str, value: Any) -> dict[str, Any]:
@@ -617,15 +591,28 @@ def _divides(fine_s: float, coarse_s: float) -> bool:
     return round(coarse_ns) % round(fine_ns) == 0 if round(fine_ns) > 0 else False
 
 
-def _check_plant_fits(plant: PlantConfig, config: MachineConfig, key: str) -> None:
-    """The Y travel inside the bridge span, and a physics period short enough for the stiffest element."""
-    half_span = plant.bridge.span_m / 2.0
+def _check_plant(plant: PlantConfig, config: MachineConfig, key: str) -> None:
+    """`plant` (at `key`): positive body masses at every Y position, static >= kinetic friction, the Y travel
+    inside the bridge span, and a physics period short enough for the stiffest element."""
+    b = plant.bridge
+    mx, mz = b.horizontal.modal_mass_kg, b.vertical.modal_mass_kg
+    if plant.structure == "flexible" and not mz < mx:
+        raise ValueError(f"'{key}.bridge.vertical.modal_mass_kg' = {mz:g} must be below "
+                         f"'{key}.bridge.horizontal.modal_mass_kg' = {mx:g} (x-mode body m_x(a) − m_z(a) > 0)")
+    if plant.structure == "flexible" and not mx / b.q_min < b.mass_kg:
+        raise ValueError(f"'{key}.bridge.q_min' = {b.q_min:g} makes the bridge main body m_B − m_x/Q = "
+                         f"{b.mass_kg - mx / b.q_min:g} kg <= 0 near the supports; allowed: q_min > m_x/m_B = "
+                         f"{mx / b.mass_kg:.4g} (or a larger '{key}.bridge.mass_kg')")
+    for axis, fr in zip("xyz", plant.friction.axes()):
+        if fr.kinetic_n > fr.static_n:
+            raise ValueError(f"'{key}.friction.{axis}.kinetic_n' = {fr.kinetic_n:g} must not exceed 'static_n' = "
+                             f"{fr.static_n:g}")
     y0, y1 = config.travel.y_m
-    if not (-half_span < y0 and y1 < half_span):
+    if not (-b.span_m / 2.0 < y0 and y1 < b.span_m / 2.0):
         raise ValueError(f"'travel.y_m' = {list(config.travel.y_m)} must lie inside the bridge span "
-                         f"(-{half_span:g}, {half_span:g}) m of '{key}.bridge.span_m'")
+                         f"(-{b.span_m / 2.0:g}, {b.span_m / 2.0:g}) m of '{key}.bridge.span_m'")
     dt, limit = config.timing.physics_period_s, plant.max_mode_step
-    for q in (plant.bridge.q_min, 1.0):
+    for q in (b.q_min, 1.0):
         for name, omega in plant.stiffness_bounds(q):
             if omega * dt > limit:
                 raise ValueError(

@@ -143,7 +143,7 @@ class ProgramChoice(StrictModel):
         if kind == "file":
             if not isinstance(entry.get("path"), str):
                 raise ValueError("'{at}': a file program needs 'path' (relative to the spec)")
-            path = info.context["spec_dir"] / entry["path"]
+            path = info.context["path"].parent / entry["path"]
             try:
                 return {"kind": kind, "name": path.name, "text": path.read_text()}
             except OSError as exc:
@@ -217,22 +217,22 @@ PARAMETERS: dict[str, tuple[Any, bool]] = {
 CONFIG_PARAMETER = (Annotated[Any, AfterValidator(_config_value)], True)
 
 
-class SpecFile(StrictModel):
-    """The keys of a spec file (module docstring); the context gives `spec_dir`."""
+class SweepSpec(StrictModel):
+    """A sweep spec (the keys of the module docstring), validated with the context {"path": the spec file}."""
 
     search: Literal["grid", "random"] = "grid"
     samples: Count | None = None
-    random_seed: Count | None = None
+    random_seed: Count = 0
     config: str | None = None
     scenario: Any = Field(default_factory=dict)  # config overrides, or a YAML file of them relative to the spec
-    parameters: dict[str, Any] = Field(default_factory=dict)
+    parameters: dict[str, Any] = Field(default_factory=dict)  # validated: values (tuple) or a Range
     bags: Any = False
 
     @field_validator("scenario")
     @classmethod
     def _read_scenario(cls, raw: Any, info: ValidationInfo) -> dict[str, Any]:
         if isinstance(raw, str):
-            path = info.context["spec_dir"] / raw
+            path = info.context["path"].parent / raw
             try:
                 raw = parse_yaml(path.read_text())
             except (OSError, yaml.YAMLError) as exc:
@@ -278,12 +278,30 @@ class SpecFile(StrictModel):
         return raw
 
     @model_validator(mode="after")
-    def _check_search(self) -> SpecFile:
+    def _check_search(self) -> SweepSpec:
         if self.search == "random" and self.samples is None:
             raise ValueError("random search needs 'samples' (the number of draws)")
-        if self.search == "grid" and (self.samples is not None or self.random_seed is not None):
+        if self.search == "grid" and {"samples", "random_seed"} & self.model_fields_set:
             raise ValueError("'samples' and 'random_seed' are for search: random")
         return self
+
+    def model_post_init(self, context: Any) -> None:
+        self._path: Path = context["path"]
+
+    @property
+    def path(self) -> Path:
+        return self._path
+
+    @property
+    def config_path(self) -> Path:
+        """The machine file: `config` relative to the spec, default the reference machine."""
+        return DEFAULT_CONFIG if self.config is None else self.path.parent / self.config
+
+    def wants_bag(self, case: Case) -> bool:
+        """Whether `case` gets a bag: all, none, or those matching `bags`."""
+        if isinstance(self.bags, bool):
+            return self.bags
+        return all(case.parameters.get(name) in values for name, values in self.bags.items())
 
 
 def _valid(kind: Any, raw: Any, at: str, context: dict[str, Any]) -> Any:
@@ -294,23 +312,6 @@ def _valid(kind: Any, raw: Any, at: str, context: dict[str, Any]) -> Any:
         return TypeAdapter(kind, config=StrictModel.model_config).validate_python(raw, context=context)
     except ValidationError as exc:
         raise ValueError(validation_message(exc, at)) from None
-
-
-@dataclass(frozen=True)
-class SweepSpec:
-    path: Path
-    search: str
-    samples: int | None
-    random_seed: int
-    config_path: Path
-    scenario: dict[str, Any]
-    parameters: dict[str, tuple[Any, ...] | Range]  # validated values (ProgramChoice for `program`)
-    bags: bool | dict[str, list[Any]] = False  # which cases get a bag: all, none, or those matching
-
-    def wants_bag(self, case: Case) -> bool:
-        if isinstance(self.bags, bool):
-            return self.bags
-        return all(case.parameters.get(name) in values for name, values in self.bags.items())
 
 
 @dataclass(frozen=True)
@@ -340,11 +341,9 @@ def load_spec(path: str | Path) -> SweepSpec:
 
 def spec_from_dict(data: Any, path: Path) -> SweepSpec:
     try:
-        f = SpecFile.model_validate(data, context={"spec_dir": path.parent})
+        spec = SweepSpec.model_validate(data, context={"path": path})
     except ValidationError as exc:
         raise SpecError(f"{path}: {validation_message(exc)}") from None
-    spec = SweepSpec(path, f.search, f.samples, f.random_seed or 0,
-                     DEFAULT_CONFIG if f.config is None else path.parent / f.config, f.scenario, f.parameters, f.bags)
     base_config(spec)
     return spec
 

@@ -107,7 +107,7 @@ def test_the_travel_may_reach_just_inside_the_span() -> None:
      "'scanner.natural_frequency_hz[2]' = 0.5 is out of range [1, 100000] Hz"),
     ({"timing": 3}, "'timing' must be a mapping, got 3"),
     ({"nope": 1}, "unknown key 'nope' (allowed: contract_version, timing, travel, path_limits, scanner, plant, "
-                  "sensors, plant_actual, plant_drift, faults)"),
+                  "sensors, kerf, plant_actual, plant_drift, faults)"),
 ])
 def test_types_are_strict(overrides: dict, message: str) -> None:
     with pytest.raises(ConfigError) as err:

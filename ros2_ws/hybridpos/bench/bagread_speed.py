@@ -26,6 +26,7 @@ from hybridpos import cdrread, contract, engine
 from hybridpos.bagexport import write_bag
 from hybridpos.bagio import BagInfo, open_bag
 from hybridpos.config import PROGRAM_DIR, load_config
+from hybridpos.errors import BadInputError
 
 DEFAULT_PROGRAM = PROGRAM_DIR / "mousehole.ngc"
 REQUIRED_SPEEDUP = 3.0
@@ -95,7 +96,12 @@ def rosbags_messages(info: BagInfo) -> dict[str, list[Any]]:
 
 def mcap_ros2_messages(info: BagInfo) -> dict[str, list[Any]]:
     from mcap.records import Schema
-    from mcap_ros2.decoder import DecoderFactory
+
+    try:
+        from mcap_ros2.decoder import DecoderFactory
+    except ImportError:
+        raise BadInputError("bench bagread needs mcap-ros2-support, which is not installed: "
+                            "pip install 'hybridpos[test]' (make demo / make test install it)") from None
 
     factory, out = DecoderFactory(), {}
     for i, t in enumerate(BULK):  # the factory caches a decoder per schema id
