@@ -16,6 +16,7 @@ from hybridpos import contract
 from hybridpos.config import MACHINE_NODES, MachineConfig, node_config
 from hybridpos.engine import last_cycle
 from hybridpos.launcher import Graph, LaunchResult
+from hybridpos.output_path import writable_file
 from trajectory_node.gcode import load_program
 from trajectory_node.planner import plan_path
 
@@ -45,6 +46,8 @@ def run_ros(program_path: str | Path, settings: StrategySettings, config: Machin
             bag_path: Path | None, mode: str | None = None, interpreter: str = "builtin") -> RosRun:
     """Run the graph to the program's end plus the settle time; the bag (if any) is closed on return."""
     program_path = Path(program_path)
+    if bag_path is not None:
+        writable_file(bag_path, "bag")
     program = load_program(program_path, travel=config.travel, kerf_widths_m=config.kerf.kerf_width_m,
                            interpreter=interpreter)
     path = plan_path(program, config.path_limits)
@@ -74,7 +77,6 @@ def run_ros(program_path: str | Path, settings: StrategySettings, config: Machin
     if bag_path is None:
         recorder.append("--no-write")
     else:
-        bag_path.parent.mkdir(parents=True, exist_ok=True)
         recorder += ["--out", str(bag_path), "--attach", f"program={program_path.resolve()}",
                      "--attach", f"config={config_files[contract.SIM]}"]
     for key, value in metadata.items():

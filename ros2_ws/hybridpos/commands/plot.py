@@ -5,8 +5,6 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from hybridpos.errors import BadInputError
-
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("plot", help="PNGs of a recorded run into reports/plot/",
@@ -23,8 +21,6 @@ def handle(args: argparse.Namespace) -> int:
     from hybridpos.bagio import load_recording
     from hybridpos.plots import plot_recording
 
-    if not args.bag.is_file():
-        raise BadInputError(f"{args.bag}: no such bag file (record one with `hybridpos run PROGRAM`)")
-    for path in plot_recording(load_recording(args.bag), args.out_dir, args.bag.stem):
+    for path in plot_recording(load_recording(args.bag), args.out_dir, args.bag.stem):  # BagError for no bag file
         print(path)
     return 0

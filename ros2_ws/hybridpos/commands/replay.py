@@ -15,7 +15,8 @@ def handle(args: argparse.Namespace) -> int:
     if not args.bag.is_file():
         from hybridpos.errors import BagError
 
-        raise BagError(f"{args.bag}: no such bag file")
+        raise BagError(f"{args.bag}: " + ("is a directory; give the path of an .mcap file" if args.bag.is_dir()
+                                           else "no such bag file"))
     out = args.out or default_out_path(args.bag, args.node)
     mode = "lockstep" if args.rate is None else f"open loop at {args.rate:g}x real time"
     print(f"replaying {args.bag} into {args.node} ({mode}) -> {out}")

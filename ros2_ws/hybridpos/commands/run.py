@@ -10,6 +10,7 @@ from compensator_node.registry import STRATEGY_NAMES, validate
 from compensator_node.strategy import StrategySettings
 from hybridpos.cli_options import add_config_options, add_interpreter_option, config_from_args
 from hybridpos.errors import BadInputError
+from hybridpos.output_path import writable_file
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -28,7 +29,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--engine", choices=("ros", "batch"), default="ros", help="ros: node processes (default); "
                    "batch: the same cores in one process")
     bag = p.add_mutually_exclusive_group()
-    bag.add_argument("--bag", type=Path, help="MCAP output (default: bags/<program>_<strategy>_<time>.mcap)")
+    bag.add_argument("--bag", type=Path, help="MCAP output (default: bags/<program>_<strategy>_<time>.mcap); "
+                     "missing directories are created, an unwritable place is refused before the run")
     bag.add_argument("--no-bag", action="store_true", help="do not record")
     p.add_argument("--model-dir", type=Path, help="Kalman models (default: the cache of this plant "
                    "configuration; identified first when empty)")
@@ -49,12 +51,12 @@ def handle(args: argparse.Namespace) -> int:
     settings = validate(StrategySettings(args.strategy, args.filter_order, args.cutoff_frequency_hz,
                                          model_dir=str(args.model_dir or ""),
                                          scanner_precompensation=args.scanner_precompensation), config)
+    bag = None if args.no_bag else writable_file(args.bag or Path("bags") / (
+        f"{args.program.stem}_{args.strategy}_{time.strftime('%Y%m%d-%H%M%S')}.mcap"), "--bag")
     if args.model_dir is None:
         from hybridpos.model_cache import ensure_models
 
         ensure_models(config, args.strategy)
-    bag = None if args.no_bag else (args.bag or Path("bags") / (
-        f"{args.program.stem}_{args.strategy}_{time.strftime('%Y%m%d-%H%M%S')}.mcap"))
     if args.engine == "batch":
         from hybridpos import engine
 
@@ -66,7 +68,6 @@ def handle(args: argparse.Namespace) -> int:
             return 0
         from hybridpos.bagexport import write_bag
 
-        bag.parent.mkdir(parents=True, exist_ok=True)
         write_bag(result.recording, bag, program_file=args.program, config=config)
         print(f"bag: {bag}")
         print_score(score_recording(result.recording), as_json=args.json, bag_path=bag)
