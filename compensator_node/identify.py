@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from compensator_node.model_store import INPUT_NAMES, OUTPUT_NAMES
 from compensator_node.pem import pem_refine
 from compensator_node.statespace import StateSpaceModel
 from compensator_node.stribeck_fit import StribeckParams, stribeck_force_n
@@ -37,8 +38,6 @@ from hybridpos.contract import AXES, GRAVITY_M_S2
 from hybridpos.pva import PvaSegment
 
 SIGNALS = ("acc", "current")
-OUTPUT_NAMES = {"acc": ("lin", "acc", "err"), "current": ("lin", "cur", "err")}
-INPUT_NAMES = ("a_cmd", "v_cmd")
 
 
 @dataclass(frozen=True)

@@ -15,6 +15,8 @@ from hybridpos.config import MachineConfig
 from hybridpos.contract import AXES
 
 SCHEDULE_Y_M = (-0.8, -0.4, 0.0, 0.4, 0.8)  # the default grid of `identify --schedule` (DESIGN §2: 10/50/90 %)
+INPUT_NAMES = ("a_cmd", "v_cmd")  # of every axis model (compensator_node.identify)
+OUTPUT_NAMES = {"acc": ("lin", "acc", "err"), "current": ("lin", "cur", "err")}  # per signal
 
 
 def model_dir_for(config: MachineConfig, model_dir: Path | None) -> Path:
@@ -31,10 +33,16 @@ def load_axis_models(config: MachineConfig, signal: str, model_dir: Path | None 
                      at_y_m: float | None = None) -> dict[int, StateSpaceModel]:
     """The x, y, z models for `signal` from `model_dir` (default: the cache of this plant configuration)."""
     directory = model_dir_for(config, model_dir)
-    return {i: load_model(directory / f"{model_stem(axis, signal, at_y_m)}.npz",
-                          period_s=config.timing.control_period_s, axis=axis, signal=signal,
-                          config_hash=config.identification_hash())
-            for i, axis in enumerate(AXES)}
+    return {i: load_axis_model(directory, config, axis, signal, at_y_m) for i, axis in enumerate(AXES)}
+
+
+def load_axis_model(directory: Path, config: MachineConfig, axis: str, signal: str,
+                    at_y_m: float | None = None) -> StateSpaceModel:
+    """One axis model for `signal` (made at `at_y_m`, None: the centre model) from `directory`, checked against
+    this configuration and the inputs and outputs the Kalman strategies use (ModelFileError otherwise)."""
+    return load_model(directory / f"{model_stem(axis, signal, at_y_m)}.npz", period_s=config.timing.control_period_s,
+                      axis=axis, signal=signal, config_hash=config.identification_hash(), at_y_m=at_y_m,
+                      inputs=INPUT_NAMES, outputs=OUTPUT_NAMES[signal])
 
 
 def load_schedule(config: MachineConfig, signal: str, model_dir: Path | None = None,

@@ -4,13 +4,20 @@
 
 A model file is a pair `<stem>.npz` (the matrices, saved and loaded with allow_pickle=False) and
 `<stem>.yaml` (metadata: axis, signal, period, order, input/output names, fit %, plant config hash, and
-extra numbers such as the fitted Stribeck parameters). `load_model` refuses a model made for another
-period, axis, signal or plant configuration, naming the file and what differs.
+extra numbers such as the fitted Stribeck parameters). The YAML ends with a `checksum` (sha256 over the
+matrices and every other metadata entry), so the two files belong together: an .npz swapped with another
+axis' or an edited YAML is refused, and since the metadata names axis and signal, a pair renamed to another
+axis fails the axis check. `load_model` refuses a pair without checksum or whose checksum differs, a model
+made for another period, axis, signal or plant configuration, with other input or output names than asked
+for, with non-finite numbers or an unstable A (spectral radius >= 1), naming the file and what is wrong.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import os
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -20,8 +27,10 @@ import yaml
 
 from hybridpos.errors import BadInputError
 
-MODEL_FORMAT = 1
+MODEL_FORMAT = 1  # the checksum was added without a format change: readers that ignore it still read the files
+CHECKSUM_KEY = "checksum"
 _MATRICES = ("A", "B", "C", "D")
+_LAYOUT_KEYS = ("format", "period_s", "order", "inputs", "outputs", CHECKSUM_KEY)
 
 
 class ModelFileError(BadInputError):
@@ -95,20 +104,36 @@ def default_model_dir(config_hash: str) -> Path:
     return root / "models" / config_hash
 
 
+def model_checksum(matrices: Mapping[str, np.ndarray], meta: Mapping[str, Any]) -> str:
+    """sha256 over the matrices (name, shape, float64 bytes) and the metadata other than the checksum itself
+    (canonical JSON of the YAML as read back)."""
+    digest = hashlib.sha256()
+    for name in _MATRICES:
+        matrix = np.ascontiguousarray(matrices[name], dtype="<f8")
+        digest.update(f"{name}{matrix.shape}".encode())
+        digest.update(matrix.tobytes())
+    digest.update(json.dumps({k: v for k, v in meta.items() if k != CHECKSUM_KEY}, sort_keys=True).encode())
+    return f"sha256:{digest.hexdigest()}"
+
+
 def save_model(model: StateSpaceModel, directory: Path, stem: str) -> Path:
-    """Write `<stem>.npz` and `<stem>.yaml` in `directory`; returns the .npz path."""
+    """Write `<stem>.npz` and `<stem>.yaml` (with the checksum tying them) in `directory`; returns the .npz path."""
     directory.mkdir(parents=True, exist_ok=True)
     npz = directory / f"{stem}.npz"
     matrices: dict[str, np.ndarray] = {name: np.asarray(getattr(model, name), dtype=float) for name in _MATRICES}
-    np.savez(npz, **matrices)  # type: ignore[arg-type]  # numpy's stub types **kwds as its `allow_pickle`
     meta = {"format": MODEL_FORMAT, "period_s": float(model.period_s), "order": model.order,
-            "inputs": list(model.input_names), "outputs": list(model.output_names), **_plain(model.metadata)}
-    (directory / f"{stem}.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
+            "inputs": list(model.input_names), "outputs": list(model.output_names),
+            **{k: v for k, v in _plain(model.metadata).items() if k != CHECKSUM_KEY}}
+    text = yaml.safe_dump(meta, sort_keys=False)
+    text += yaml.safe_dump({CHECKSUM_KEY: model_checksum(matrices, yaml.safe_load(text))})
+    np.savez(npz, **matrices)  # type: ignore[arg-type]  # numpy's stub types **kwds as its `allow_pickle`
+    (directory / f"{stem}.yaml").write_text(text)
     return npz
 
 
-def load_model(path: Path, *, period_s: float, axis: str, signal: str, config_hash: str) -> StateSpaceModel:
-    """Read a model file pair (`path` = the .npz or its stem) and check it fits this run."""
+def read_model(path: Path, *, identify_hint: str = "identify again") -> StateSpaceModel:
+    """The model of a file pair (`path` = the .npz or its stem) whose checksum holds, with finite numbers and a
+    stable A; ModelFileError otherwise (`identify_hint` says what to do)."""
     npz, meta_path = path.with_suffix(".npz"), path.with_suffix(".yaml")
     for p in (npz, meta_path):
         if not p.is_file():
@@ -118,23 +143,59 @@ def load_model(path: Path, *, period_s: float, axis: str, signal: str, config_ha
         with np.load(npz, allow_pickle=False) as data:
             mats = {name: np.array(data[name], dtype=float) for name in _MATRICES}
     except (OSError, ValueError, KeyError, yaml.YAMLError) as exc:
-        raise ModelFileError(f"{npz}: cannot read model ({exc}); identify again") from None
+        raise ModelFileError(f"{npz}: cannot read model ({exc}); {identify_hint}") from None
     if not isinstance(meta, dict) or meta.get("format") != MODEL_FORMAT:
         raise ModelFileError(f"{meta_path}: not a model metadata file of format {MODEL_FORMAT}")
+    if CHECKSUM_KEY not in meta:
+        raise ModelFileError(f"{meta_path}: no checksum tying it to {npz.name} (written by a hybridpos older than "
+                             f"the checksum, or not by hybridpos); {identify_hint}")
+    if meta[CHECKSUM_KEY] != model_checksum(mats, meta):
+        raise ModelFileError(f"{npz} and {meta_path.name} do not belong together (checksum mismatch: one of them "
+                             f"was replaced or edited); {identify_hint}")
+    for name, matrix in mats.items():
+        if not np.all(np.isfinite(matrix)):
+            raise ModelFileError(f"{npz}: matrix {name} holds {int(np.sum(~np.isfinite(matrix)))} non-finite "
+                                 f"values; {identify_hint}")
+    try:
+        model = StateSpaceModel(mats["A"], mats["B"], mats["C"], mats["D"], float(meta["period_s"]),
+                                tuple(meta["inputs"]), tuple(meta["outputs"]),
+                                {k: v for k, v in meta.items() if k not in _LAYOUT_KEYS})
+    except (ValueError, KeyError, TypeError) as exc:
+        raise ModelFileError(f"{npz}: inconsistent model ({exc}); {identify_hint}") from None
+    radius = float(np.max(np.abs(np.linalg.eigvals(model.A)))) if model.order else 0.0
+    if not radius < 1.0:
+        raise ModelFileError(f"{npz}: unstable model (spectral radius of A = {radius:.6g} >= 1); {identify_hint}")
+    return model
+
+
+def load_model(path: Path, *, period_s: float, axis: str, signal: str, config_hash: str,
+               at_y_m: float | None = None, inputs: Sequence[str] | None = None,
+               outputs: Sequence[str] | None = None) -> StateSpaceModel:
+    """Read a model file pair (`path` = the .npz or its stem, see `read_model`) and check it fits this run:
+    period, axis, signal, plant configuration, the y it was made at (None: the centre model) and, when given,
+    the input and output names."""
+    hint = (f"identify again (hybridpos identify --signal {signal} --axis {axis}"
+            + ("" if at_y_m is None else f" --at-y-m {at_y_m:g}") + f" --model-dir {path.parent})")
+    model = read_model(path, identify_hint=hint)
+    npz = path.with_suffix(".npz")
     expected = {"axis": axis, "signal": signal, "plant_config_hash": config_hash}
     for key, want in expected.items():
-        if meta.get(key) != want:
-            raise ModelFileError(f"{npz}: model was made for {key} = {meta.get(key)!r}, this run needs "
+        if model.metadata.get(key) != want:
+            raise ModelFileError(f"{npz}: model was made for {key} = {model.metadata.get(key)!r}, this run needs "
                                  f"{want!r}; identify again for this configuration")
-    if abs(float(meta["period_s"]) - period_s) > 1e-12:
-        raise ModelFileError(f"{npz}: model period {meta['period_s']} s differs from the control period "
+    made_at = model.metadata.get("at_y_m")
+    same_y = made_at is None if at_y_m is None else made_at is not None and abs(float(made_at) - at_y_m) <= 5e-4
+    if not same_y:
+        raise ModelFileError(f"{npz}: model was made at y = {made_at} m, this file name says y = {at_y_m} m "
+                             f"(None: the centre model); {hint}")
+    if abs(model.period_s - period_s) > 1e-12:
+        raise ModelFileError(f"{npz}: model period {model.period_s} s differs from the control period "
                              f"{period_s} s; identify again")
-    extra = {k: v for k, v in meta.items() if k not in ("format", "period_s", "order", "inputs", "outputs")}
-    try:
-        return StateSpaceModel(mats["A"], mats["B"], mats["C"], mats["D"], float(meta["period_s"]),
-                               tuple(meta["inputs"]), tuple(meta["outputs"]), extra)
-    except ValueError as exc:
-        raise ModelFileError(f"{npz}: inconsistent model ({exc})") from None
+    for kind, names, want_names in (("inputs", model.input_names, inputs), ("outputs", model.output_names, outputs)):
+        if want_names is not None and names != tuple(want_names):
+            raise ModelFileError(f"{npz}: model {kind} are {', '.join(names)}; a {signal} model for axis {axis} "
+                                 f"has {', '.join(want_names)}; {hint}")
+    return model
 
 
 def _plain(value: Any) -> Any:

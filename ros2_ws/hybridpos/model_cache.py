@@ -12,13 +12,10 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-import yaml
-
 from compensator_node.identify import IdentificationSettings
-from compensator_node.model_store import SCHEDULE_Y_M, model_dir_for, schedule_timing_path
+from compensator_node.model_store import SCHEDULE_Y_M, load_axis_model, model_dir_for, schedule_timing_path
 from compensator_node.sensor_timing import SensorTiming, save_timings
-from compensator_node.statespace import ModelFileError, load_model, model_stem, save_model
+from compensator_node.statespace import ModelFileError, model_stem, read_model, save_model
 from hybridpos.config import MachineConfig
 from hybridpos.contract import AXES
 from hybridpos.identification import identify_axis, identify_sensor_timing
@@ -53,21 +50,28 @@ def identify_models(config: MachineConfig, signal: str, axes: Sequence[str] = AX
     return rows
 
 
-def missing_axes(config: MachineConfig, signal: str, model_dir: Path | None = None,
-                 at_y_m: float | None = None, require: Sequence[str] = ()) -> list[str]:
-    """Axes whose model for `signal` is absent or unusable in the cache (or lacks a `require`d metadata flag)."""
+def unusable_axes(config: MachineConfig, signal: str, model_dir: Path | None = None,
+                  at_y_m: float | None = None, require: Sequence[str] = ()) -> dict[str, str]:
+    """Axes whose model for `signal` is absent or unusable in the cache (or lacks a `require`d metadata flag),
+    each with the reason."""
     directory = model_dir_for(config, model_dir)
-    missing = []
+    unusable = {}
     for axis in AXES:
         try:
-            model = load_model(directory / f"{model_stem(axis, signal, at_y_m)}.npz",
-                               period_s=config.timing.control_period_s, axis=axis, signal=signal,
-                               config_hash=config.identification_hash())
-            if not all(model.metadata.get(flag) for flag in require):
-                missing.append(axis)
-        except ModelFileError:
-            missing.append(axis)
-    return missing
+            model = load_axis_model(directory, config, axis, signal, at_y_m)
+        except ModelFileError as exc:
+            unusable[axis] = str(exc)
+            continue
+        lacking = [flag for flag in require if not model.metadata.get(flag)]
+        if lacking:
+            unusable[axis] = f"{directory / model_stem(axis, signal, at_y_m)}.npz: made without {', '.join(lacking)}"
+    return unusable
+
+
+def missing_axes(config: MachineConfig, signal: str, model_dir: Path | None = None,
+                 at_y_m: float | None = None, require: Sequence[str] = ()) -> list[str]:
+    """The axes of `unusable_axes`."""
+    return list(unusable_axes(config, signal, model_dir, at_y_m, require))
 
 
 # PEM off: on the reference plant it changed the validation fit by < 0.05 % on x and y (it takes minutes)
@@ -106,15 +110,9 @@ def identify_timings(config: MachineConfig, signal: str, axes: Sequence[str] = A
 def copy_model(directory: Path, source_stem: str, target_stem: str, target_dir: Path | None = None,
                **metadata: object) -> Path:
     """Store the model `source_stem` of `directory` again as `target_stem` (in `target_dir`, default the same),
-    with metadata items replaced."""
-    src, out = directory / f"{source_stem}.npz", directory if target_dir is None else target_dir
-    meta = yaml.safe_load(src.with_suffix(".yaml").read_text())
-    with np.load(src, allow_pickle=False) as data:
-        mats = {k: np.array(data[k]) for k in data.files}
-    out.mkdir(parents=True, exist_ok=True)
-    np.savez(out / f"{target_stem}.npz", **mats)
-    (out / f"{target_stem}.yaml").write_text(yaml.safe_dump({**meta, **metadata}, sort_keys=False))
-    return out / f"{target_stem}.npz"
+    with metadata items replaced (and a new checksum)."""
+    model = read_model(directory / f"{source_stem}.npz")
+    return save_model(model.with_metadata(**metadata), directory if target_dir is None else target_dir, target_stem)
 
 
 def missing_schedule(config: MachineConfig, signal: str, model_dir: Path | None = None,
@@ -143,8 +141,11 @@ def ensure_models(config: MachineConfig, strategy: str, progress: Callable[[str]
                      f"--signal {signal}) into {model_dir_for(config, None)}")
             identify_schedule(config, signal, progress=progress)
         return
-    missing = missing_axes(config, signal)
-    if missing:
-        progress(f"no cached {signal} model for axis {', '.join(missing)} of plant {config.config_hash()}: "
+    unusable = unusable_axes(config, signal)
+    if unusable:
+        progress(f"no usable cached {signal} model for axis {', '.join(unusable)} of plant {config.config_hash()}: "
                  f"identifying first (hybridpos identify --signal {signal}) into {model_dir_for(config, None)}")
-        identify_models(config, signal, missing, progress=progress)
+        for reason in unusable.values():
+            if "model file not found" not in reason:
+                progress(f"  {reason}")
+        identify_models(config, signal, list(unusable), progress=progress)

@@ -57,6 +57,10 @@ def handle(args: argparse.Namespace) -> int:
         from hybridpos.model_cache import ensure_models
 
         ensure_models(config, args.strategy)
+    if args.engine == "ros":
+        from compensator_node.registry import make_strategy
+
+        make_strategy(settings, config)  # models are read and checked here, before any node starts (exit 2)
     if args.engine == "batch":
         from hybridpos import engine
 
