@@ -56,6 +56,13 @@ class BagInfo:
         ends = [int(t.stamps_ns.max()) for t in self.topics.values() if t.count]
         return max(ends) if ends else None
 
+    @property
+    def last_complete_stamp_ns(self) -> int | None:
+        """Latest stamp that every per-cycle contract topic reached (None: some topic has no message)."""
+        ends = [int(self.topics[t.name].stamps_ns.max()) if t.name in self.topics and self.topics[t.name].count
+                else None for t in contract.PER_CYCLE_TOPICS]
+        return None if None in ends else min(e for e in ends if e is not None)
+
     def control_period_ns(self) -> int | None:
         """T in ns: from the metadata, else the attached config, else the commonest stamp step."""
         if CONTROL_PERIOD_KEY in self.metadata:

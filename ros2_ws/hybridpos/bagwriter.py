@@ -11,6 +11,7 @@ Layout of a hybridpos bag (readable by Foxglove, `mcap` + mcap-ros2-support, ros
 
 from __future__ import annotations
 
+import contextlib
 import struct
 import time
 from collections.abc import Iterable, Mapping
@@ -140,6 +141,14 @@ class BagWriter:
         self._stream.flush()
         if self._owns_stream:
             self._stream.close()
+
+    def abandon(self) -> None:
+        """Close the file without finishing the MCAP, after a write error: nothing more is written on top of a
+        record that may be incomplete, so readers recover the bag up to its last complete chunk (as `cut`)."""
+        self._closed = True
+        if self._owns_stream:
+            with contextlib.suppress(OSError):  # flushing the buffer fails again on a full disk
+                self._stream.close()
 
     def __enter__(self) -> Self:
         return self

@@ -1,10 +1,13 @@
 """The ROS engine's launcher: the four nodes and the recorder as separate OS processes (DESIGN §7).
 
-Each child runs its console script in a private ROS_DOMAIN_ID with localhost-only discovery, its output
-in a log file. The run ends when the recorder has seen the last stamp on every per-cycle topic (it then
-closes the bag and exits 0). If any child exits first, or on Ctrl-C, the launcher notices within 0.5 s,
-stops the nodes (SIGINT, then SIGTERM, then SIGKILL), then the recorder, so everything is down and the bag
-is closed within 5 s, and reports the child with the last lines of its log.
+Each child runs its console script in a private ROS_DOMAIN_ID with localhost-only discovery and its DDS
+transports bound to the loopback interface (ros2_ws/config/fastdds_localhost.xml), its output in a log
+file. The run ends when the recorder has seen the last stamp on every per-cycle topic (it then closes the
+bag and exits 0). If any child exits first, or on Ctrl-C, SIGTERM or SIGHUP, the launcher notices within
+0.5 s, stops the nodes (SIGINT, then SIGTERM, then SIGKILL), then the recorder, so everything is down and
+the bag is closed within 5 s, and reports the child with the last lines of its log, what the bag holds
+(closed, or cut up to which cycle) and where the logs were kept (ROS's log directory, as rcl does; the
+logs of a run that succeeds are not kept).
 """
 
 from __future__ import annotations
@@ -18,18 +21,19 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
 
 from hybridpos import contract
-from hybridpos.errors import HybridposError, RunFailed
+from hybridpos.errors import RunFailed
+from hybridpos.run_failure import failure_report, log_tail
 
 POLL_PERIOD_S = 0.05
 STOP_GRACE_S = (1.5, 1.0)  # after SIGINT, after SIGTERM; then SIGKILL
-LOG_TAIL_LINES = 12
 DOMAIN_RANGE = range(1, 101)  # ROS_DOMAIN_ID values for private runs (0, the default, is left alone)
 _PR_SET_PDEATHSIG = 1
 
@@ -103,12 +107,8 @@ class Child:
     def poll(self) -> int | None:
         return None if self.process is None else self.process.poll()
 
-    def tail(self, lines: int = LOG_TAIL_LINES) -> str:
-        try:
-            text = self.log_path.read_text(errors="replace").strip().splitlines()
-        except OSError:
-            return ""
-        return "\n".join(f"    {line}" for line in text[-lines:])
+    def tail(self) -> str:
+        return log_tail(self.log_path)
 
     def close(self) -> None:
         if self._log is not None:
@@ -136,16 +136,64 @@ def stop(children: Sequence[Child]) -> None:
 @dataclass(frozen=True)
 class LaunchResult:
     wall_time_s: float  # from the nodes' start to the recorder's end
-    log_dir: Path
     cpu_s: dict[str, float]  # user + system CPU seconds per child at the end
     cpu_timeline: list[tuple[float, dict[str, float]]]  # (wall clock time.time(), cpu_s) every poll
 
 
-class Graph:
-    """The four nodes and the recorder for one run; `run()` blocks until the end or a failure."""
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
-    def __init__(self, node_params: dict[str, dict[str, object]], recorder_args: list[str], log_dir: Path) -> None:
-        self.log_dir = log_dir
+
+class StopSignal(KeyboardInterrupt):
+    """SIGINT, SIGTERM or SIGHUP received by the launcher: it stops the run as Ctrl-C does."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signal_name = signal.Signals(signum).name
+
+
+@contextlib.contextmanager
+def stop_signals() -> Iterator[Callable[[], None]]:
+    """While the block runs, each of STOP_SIGNALS raises StopSignal in the main thread (once: later ones
+    are ignored, so that stopping the children is not interrupted); yields `hold()`, which ignores them from
+    then on. Outside the main thread (signals go to the main thread only) nothing changes."""
+    if threading.current_thread() is not threading.main_thread():
+        yield lambda: None
+        return
+    held = False
+
+    def hold() -> None:
+        nonlocal held
+        held = True
+
+    def handler(signum: int, _frame: object) -> None:
+        if not held:
+            hold()
+            raise StopSignal(signum)
+
+    previous = {sig: signal.signal(sig, handler) for sig in STOP_SIGNALS}
+    try:
+        yield hold
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+
+
+def exit_description(code: int) -> str:
+    """'exited with code 1', or 'was killed by SIGKILL (code -9)'."""
+    if code < 0:
+        with contextlib.suppress(ValueError):
+            return f"exited with code {code} (killed by {signal.Signals(-code).name})"
+    return f"exited with code {code}"
+
+
+class Graph:
+    """The four nodes and the recorder for one run; `run()` blocks until the end or a failure.
+
+    A failure (RunFailed) names what happened, what the bag at `bag_path` holds and where the logs were kept."""
+
+    def __init__(self, node_params: dict[str, dict[str, object]], recorder_args: list[str], log_dir: Path,
+                 bag_path: Path | None = None) -> None:
+        self.log_dir, self.bag_path = log_dir, bag_path
         log_dir.mkdir(parents=True, exist_ok=True)
         self.recorder = Child("recorder", [console_script("hybridpos_recorder"), *recorder_args],
                               log_dir / "recorder.log")
@@ -155,38 +203,43 @@ class Graph:
     def run(self, timeout_s: float) -> LaunchResult:
         lease = DomainLease()
         env = private_environment(lease.domain_id)
-        started = time.monotonic()
-        try:
-            self.recorder.start(env)
-            for node in self.nodes:
-                node.start(env)
-            cpu: dict[str, float] = {}
-            timeline: list[tuple[float, dict[str, float]]] = []
-            while True:
-                cpu.update(_children_cpu(self.nodes + [self.recorder]))
-                timeline.append((time.time(), dict(cpu)))
-                if self.recorder.poll() is not None:
-                    if self.recorder.poll() == 0:
-                        cpu.update(_children_cpu(self.nodes))
-                        return LaunchResult(time.monotonic() - started, self.log_dir, cpu, timeline)
-                    raise self._failure(self.recorder)
-                for node in self.nodes:
-                    if node.poll() is not None:
-                        raise self._failure(node)
-                if time.monotonic() - started > timeout_s:
-                    raise RunFailed(f"the run did not finish within {timeout_s:.0f} s (logs in {self.log_dir})")
-                time.sleep(POLL_PERIOD_S)
-        except KeyboardInterrupt:
-            raise RunFailed(f"interrupted; every process stopped, the bag closed (logs in {self.log_dir})") from None
-        finally:
-            stop(self.nodes)
-            stop([self.recorder])
-            lease.release()
+        with stop_signals() as hold:
+            try:
+                outcome = self._watch(env, timeout_s)
+            except KeyboardInterrupt as exc:
+                outcome = (f"interrupted ({exc.signal_name if isinstance(exc, StopSignal) else 'SIGINT'})", None)
+            finally:
+                hold()
+                stop(self.nodes)
+                stop([self.recorder])
+                lease.release()
+        if isinstance(outcome, LaunchResult):
+            return outcome
+        what, child = outcome
+        raise RunFailed(failure_report(what, None if child is None else child.log_path, self.log_dir, self.bag_path))
 
-    def _failure(self, child: Child) -> HybridposError:
-        code = child.poll()
-        return RunFailed(f"{child.name} exited with code {code} before the run ended; every process was "
-                         f"stopped and the bag closed. Last lines of {child.log_path}:\n{child.tail()}")
+    def _watch(self, env: dict[str, str], timeout_s: float) -> LaunchResult | tuple[str, Child | None]:
+        """Start the children and poll them: the result at the recorder's clean end, else (what, which child)."""
+        started = time.monotonic()
+        self.recorder.start(env)
+        for node in self.nodes:
+            node.start(env)
+        cpu: dict[str, float] = {}
+        timeline: list[tuple[float, dict[str, float]]] = []
+        while True:
+            cpu.update(_children_cpu(self.nodes + [self.recorder]))
+            timeline.append((time.time(), dict(cpu)))
+            code = self.recorder.poll()
+            if code == 0:
+                cpu.update(_children_cpu(self.nodes))
+                return LaunchResult(time.monotonic() - started, cpu, timeline)
+            for child in (self.recorder, *self.nodes):
+                code = child.poll()
+                if code is not None:
+                    return f"{child.name} {exit_description(code)} before the run ended", child
+            if time.monotonic() - started > timeout_s:
+                return f"the run did not finish within {timeout_s:.0f} s", None
+            time.sleep(POLL_PERIOD_S)
 
 
 def _children_cpu(children: Sequence[Child]) -> dict[str, float]:

@@ -258,6 +258,8 @@ def run_node(node_class: type[ContractNode], args: list[str] | None = None) -> N
         node = node_class()
         executor = _executor(node)
         executor.add_node(node)
+        node.get_logger().info(f"started: pid {os.getpid()}, ROS_DOMAIN_ID {node.context.get_domain_id()}, "
+                               + (f"last cycle {node.last_cycle}" if node.last_cycle is not None else "no last cycle"))
         spin_until_done(executor, node.stopped)
         if node.stopped.done():
             raise node.stopped.result()

@@ -5,7 +5,9 @@
 
 Subscribes with the contract QoS and writes the serialized bytes as received (hybridpos.bagwriter).
 With --end-stamp-ns N > 0 it exits 0 by itself, after closing the bag, once every per-cycle topic has
-delivered a message stamped >= N; SIGINT/SIGTERM also close the bag and exit 0. With --no-write it only
+delivered a message stamped >= N; SIGINT/SIGTERM also close the bag and exit 0. When the bag cannot be
+written (disk full, file size limit, I/O error) it stops recording and exits 1 with one line naming the
+file, the error and the stamp; the bag is then cut (readable up to its last complete chunk). With --no-write it only
 watches for the end stamp. Attaching `program=FILE` also records metadata program_name = FILE's name.
 `--executor events` (default) uses rclpy's EventsExecutor: it records 1000 cycles/s at about a third of a
 core; `--executor single` (the SingleThreadedExecutor fallback) needs about 0.55 core for 500 cycles/s.
@@ -18,6 +20,7 @@ import mimetypes
 import sys
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -44,17 +47,35 @@ class RecorderNode(Node):
         self._sink = sink
         self._end_stamp_ns = end_stamp_ns
         self._waiting = {t.name for t in contract.PER_CYCLE_TOPICS} if end_stamp_ns > 0 else set()
-        self.finished = Future()
+        self.finished = Future()  # the last stamp, or the OSError that stopped the writing
         for topic in contract.TOPICS:
             self.create_subscription(topic_class(topic), topic.name, partial(self._on_message, topic.name),
                                      qos_profile(topic.qos), raw=True)
 
     def _on_message(self, topic: str, data: bytes) -> None:
-        stamp = self._sink(topic, data, time.time_ns())
+        if self.finished.done():
+            return
+        try:
+            stamp = self._sink(topic, data, time.time_ns())
+        except OSError as exc:  # disk full, file too large, I/O error: the bag ends here
+            self.finished.set_result(WriteFailed(f"{topic} stamp {header_stamp_ns(data)} ns", exc))
+            return
         if stamp >= self._end_stamp_ns and topic in self._waiting:
             self._waiting.discard(topic)
             if not self._waiting:
                 self.finished.set_result(stamp)
+
+
+@dataclass(frozen=True)
+class WriteFailed:
+    """The bag could not be written: where (the message's topic and stamp, or closing) and the error."""
+
+    where: str
+    error: OSError
+
+    def message(self, out: Path) -> str:
+        return (f"cannot write {out} ({self.error.strerror or self.error}) at {self.where}; recording stopped, "
+                "the bag is cut after its last complete chunk")
 
 
 def _pairs(values: list[str], flag: str, parser: argparse.ArgumentParser) -> dict[str, str]:
@@ -115,12 +136,13 @@ def main(argv: list[str] | None = None) -> int:
     if not args.no_write:
         try:
             writer = BagWriter(args.out, metadata=metadata)
+            for name, (data, media_type) in attachments.items():
+                writer.attach(name, data, media_type)
         except OSError as exc:
             print(f"{NODE_NAME}: error: cannot write {args.out} ({exc.strerror})", file=sys.stderr)
             return 2
-        for name, (data, media_type) in attachments.items():
-            writer.attach(name, data, media_type)
     node = None
+    failed: WriteFailed | None = None
     try:
         rclpy.init(args=full)
         node = RecorderNode(writer.write if writer else lambda _t, data, _r: header_stamp_ns(data),
@@ -131,14 +153,25 @@ def main(argv: list[str] | None = None) -> int:
                                + (f" until stamp {args.end_stamp_ns} ns" if args.end_stamp_ns else ""))
         # Bounded spins: EventsExecutor.spin() busy-waits and misses the shutdown (rclpy 7.1).
         spin_until_done(executor, node.finished)
+        if node.finished.done() and isinstance(node.finished.result(), WriteFailed):
+            failed = node.finished.result()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        if writer is not None:
-            writer.close()
+        if writer is not None and failed is not None:
+            writer.abandon()
+        elif writer is not None:
+            try:
+                writer.close()
+            except OSError as exc:  # the last chunk or the summary could not be written
+                failed = WriteFailed("closing the bag", exc)
+                writer.abandon()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+    if failed is not None:
+        print(f"{NODE_NAME}: error: {failed.message(args.out)}", file=sys.stderr, flush=True)
+        return 1
     return 0
 
 

@@ -2,7 +2,8 @@
 
 The program is parsed and planned here first (bad input fails before any process starts, exit 2) to
 know the run's last cycle; every node gets its resolved configuration file (hybridpos.config.node_config:
-the controller side without the scenario's variations and faults) and that stop time.
+the controller side without the scenario's variations and faults) and that stop time. Both live in a
+temporary folder that is removed on every exit path (a failed run's logs are kept: hybridpos.run_failure).
 """
 
 from __future__ import annotations
@@ -50,10 +51,15 @@ def run_ros(program_path: str | Path, settings: StrategySettings, config: Machin
         writable_file(bag_path, "bag")
     program = load_program(program_path, travel=config.travel, kerf_widths_m=config.kerf.kerf_width_m,
                            interpreter=interpreter)
-    path = plan_path(program, config.path_limits)
-    k_last = last_cycle(path, config)
+    k_last = last_cycle(plan_path(program, config.path_limits), config)
+    with tempfile.TemporaryDirectory(prefix="hybridpos-run-") as run_dir:  # removed on every exit path
+        return _launch(Path(run_dir), program_path, program.name, k_last, settings, config, bag_path, mode,
+                       interpreter)
+
+
+def _launch(run_dir: Path, program_path: Path, program_name: str, k_last: int, settings: StrategySettings,
+            config: MachineConfig, bag_path: Path | None, mode: str | None, interpreter: str) -> RosRun:
     stop_time_s = k_last * config.timing.control_period_s
-    run_dir = Path(tempfile.mkdtemp(prefix="hybridpos-run-"))
     config_files = write_node_configs(config, run_dir)
     common = {"stop_time_s": stop_time_s, "extra_subscribers": 1}
     params: dict[str, dict[str, object]] = {
@@ -71,7 +77,7 @@ def run_ros(program_path: str | Path, settings: StrategySettings, config: Machin
     for node, path in config_files.items():
         params[node] = {"config_file": str(path), **params[node]}
     metadata = {"engine": "ros", **settings_metadata(settings),
-                "contract_version": str(contract.CONTRACT_VERSION), "program": program.name,
+                "contract_version": str(contract.CONTRACT_VERSION), "program": program_name,
                 "config_hash": config.config_hash(), "interpreter": interpreter}
     recorder = ["--end-stamp-ns", str(contract.stamp_ns(k_last, config.timing.control_period_ns))]
     if bag_path is None:
@@ -82,5 +88,5 @@ def run_ros(program_path: str | Path, settings: StrategySettings, config: Machin
     for key, value in metadata.items():
         recorder += ["--metadata", f"{key}={value}"]
     timeout_s = RUN_TIMEOUT_MARGIN_S + config.timing.startup_timeout_s + 100.0 * stop_time_s
-    launch = Graph(params, recorder, run_dir / "logs").run(timeout_s)
+    launch = Graph(params, recorder, run_dir / "logs", bag_path).run(timeout_s)
     return RosRun(bag_path, k_last + 1, stop_time_s, launch)

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import os
 import signal
+import subprocess
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +18,7 @@ from hybridpos import contract, engine
 from hybridpos.bagio import load_recording, open_bag
 from hybridpos.config import PROGRAM_DIR, load_config
 from hybridpos.errors import RunFailed
+from hybridpos.launcher import console_script
 from hybridpos.rosengine import run_ros
 from hybridpos.scoring import score_recording
 
@@ -60,8 +63,8 @@ def test_ros_and_batch_engines_give_the_same_tcp_and_score(ros_runs: dict[str, P
     assert score_recording(ros).to_dict() == score_recording(batch).to_dict()
 
 
-def _child_pids(name: str) -> list[int]:
-    """PIDs of this process's children whose command line mentions `name` (from /proc)."""
+def _child_pids(name: str, parent: int | None = None) -> list[int]:
+    """PIDs of the children of `parent` (default: this process) whose command line mentions `name` (from /proc)."""
     pids = []
     for stat in Path("/proc").glob("[0-9]*/stat"):
         try:
@@ -69,12 +72,26 @@ def _child_pids(name: str) -> list[int]:
             cmdline = (stat.parent / "cmdline").read_bytes().decode(errors="replace")
         except (OSError, IndexError, ValueError):
             continue
-        if ppid == os.getpid() and name in cmdline:
+        if ppid == (os.getpid() if parent is None else parent) and name in cmdline:
             pids.append(int(stat.parent.name))
     return pids
 
 
-def test_a_killed_node_stops_the_graph_within_5_s_and_leaves_a_closed_bag(tmp_path: Path, config) -> None:
+def _run_dir(pid: int) -> Path:
+    """The temporary run folder of a node process (its config_file parameter is in it)."""
+    args = (Path(f"/proc/{pid}/cmdline").read_bytes().decode().split("\0"))
+    return Path(next(a for a in args if a.startswith("config_file:=")).split(":=", 1)[1]).parent
+
+
+def _wait_under_way(bag: Path, running: Callable[[], bool]) -> None:
+    deadline = time.monotonic() + 60
+    while not (bag.exists() and bag.stat().st_size > 50_000):  # the run is under way
+        assert time.monotonic() < deadline and running(), "the run did not start"
+        time.sleep(0.05)
+
+
+def _kill_during_run(tmp_path: Path, config, name: str) -> tuple[RunFailed, float, Path, Path]:  # type: ignore[no-untyped-def]
+    """SIGKILL the child `name` mid-run: (the error, seconds from the kill to run_ros' end, the bag, the run folder)."""
     bag = tmp_path / "killed.mcap"
     outcome: dict[str, object] = {}
 
@@ -86,19 +103,83 @@ def test_a_killed_node_stops_the_graph_within_5_s_and_leaves_a_closed_bag(tmp_pa
 
     thread = threading.Thread(target=target)
     thread.start()
-    deadline = time.monotonic() + 60
-    while not (bag.exists() and bag.stat().st_size > 50_000):  # the run is under way
-        assert time.monotonic() < deadline and thread.is_alive(), "the run did not start"
-        time.sleep(0.05)
-    (pid,) = _child_pids(contract.COMPENSATOR)
+    _wait_under_way(bag, thread.is_alive)
+    (pid,) = _child_pids(name)
+    run_dir = _run_dir(_child_pids(contract.SIM)[0])
     killed_at = time.monotonic()
     os.kill(pid, signal.SIGKILL)
     thread.join(timeout=30)
-    assert outcome["at"] - killed_at < 5.0
-    assert "compensator_node exited with code -9" in str(outcome["error"])
-    assert not any(_child_pids(name) for name in (*contract.NODES, "hybridpos_recorder"))
+    assert not any(_child_pids(n) for n in (*contract.NODES, "hybridpos_recorder"))
+    return outcome["error"], outcome["at"] - killed_at, bag, run_dir  # type: ignore[return-value]
+
+
+@pytest.fixture
+def ros_log_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    monkeypatch.setenv("ROS_LOG_DIR", str(tmp_path / "ros_log"))
+    return tmp_path / "ros_log"
+
+
+def _kept_logs(message: str, ros_log_dir: Path) -> Path:
+    kept = Path(message.split("The logs are kept in ")[1].split("\n")[0].rstrip("."))
+    assert kept.parent == ros_log_dir and (kept / "recorder.log").is_file()
+    return kept
+
+
+def test_a_killed_node_stops_the_graph_within_5_s_and_leaves_a_closed_bag(tmp_path: Path, config,  # type: ignore[no-untyped-def]
+                                                                         ros_log_dir: Path) -> None:
+    error, stopped_after_s, bag, run_dir = _kill_during_run(tmp_path, config, contract.COMPENSATOR)
+    assert stopped_after_s < 5.0
+    message = str(error)
+    assert "compensator_node exited with code -9 (killed by SIGKILL) before the run ended" in message
     info = open_bag(bag)
     assert not info.cut and info.topics[contract.TCP_TRUE.name].count > 0
+    assert f"The bag {bag} is closed; it holds every cycle up to stamp {info.last_complete_stamp_ns} ns" in message
+    kept = _kept_logs(message, ros_log_dir)
+    tail = (kept / "compensator_node.log").read_text().strip().splitlines()[-3:]
+    assert tail and all(line in message for line in tail)  # the killed node's last log lines are shown
+    assert not run_dir.exists()
+
+
+def test_a_killed_recorder_is_reported_as_a_cut_bag_and_up_to_which_cycle(tmp_path: Path, config,  # type: ignore[no-untyped-def]
+                                                                         ros_log_dir: Path) -> None:
+    error, stopped_after_s, bag, run_dir = _kill_during_run(tmp_path, config, "hybridpos_recorder")
+    assert stopped_after_s < 5.0
+    message = str(error)
+    assert message.startswith("recorder exited with code -9 (killed by SIGKILL) before the run ended; every process "
+                              "was stopped.")
+    info = open_bag(bag)
+    assert info.cut and info.last_complete_stamp_ns is not None
+    assert f"The bag {bag} was cut (" in message and "closed" not in message
+    assert f"it holds every cycle up to stamp {info.last_complete_stamp_ns} ns" in message
+    _kept_logs(message, ros_log_dir)
+    assert not run_dir.exists()
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_stop_signal_to_the_launcher_stops_the_run_cleanly(tmp_path: Path, ros_log_dir: Path,
+                                                             sig: signal.Signals) -> None:
+    """`hybridpos run` as the user starts it: SIGTERM stops it as Ctrl-C does, with the same message, and
+    leaves no process and no temporary folder behind."""
+    bag = tmp_path / "stopped.mcap"
+    proc = subprocess.Popen([console_script("hybridpos"), "run", str(PROGRAM_DIR / "mousehole.ngc"), "--bag", str(bag)],
+                            env={**os.environ, "ROS_LOG_DIR": str(ros_log_dir)}, cwd=tmp_path, text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        _wait_under_way(bag, lambda: proc.poll() is None)
+        children = [p for n in (*contract.NODES, "hybridpos_recorder") for p in _child_pids(n, proc.pid)]
+        run_dir = _run_dir(_child_pids(contract.SIM, proc.pid)[0])
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=10)
+    finally:
+        proc.kill()
+    assert proc.returncode == 1, err
+    assert "Traceback" not in err
+    assert err.startswith(f"hybridpos run: error: interrupted ({sig.name}); every process was stopped. "
+                          f"The bag {bag} is closed; it holds every cycle up to stamp "
+                          f"{open_bag(bag).last_complete_stamp_ns} ns")
+    _kept_logs(err, ros_log_dir)
+    assert not run_dir.exists()
+    assert not [pid for pid in children if Path(f"/proc/{pid}").exists()]
 
 
 @pytest.mark.slow

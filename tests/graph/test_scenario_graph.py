@@ -9,13 +9,13 @@ import pytest
 from rosbags.typesys import Stores, get_typestore
 
 from compensator_node.strategy import StrategySettings
-from hybridpos import cdrread, contract, engine
+from hybridpos import cdrread, contract, engine, rosengine
 from hybridpos.bagexport import write_bag
 from hybridpos.bagio import load_recording, open_bag
 from hybridpos.bagwriter import CONFIG_ATTACHMENT
 from hybridpos.config import PROGRAM_DIR, load_config
 from hybridpos.replay import replay
-from hybridpos.rosengine import RosRun, run_ros
+from hybridpos.rosengine import RosRun, run_ros, write_node_configs
 
 PROGRAM = PROGRAM_DIR / "corner_r5.ngc"
 SETTINGS = StrategySettings("frequency_split")
@@ -28,15 +28,26 @@ def varied():  # type: ignore[no-untyped-def]
     return load_config(overrides=VARIED)
 
 
+NODE_CONFIGS: dict[str, str] = {}  # node -> the configuration file it was given (read during the run)
+
+
 @pytest.fixture(scope="module")
 def ros_run(tmp_path_factory: pytest.TempPathFactory, varied) -> RosRun:  # type: ignore[no-untyped-def]
-    return run_ros(PROGRAM, SETTINGS, varied, bag_path=tmp_path_factory.mktemp("ros") / "varied.mcap")
+    def spy(config, directory):  # type: ignore[no-untyped-def]
+        files = write_node_configs(config, directory)
+        NODE_CONFIGS.update({node: path.read_text() for node, path in files.items()})
+        return files
+
+    with pytest.MonkeyPatch.context() as patch:  # the run's folder is gone when run_ros returns
+        patch.setattr(rosengine, "write_node_configs", spy)
+        return run_ros(PROGRAM, SETTINGS, varied, bag_path=tmp_path_factory.mktemp("ros") / "varied.mcap")
 
 
 def test_controller_side_of_the_graph_got_the_nominal_configuration(ros_run: RosRun, varied) -> None:  # type: ignore[no-untyped-def]
-    run_dir = ros_run.launch.log_dir.parent
-    assert (run_dir / "controller.yaml").read_text() == load_config().to_yaml()
-    assert (run_dir / "config.yaml").read_text() == varied.to_yaml()
+    for node in (contract.TRAJECTORY, contract.COMPENSATOR):
+        assert NODE_CONFIGS[node] == load_config().to_yaml()
+    for node in (contract.SIM, contract.SCANNER):
+        assert NODE_CONFIGS[node] == varied.to_yaml()
     assert open_bag(ros_run.bag_path).attachments[CONFIG_ATTACHMENT].data.decode() == varied.to_yaml()
 
 

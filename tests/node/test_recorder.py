@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import os
+import resource
 import signal
 import subprocess
 import time
 from collections.abc import Iterator
+from functools import partial
 from pathlib import Path
 
 import pytest
@@ -68,10 +70,14 @@ def graph(ros_context: object) -> Iterator[Publisher]:
     pub.node.destroy_node()
 
 
-def start(context: object, *args: str, cwd: Path) -> subprocess.Popen[str]:
+def start(context: object, *args: str, cwd: Path, file_size_limit: int | None = None) -> subprocess.Popen[str]:
+    """The recorder in the test's domain; `file_size_limit` (bytes, RLIMIT_FSIZE) makes its writes fail beyond it
+    as on a full disk (EFBIG instead of ENOSPC: the same OSError path, no root or mount needed)."""
     env = private_environment(context.get_domain_id())  # type: ignore[attr-defined]
+    limit = None if file_size_limit is None else partial(resource.setrlimit, resource.RLIMIT_FSIZE,
+                                                            (file_size_limit, file_size_limit))
     return subprocess.Popen([console_script("hybridpos_recorder"), *args], env=env, cwd=cwd, text=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, preexec_fn=limit)
 
 
 def finish(proc: subprocess.Popen[str]) -> tuple[int, str]:
@@ -165,4 +171,22 @@ def test_a_killed_recorder_leaves_a_bag_recovered_up_to_its_last_chunk(graph: Pu
     info = open_bag(bag)
     assert info.cut and info.last_stamp_ns is not None and info.last_stamp_ns >= 100 * bag_synth.PERIOD_NS
     assert info.attachment_text("program") == Path(__file__).read_text()
+    assert stamp_gaps(info.topics[c.SETPOINT.name].stamps_ns, bag_synth.PERIOD_NS) == []
+
+
+def test_a_recorder_that_cannot_write_stops_with_one_line_and_leaves_a_cut_bag(graph: Publisher, ros_context: object,
+                                                                              tmp_path: Path) -> None:
+    bag = tmp_path / "full.mcap"
+    proc = start(ros_context, "--out", str(bag), "--attach", f"program={__file__}", cwd=tmp_path,
+                 file_size_limit=200_000)
+    graph.wait_for_recorder()
+    graph.publish_paced(bag_synth.cycles(1500, first=1), rate_hz=500)  # more than the limit
+    rc, out = finish(proc)
+    assert rc == 1, out
+    assert "Traceback" not in out and "Exception" not in out
+    assert f"hybridpos_recorder: error: cannot write {bag} (File too large) at /" in out
+    assert "the bag is cut after its last complete chunk" in out
+    info = open_bag(bag)
+    assert info.cut and bag.stat().st_size <= 200_000
+    assert info.last_complete_stamp_ns is not None and info.last_complete_stamp_ns >= 100 * bag_synth.PERIOD_NS
     assert stamp_gaps(info.topics[c.SETPOINT.name].stamps_ns, bag_synth.PERIOD_NS) == []

@@ -163,3 +163,34 @@ def test_a_zero_filled_tail_is_a_cut(complete: bytes, tmp_path: Path) -> None:
     info = open_bag(path)
     assert info.cut and info.recovered_bytes == ends[2][0]
     assert sum(t.count for t in info.topics.values()) == sum(n for _e, _t, n in ends[:3])
+
+
+class FullDisk(io.BytesIO):
+    """A file on a disk with `space` bytes left: a write that does not fit raises ENOSPC after writing what fits."""
+
+    def __init__(self, space: int) -> None:
+        super().__init__()
+        self.space = space
+
+    def write(self, data) -> int:  # type: ignore[no-untyped-def, override]
+        room = self.space - self.tell()
+        if len(data) > room:
+            super().write(bytes(data)[:max(room, 0)])
+            raise OSError(28, "No space left on device")
+        return super().write(data)
+
+
+def test_a_full_disk_raises_from_write_and_the_abandoned_bag_reads_up_to_its_last_chunk(tmp_path: Path) -> None:
+    disk = FullDisk(space=60_000)
+    bag = BagWriter(disk, attachments={"program": "G1 X1\n"}, chunk_size=16 * 1024)
+    with pytest.raises(OSError, match="No space left"):
+        for topic, data in bag_synth.cycles(CYCLES):
+            bag.write(topic, data, 0)
+    bag.abandon()
+    assert disk.tell() == 60_000  # nothing was written after the failing chunk
+    info = open_bag_bytes(disk.getvalue(), tmp_path)
+    assert info.cut and info.last_complete_stamp_ns is not None
+    assert 0 < info.last_complete_stamp_ns < CYCLES * bag_synth.PERIOD_NS
+    assert info.attachment_text("program") == "G1 X1\n"
+    setpoints = info.topics[c.SETPOINT.name].stamps_ns
+    assert list(setpoints) == [k * bag_synth.PERIOD_NS for k in range(len(setpoints))]
