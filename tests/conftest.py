@@ -1,5 +1,6 @@
-"""Shared test fixtures. ROS tests get a private ROS_DOMAIN_ID (a lease, as runs do) and localhost-only
-discovery, and wait on conditions with deadlines, never blindly."""
+"""Shared test fixtures. ROS tests get a private ROS_DOMAIN_ID (a lease, as runs do) and DDS on the loopback
+interface only (the launcher's environment: discovery on this host, every socket on 127.0.0.1), and wait on
+conditions with deadlines, never blindly."""
 
 from __future__ import annotations
 
@@ -9,7 +10,9 @@ from collections.abc import Callable, Iterator
 
 import pytest
 
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+from hybridpos.launcher import loopback_dds_environment
+
+os.environ.update(loopback_dds_environment())  # before any participant: Fast DDS reads its profiles once
 os.environ.pop("ROS_LOCALHOST_ONLY", None)
 
 

@@ -29,12 +29,14 @@ from pathlib import Path
 from typing import IO
 
 from hybridpos import contract
+from hybridpos.config import CONFIG_DIR
 from hybridpos.errors import RunFailed
 from hybridpos.run_failure import failure_report, log_tail
 
 POLL_PERIOD_S = 0.05
 STOP_GRACE_S = (1.5, 1.0)  # after SIGINT, after SIGTERM; then SIGKILL
 DOMAIN_RANGE = range(1, 101)  # ROS_DOMAIN_ID values for private runs (0, the default, is left alone)
+DDS_PROFILES = CONFIG_DIR / "fastdds_localhost.xml"
 _PR_SET_PDEATHSIG = 1
 
 
@@ -66,9 +68,18 @@ class DomainLease:
             self._file = None
 
 
+def loopback_dds_environment() -> dict[str, str]:
+    """The environment that keeps DDS on this machine: discovery and every socket on the loopback interface
+    (ros2_ws/config/fastdds_localhost.xml says why the range is SYSTEM_DEFAULT, not LOCALHOST); a profiles
+    file the user set is kept."""
+    profiles = os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE") or str(DDS_PROFILES)
+    return {"ROS_AUTOMATIC_DISCOVERY_RANGE": "SYSTEM_DEFAULT", "FASTRTPS_DEFAULT_PROFILES_FILE": profiles,
+            "FASTDDS_DEFAULT_PROFILES_FILE": profiles}
+
+
 def private_environment(domain_id: int) -> dict[str, str]:
     env = dict(os.environ)
-    env.update(ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
+    env.update(ROS_DOMAIN_ID=str(domain_id), PYTHONUNBUFFERED="1", **loopback_dds_environment())
     env.pop("ROS_LOCALHOST_ONLY", None)
     return env
 

@@ -22,6 +22,7 @@ re-run node put on /diagnostics as /replay/diagnostics; attachments and metadata
 
 from __future__ import annotations
 
+import os
 import tempfile
 import time
 from collections.abc import Callable, Sequence
@@ -44,7 +45,15 @@ from hybridpos.bagwriter import (
 from hybridpos.config import config_from_dict, node_config, parse_yaml
 from hybridpos.contract import Topic
 from hybridpos.errors import BadInputError, BagError, RunFailed
-from hybridpos.launcher import Child, DomainLease, console_script, private_environment, ros_args, stop
+from hybridpos.launcher import (
+    Child,
+    DomainLease,
+    console_script,
+    loopback_dds_environment,
+    private_environment,
+    ros_args,
+    stop,
+)
 
 REPLAY_NODE_NAME = "hybridpos_replay"
 REPLAY_DIAGNOSTICS = replace(contract.DIAGNOSTICS, name=contract.replay_name(contract.DIAGNOSTICS))
@@ -215,6 +224,7 @@ class _Session:
         from hybridpos.rosio import qos_profile, topic_class
 
         lease = DomainLease()
+        os.environ.update(loopback_dds_environment())  # this process' participant too (read at its creation)
         context = Context()
         rclpy.init(context=context, domain_id=lease.domain_id)
         node = None

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ipaddress
 import os
 import signal
 import subprocess
@@ -111,6 +112,57 @@ def _kill_during_run(tmp_path: Path, config, name: str) -> tuple[RunFailed, floa
     thread.join(timeout=30)
     assert not any(_child_pids(n) for n in (*contract.NODES, "hybridpos_recorder"))
     return outcome["error"], outcome["at"] - killed_at, bag, run_dir  # type: ignore[return-value]
+
+
+def _sockets(pid: int) -> list[tuple[str, str]]:
+    """(protocol, local address) of every UDP and TCP socket process `pid` holds, from /proc."""
+    table = {}
+    for proto in ("udp", "udp6", "tcp", "tcp6"):
+        for line in Path(f"/proc/net/{proto}").read_text().splitlines()[1:]:
+            fields = line.split()
+            address = fields[1].rsplit(":", 1)[0]
+            if len(address) == 8:  # IPv4, little-endian hex
+                address = str(ipaddress.IPv4Address(bytes.fromhex(address)[::-1]))
+            else:  # IPv6: four little-endian 32-bit words
+                address = str(ipaddress.IPv6Address(b"".join(bytes.fromhex(address[i:i + 8])[::-1]
+                                                             for i in range(0, 32, 8))))
+            table[fields[9]] = (proto, address)
+    inodes = [os.readlink(fd)[8:-1] for fd in Path(f"/proc/{pid}/fd").iterdir()
+              if os.readlink(fd).startswith("socket:[")]
+    return [table[i] for i in inodes if i in table]
+
+
+def _is_loopback(address: str) -> bool:
+    ip = ipaddress.ip_address(address)
+    return ip.is_loopback or (isinstance(ip, ipaddress.IPv6Address) and bool(ip.ipv4_mapped)
+                              and ip.ipv4_mapped.is_loopback)
+
+
+def test_every_socket_of_a_run_is_on_the_loopback_interface_and_shared_memory_carries_the_data(
+        tmp_path: Path, config) -> None:  # type: ignore[no-untyped-def]
+    """With rmw_fastrtps' LOCALHOST range alone, 20 sockets were bound to 0.0.0.0 and 5 to the machine's
+    external address during a run; ros2_ws/config/fastdds_localhost.xml binds every one to 127.0.0.1."""
+    bag = tmp_path / "sockets.mcap"
+    errors: list[BaseException] = []
+
+    def target() -> None:
+        try:
+            run_ros(PROGRAM_DIR / "mousehole.ngc", StrategySettings("none"), config, bag_path=bag)
+        except BaseException as exc:  # reported by the test
+            errors.append(exc)
+
+    thread = threading.Thread(target=target)
+    thread.start()
+    _wait_under_way(bag, thread.is_alive)
+    pids = [p for name in (*contract.NODES, "hybridpos_recorder") for p in _child_pids(name)]
+    sockets = {pid: _sockets(pid) for pid in pids}
+    shared = {pid: {line.split()[-1] for line in Path(f"/proc/{pid}/maps").read_text().splitlines()
+                    if "/dev/shm/fastrtps_" in line} for pid in pids}
+    thread.join(timeout=120)
+    assert not errors and not thread.is_alive()
+    assert len(pids) == 5 and all(sockets.values())
+    assert [(pid, s) for pid, held in sockets.items() for s in held if not _is_loopback(s[1])] == []
+    assert all(shared.values()), shared  # every process maps Fast DDS shared-memory segments
 
 
 @pytest.fixture
