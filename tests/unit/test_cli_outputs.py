@@ -98,6 +98,14 @@ def test_a_cutoff_no_run_can_use_is_refused_before_any_node_starts(capsys: pytes
     assert "cutoff_frequency_hz" in err and reason in err and "Traceback" not in err
 
 
+def test_a_replay_output_that_cannot_be_written_is_refused_up_front(capsys: pytest.CaptureFixture[str],
+                                                                   tmp_path: Path) -> None:
+    bag = tmp_path / "run.mcap"
+    bag.write_bytes(b"not read before the output is checked")
+    code, err = _run(capsys, "replay", str(bag), "--node", "compensator_node", "--out", "/proc/replay.mcap")
+    assert code == 2 and "--out /proc/replay.mcap: cannot create a file in /proc" in err
+
+
 def test_plot_of_a_directory_says_it_is_one(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     code, err = _run(capsys, "plot", str(tmp_path))
     assert code == 2

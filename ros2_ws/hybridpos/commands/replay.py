@@ -10,6 +10,7 @@ from hybridpos import contract
 
 
 def handle(args: argparse.Namespace) -> int:
+    from hybridpos.output_path import writable_file
     from hybridpos.replay import default_out_path, replay
 
     if not args.bag.is_file():
@@ -17,7 +18,7 @@ def handle(args: argparse.Namespace) -> int:
 
         raise BagError(f"{args.bag}: " + ("is a directory; give the path of an .mcap file" if args.bag.is_dir()
                                            else "no such bag file"))
-    out = args.out or default_out_path(args.bag, args.node)
+    out = writable_file(args.out or default_out_path(args.bag, args.node), "--out")
     mode = "lockstep" if args.rate is None else f"open loop at {args.rate:g}x real time"
     print(f"replaying {args.bag} into {args.node} ({mode}) -> {out}")
 
