@@ -54,7 +54,7 @@ def test_a_run_gives_four_pngs(tmp_path: Path) -> None:
 
 def test_plot_of_a_missing_bag_is_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["plot", str(tmp_path / "nope.mcap"), "--out-dir", str(tmp_path)]) == 2
-    assert "no such bag file" in capsys.readouterr().err
+    assert "nope.mcap: no such file; give the path of an .mcap bag" in capsys.readouterr().err
 
 
 def test_foxglove_layout_shows_the_contract_topics_in_its_panels() -> None:
