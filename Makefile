@@ -1,4 +1,4 @@
-# Every target bootstraps .venv when it is missing (only Python >= 3.11 is needed on the machine).
+# Every target bootstraps .venv when it is missing (Python >= 3.11 and a C/C++ compiler for tf2_msgs).
 VENV ?= .venv
 PYTHON ?= $(shell for p in python3.13 python3.12 python3.11 python3; do \
 	command -v $$p >/dev/null && $$p -c 'import sys; sys.exit(sys.version_info < (3, 11))' && echo $$p && break; done)
@@ -7,11 +7,12 @@ STAMP := $(VENV)/.installed
 
 .PHONY: demo test test-slow bench lint clean
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml ros2_ws/interfaces/build.py
 	@test -n "$(PYTHON)" || { echo "error: Python >= 3.11 not found on PATH" >&2; exit 2; }
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q -e '.[test,cluster]'
+	$(BIN)/python ros2_ws/interfaces/build.py tf2_msgs  # /tf's message type: not on PyPI, built with rosidl (needs cc, c++)
 	@touch $(STAMP)
 
 demo: $(STAMP)
