@@ -2,7 +2,9 @@
 
 Lockstep cycle k (DESIGN §3): publish /clock and every sensor topic stamped t_k, wait for /machine/command
 stamped t_k, integrate the plant to t_k+1, repeat. `realtime` mode paces itself to the wall clock and uses
-the latest command instead of waiting.
+the latest command instead of waiting. For viewers it publishes the machine itself: robot_description (the URDF,
+sim_node.urdf) and /tf_static once, /tf and /joint_states every contract.VIEW_EVERY_CYCLES cycles
+(sim_node.frames: the MuJoCo poses, ground truth).
 """
 
 from __future__ import annotations
@@ -13,14 +15,17 @@ from typing import Any
 import numpy as np
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import String
 
 from hybridpos import contract
 from hybridpos.errors import HybridposError
 from hybridpos.lockstep import StampQueue
 from hybridpos.nodebase import ContractNode, run_node
 from hybridpos.pva import PvaSegment
-from hybridpos.rosio import fine_to_msg, from_time, msg_to_pva, to_time
+from hybridpos.rosio import fine_to_msg, from_time, msg_to_pva, to_time, transforms_to_msg
+from sim_node.frames import FRAME_NAMES, MachineFrames
 from sim_node.plant import Plant, PlantOutput
+from sim_node.urdf import build_urdf
 
 REALTIME_TICK_S = 0.005
 
@@ -44,6 +49,8 @@ class SimNode(ContractNode):
         self._tcp_actual: StampQueue[None] = StampQueue(contract.TCP_ACTUAL.name, self.period_ns)
         self.subscribe(contract.MACHINE_COMMAND, self._on_command)
         self.subscribe(contract.TCP_ACTUAL, self._on_tcp_actual)
+        self._frames = MachineFrames(self.plant.gantry)
+        self._publish_model()
         self._publish_cycle(self.plant.initial_output())
         if self.mode == "realtime":
             self.timer_driven = True
@@ -51,9 +58,28 @@ class SimNode(ContractNode):
             # a coarse tick that catches up on the due cycles leaves the executor time for the commands
             self.create_timer(REALTIME_TICK_S, self.guarded(self._on_realtime_tick))
 
+    def _publish_model(self) -> None:
+        """robot_description and /tf_static (the static frames at the start), latched."""
+        urdf = build_urdf(self.config, dict(zip(FRAME_NAMES, self._frames.static)))
+        self._pub[contract.ROBOT_DESCRIPTION.name].publish(String(data=urdf))
+        rest = self._frames.transforms(self._frames.sample(), static=True)
+        self._pub[contract.TF_STATIC.name].publish(transforms_to_msg(0, *rest))
+
+    def _publish_view(self, stamp_ns: int) -> None:
+        """/tf of the moving frames and /joint_states of the drives at t_k."""
+        now = self._frames.sample()
+        self._pub[contract.TF.name].publish(transforms_to_msg(stamp_ns, *self._frames.transforms(now, static=False)))
+        joints = JointState(name=list(contract.AXES), position=now.joint_position_m.tolist(),
+                            velocity=now.joint_velocity_m_s.tolist())
+        joints.header.stamp = to_time(stamp_ns)
+        joints.header.frame_id = contract.FRAME_ID
+        self._pub[contract.JOINT_STATES.name].publish(joints)
+
     def _publish_cycle(self, out: PlantOutput) -> None:
         stamp_ns = contract.stamp_ns(self.k, self.period_ns)
         stamp = to_time(stamp_ns)
+        if contract.is_view_cycle(self.k, self.last_cycle):
+            self._publish_view(stamp_ns)
         if self.k % self.config.timing.clock_every_cycles == 0 or self.k == self.last_cycle:
             self._pub[contract.CLOCK.name].publish(Clock(clock=stamp))
         scale = JointState(name=list(contract.AXES), position=out.scale_position_m.tolist(),

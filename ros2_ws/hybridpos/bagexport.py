@@ -4,8 +4,10 @@ Same topics, types, stamps, attachments and metadata keys as a bag of `hybridpos
 `score`, `inspect`, `plot` and `replay` read both alike. Per topic, the messages are what the node would
 publish (hybridpos.cdrwrite, vectorised): sim_node's /clock (every `clock_every_cycles` and at the last
 cycle), sensors and tcp_true; trajectory_node's path (once, stamp 0), setpoints and status (on every
-change); compensator_node's commands; scanner_node's state, TCP and error. /diagnostics is registered but
-stays empty: the nodes rate-limit it on wall time, which a batch run does not have.
+change); compensator_node's commands; scanner_node's state, TCP and error; sim_node's view of the machine
+(robot_description and /tf_static at stamp 0, /tf and /joint_states at the view cycles) from the recording's
+frames. /diagnostics is registered but stays empty: the nodes rate-limit it on wall time, which a batch run
+does not have.
 
 Stamps are the cycles' t_k; publish_time (the recorder's receive time) is the stamp as well, so an export
 is deterministic. The CDR padding bytes are zero, where rmw leaves them unset: decoded messages are equal.
@@ -13,7 +15,6 @@ is deterministic. The CDR padding bytes are zero, where rmw leaves them unset: d
 
 from __future__ import annotations
 
-import mimetypes
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO
@@ -21,9 +22,9 @@ from typing import IO
 import numpy as np
 
 from hybridpos import cdrwrite, contract
-from hybridpos.bagwriter import CONFIG_ATTACHMENT, PROGRAM_ATTACHMENT, PROGRAM_NAME_KEY, BagWriter
+from hybridpos.bagwriter import CONFIG_ATTACHMENT, PROGRAM_ATTACHMENT, PROGRAM_NAME_KEY, BagWriter, media_type
 from hybridpos.config import MachineConfig, Timing
-from hybridpos.recording import FineSeries, PvaSeries, Recording
+from hybridpos.recording import FineSeries, FrameSeries, PvaSeries, Recording
 from trajectory_node.gcode import load_program
 from trajectory_node.planner import PlannedPath, plan_path
 from trajectory_node.stream import STATUS_NAME, status_report
@@ -54,6 +55,26 @@ def _fine_rows(stamps_ns: np.ndarray, fine: FineSeries, timing: Timing) -> np.nd
 def _pva_rows(series: PvaSeries, joints: tuple[str, ...], period_ns: int) -> np.ndarray:
     return cdrwrite.joint_trajectory_rows(series.stamps_ns, joints, period_ns, (series.p0, series.v0, series.a0),
                                           (series.p1, series.v1, series.a1))
+
+
+def _view_streams(frames: FrameSeries) -> list[tuple[contract.Topic, np.ndarray, np.ndarray | list[bytes]]]:
+    """sim_node's robot_description and /tf_static (stamp 0), /tf of the moving frames and /joint_states."""
+    static = [i for i, s in enumerate(frames.static) if s]
+    moving = [i for i, s in enumerate(frames.static) if not s]
+
+    def tf(which: list[int], stamps: np.ndarray, rows: slice) -> np.ndarray:
+        return cdrwrite.transform_rows(stamps, [frames.parents[i] for i in which], [frames.names[i] for i in which],
+                                       frames.translations_m[rows][:, which], frames.rotations_xyzw[rows][:, which])
+
+    zero, stamps = np.zeros(1, dtype=np.int64), frames.stamps_ns
+    return [
+        (contract.ROBOT_DESCRIPTION, zero, [cdrwrite.string(frames.robot_description)]),
+        (contract.TF_STATIC, zero, tf(static, zero, slice(0, 1))),
+        (contract.TF, stamps, tf(moving, stamps, slice(None))),
+        (contract.JOINT_STATES, stamps, cdrwrite.joint_state_rows(stamps, contract.AXES,
+                                                                  position=frames.joint_position_m,
+                                                                  velocity=frames.joint_velocity_m_s)),
+    ]
 
 
 def _status_messages(path: PlannedPath, program_name: str, stamps_ns: np.ndarray) -> tuple[np.ndarray, list[bytes]]:
@@ -96,6 +117,7 @@ def bag_messages(recording: Recording, path: PlannedPath, program_name: str,
         (c.SCANNER_STATE, stamps, cdrwrite.vector3_stamped_rows(stamps, r.scanner_state.values)),
         (c.TCP_ACTUAL, stamps, _fine_rows(stamps, r.tcp_actual, timing)),
         (c.TCP_ERROR, stamps, cdrwrite.vector3_stamped_rows(stamps, r.tcp_error.values)),
+        *(_view_streams(r.frames) if r.frames is not None else ()),
     ]
     all_stamps = np.concatenate([s for _, s, _ in streams])
     which = np.concatenate([np.full(len(s), i) for i, (_, s, _) in enumerate(streams)])
@@ -116,14 +138,9 @@ def write_bag(recording: Recording, output: str | Path | IO[bytes], *, program_f
                 PROGRAM_NAME_KEY: program_file.name}
     count = 0
     with BagWriter(output, metadata=metadata) as bag:
-        bag.attach(PROGRAM_ATTACHMENT, resolved.read_bytes(), _media_type(program_file.name))
-        bag.attach(CONFIG_ATTACHMENT, recording.config_yaml, _media_type(CONFIG_FILE_NAME))
+        bag.attach(PROGRAM_ATTACHMENT, resolved.read_bytes(), media_type(program_file.name))
+        bag.attach(CONFIG_ATTACHMENT, recording.config_yaml, media_type(CONFIG_FILE_NAME))
         for topic, stamp_ns, data in bag_messages(recording, path, str(resolved), config.timing):
             bag.write(topic, data, stamp_ns)
             count += 1
     return count
-
-
-def _media_type(file_name: str) -> str:
-    """The recorder's media type for an attached file."""
-    return mimetypes.guess_type(file_name)[0] or "text/plain"

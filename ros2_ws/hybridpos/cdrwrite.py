@@ -232,3 +232,31 @@ def path(points_m: np.ndarray, frame_id: str = FRAME_ID) -> bytes:
         layout.f64_array(p, sequence=False)
         layout.f64_array(np.array([0.0, 0.0, 0.0, 1.0]), sequence=False)
     return layout.data()
+
+
+def transform_rows(stamps_ns: np.ndarray, parents: Sequence[str], children: Sequence[str], translations_m: np.ndarray,
+                   rotations_xyzw: np.ndarray) -> np.ndarray:
+    """tf2_msgs/TFMessage of one TransformStamped per child (from its parent), all stamped t_k (at least
+    one); translations (K, F, 3) in m and rotations (K, F, 4) as x, y, z, w."""
+    layout = Layout()
+    layout.u32(len(children))
+    for i, (parent, child) in enumerate(zip(parents, children)):
+        layout.time(0, STAMP if i == 0 else f"stamp{i}")
+        layout.string(parent)
+        layout.string(child)
+        layout.f64_array(np.zeros(3), f"t{i}", sequence=False)
+        layout.f64_array(np.zeros(4), f"q{i}", sequence=False)
+    rows = layout.rows(stamps_ns, {**{f"t{i}": _f64(translations_m[:, i]) for i in range(len(children))},
+                                   **{f"q{i}": _f64(rotations_xyzw[:, i]) for i in range(len(children))}})
+    first, size = layout.slots[STAMP]
+    for i in range(1, len(children)):  # every transform carries the message's stamp
+        start, _ = layout.slots[f"stamp{i}"]
+        rows[:, start : start + size] = rows[:, first : first + size]
+    return rows
+
+
+def string(text: str) -> bytes:
+    """std_msgs/String."""
+    layout = Layout()
+    layout.string(text)
+    return layout.data()

@@ -52,7 +52,10 @@ class Topic:
     """One contract topic: name, ROS type, QoS, publishing node and the nodes that must receive it.
 
     `per_cycle` topics carry exactly one message per control cycle, stamped t_k, and are checked for
-    contiguity by every consumer.
+    contiguity by every consumer. The stamp of a message is the builtin_interfaces/Time at `stamp_offset`:
+    the header right after the 4-byte CDR encapsulation (offset 4), the first transform's header for a
+    tf2_msgs/TFMessage (after its sequence length, offset 8); a topic without one (`None`) is latched and
+    describes the whole run (recorded at stamp 0).
     """
 
     name: str
@@ -61,6 +64,7 @@ class Topic:
     consumers: tuple[str, ...]
     per_cycle: bool = True
     qos: QosSpec = DEFAULT_QOS
+    stamp_offset: int | None = 4  # byte offset of the builtin_interfaces/Time stamp in the CDR message; None: none
 
 
 CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", SIM, (TRAJECTORY,))
@@ -80,13 +84,35 @@ TCP_ERROR = Topic("/tcp/error", "geometry_msgs/msg/Vector3Stamped", SCANNER, ())
 DIAGNOSTICS = Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "all", (), per_cycle=False,
                     qos=EVENT_QOS)
 
+# The machine for viewers (rviz, Foxglove's 3D panel, tf2): sim_node's ground truth, never a compensator input.
+# /tf and /joint_states every VIEW_EVERY_CYCLES cycles and at the last cycle (no lockstep, no contiguity check);
+# /tf_static and the URDF once, latched, at stamp 0. VIEW_QOS: TRANSIENT_LOCAL as the event topics (a recorder
+# matched late still gets the first ones), depth 1000 (10 s of sim time) so a starved reader loses none.
+# tf2's listeners (RELIABLE, VOLATILE, depth 100) and robot_state_publisher's readers are compatible with them.
+VIEW_EVERY_CYCLES = 10
+VIEW_QOS = QosSpec(reliable=True, depth=1000, transient_local=True)
+TF_STAMP_OFFSET = 8
+TF = Topic("/tf", "tf2_msgs/msg/TFMessage", SIM, (), per_cycle=False, qos=VIEW_QOS, stamp_offset=TF_STAMP_OFFSET)
+TF_STATIC = Topic("/tf_static", "tf2_msgs/msg/TFMessage", SIM, (), per_cycle=False, qos=LATCHED_QOS,
+                  stamp_offset=TF_STAMP_OFFSET)
+JOINT_STATES = Topic("/joint_states", "sensor_msgs/msg/JointState", SIM, (), per_cycle=False, qos=VIEW_QOS)
+ROBOT_DESCRIPTION = Topic("/robot_description", "std_msgs/msg/String", SIM, (), per_cycle=False, qos=LATCHED_QOS,
+                          stamp_offset=None)
+VIEW_TOPICS: tuple[Topic, ...] = (TF, TF_STATIC, JOINT_STATES, ROBOT_DESCRIPTION)
+
 TOPICS: tuple[Topic, ...] = (
     CLOCK, LINEAR_SCALE, ACCELEROMETER, DRIVE_CURRENT, TCP_TRUE, PATH, SETPOINT, STATUS,
-    MACHINE_COMMAND, SCANNER_COMMAND, SCANNER_STATE, TCP_ACTUAL, TCP_ERROR, DIAGNOSTICS,
+    MACHINE_COMMAND, SCANNER_COMMAND, SCANNER_STATE, TCP_ACTUAL, TCP_ERROR, DIAGNOSTICS, *VIEW_TOPICS,
 )
 TOPICS_BY_NAME: dict[str, Topic] = {t.name: t for t in TOPICS}
 SENSOR_TOPICS: tuple[Topic, ...] = (LINEAR_SCALE, ACCELEROMETER, DRIVE_CURRENT)
 PER_CYCLE_TOPICS: tuple[Topic, ...] = tuple(t for t in TOPICS if t.per_cycle)
+LAST_STAMP_TOPICS: tuple[Topic, ...] = (*PER_CYCLE_TOPICS, TF, JOINT_STATES)  # carry a message at the last cycle
+
+
+def is_view_cycle(k: int, last_cycle: int | None) -> bool:
+    """Whether cycle k publishes /tf and /joint_states: every VIEW_EVERY_CYCLES cycles and the last one."""
+    return k % VIEW_EVERY_CYCLES == 0 or k == last_cycle
 
 
 def topics_published_by(node: str) -> tuple[Topic, ...]:

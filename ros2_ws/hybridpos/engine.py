@@ -6,6 +6,7 @@ Cycle k, exactly as in the ROS graph (DESIGN §3):
   3. strategy: axis and scanner commands for [t_k, t_k+1];
   4. scanner over (t_k−1, t_k] under the scanner command of cycle k−1;
   5. plant integrates [t_k, t_k+1] under the axis command of cycle k.
+At the view cycles it samples the machine's frames for /tf and /joint_states, as sim_node does.
 Same cores and the same float operations as the nodes, so both engines give the same numbers, and each core
 gets the configuration its node gets (hybridpos.config.node_config): the plant and the scanner all of it, the
 planner and the strategy the controller's view, without the scenario's variations and faults.
@@ -25,9 +26,11 @@ from compensator_node.strategy import SensorFrame, StrategySettings, settings_me
 from hybridpos import contract
 from hybridpos.config import MachineConfig, node_config
 from hybridpos.pva import PvaSegment
-from hybridpos.recording import FineSeries, PvaSeries, Recording, VectorSeries
+from hybridpos.recording import FineSeries, FrameSeries, PvaSeries, Recording, VectorSeries
 from scanner_node.scanner import Scanner
+from sim_node.frames import FRAME_NAMES, FRAME_PARENTS, FrameSample, MachineFrames
 from sim_node.plant import Plant
+from sim_node.urdf import build_urdf
 from trajectory_node.gcode import Program, load_program
 from trajectory_node.planner import PlannedPath, plan_path
 from trajectory_node.stream import setpoint_segment
@@ -49,6 +52,17 @@ def last_cycle(path: PlannedPath, config: MachineConfig) -> int:
     """Index of the run's last cycle: program end plus `settle_time_s`, rounded up to the control grid."""
     t = config.timing
     return math.ceil(round((path.duration_s + t.settle_time_s) / t.control_period_s, 9))
+
+
+def _frame_series(config: MachineConfig, frames: MachineFrames, views: list[tuple[int, FrameSample]]) -> FrameSeries:
+    samples = [v for _, v in views]
+
+    def stacked(field: str) -> np.ndarray:
+        return np.stack([getattr(v, field) for v in samples])
+
+    return FrameSeries(build_urdf(config, dict(zip(FRAME_NAMES, frames.static))), FRAME_NAMES, FRAME_PARENTS,
+                       frames.static, np.array([t for t, _ in views], dtype=np.int64), stacked("translations_m"),
+                       stacked("rotations_xyzw"), stacked("joint_position_m"), stacked("joint_velocity_m_s"))
 
 
 class _PvaLog:
@@ -78,6 +92,7 @@ def run(program: Program | str | Path, settings: StrategySettings, config: Machi
     n = last_cycle(path, config) + 1
     started = time.perf_counter()
     plant, scanner = Plant(config), Scanner(config)
+    frames, views = MachineFrames(plant.gantry), []
     strategy = make_strategy(settings, node_config(config, contract.COMPENSATOR))
     logs = {name: _PvaLog(n, 3) for name in ("setpoint", "machine", "scanner")}
     vectors = {name: np.zeros((n, 3)) for name in ("pos", "vel", "acc", "cur", "state", "error")}
@@ -101,6 +116,8 @@ def run(program: Program | str | Path, settings: StrategySettings, config: Machi
         fine_true.append(out.tcp_true_m)
         fine_actual.append(scanned.tcp_actual_m)
         previous_scan = scan
+        if contract.is_view_cycle(k, n - 1):
+            views.append((t_ns, frames.sample()))
         if k < n - 1:
             out = plant.step(axes)
     wall = time.perf_counter() - started
@@ -115,5 +132,5 @@ def run(program: Program | str | Path, settings: StrategySettings, config: Machi
         scale_velocity=VectorSeries(stamps, vectors["vel"]), specific_force=VectorSeries(stamps, vectors["acc"]),
         drive_current=VectorSeries(stamps, vectors["cur"]), tcp_true=FineSeries(times, np.concatenate(fine_true)),
         tcp_actual=FineSeries(times, np.concatenate(fine_actual)), scanner_state=VectorSeries(stamps, vectors["state"]),
-        tcp_error=VectorSeries(stamps, vectors["error"]))
+        tcp_error=VectorSeries(stamps, vectors["error"]), frames=_frame_series(config, frames, views))
     return Result(recording, wall, n, (n - 1) * period_s)

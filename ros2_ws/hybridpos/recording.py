@@ -52,6 +52,24 @@ class Diagnostic:
 
 
 @dataclass(frozen=True)
+class FrameSeries:
+    """The machine as sim_node shows it to viewers (sim_node.frames, sim_node.urdf): the URDF, the frames
+    (names, parents, which are static) and, at each view cycle (contract.is_view_cycle), the frames'
+    parent-relative translations (K, F, 3) and rotations (K, F, 4, as x, y, z, w) and the drive joints'
+    positions and velocities (K, 3); the static frames' values are those of the first row."""
+
+    robot_description: str
+    names: tuple[str, ...]
+    parents: tuple[str, ...]
+    static: tuple[bool, ...]
+    stamps_ns: np.ndarray
+    translations_m: np.ndarray
+    rotations_xyzw: np.ndarray
+    joint_position_m: np.ndarray
+    joint_velocity_m_s: np.ndarray
+
+
+@dataclass(frozen=True)
 class Recording:
     """Everything one run produced, in SI units."""
 
@@ -72,5 +90,6 @@ class Recording:
     scanner_state: VectorSeries
     tcp_error: VectorSeries
     diagnostics: tuple[Diagnostic, ...] = ()
+    frames: FrameSeries | None = None  # the batch engine's; not decoded from bags
     cut: bool = False  # True when the bag was recovered up to its last complete chunk
     extra: dict[str, Any] = field(default_factory=dict)

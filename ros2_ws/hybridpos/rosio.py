@@ -12,8 +12,10 @@ from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
+from geometry_msgs.msg import TransformStamped
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import PointCloud2, PointField
+from tf2_msgs.msg import TFMessage
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from hybridpos.contract import FRAME_ID, NS_PER_S, QosSpec, Topic, join_stamp, split_stamp
@@ -108,3 +110,20 @@ def msg_to_fine(msg: PointCloud2) -> tuple[np.ndarray, np.ndarray]:
     """(t_rel_s (n,), points_m (n, 3)) of a fine-sample cloud."""
     data = np.frombuffer(bytes(msg.data), dtype="<f8").reshape(-1, 4)
     return data[:, 3].copy(), data[:, :3].copy()
+
+
+# --- frames (tf2_msgs/TFMessage) ------------------------------------------------------------------
+
+
+def transforms_to_msg(stamp_ns: int, parents: tuple[str, ...], children: tuple[str, ...], translations_m: np.ndarray,
+                      rotations_xyzw: np.ndarray) -> TFMessage:
+    """One TransformStamped per child, all stamped `stamp_ns`: translation (m) and rotation (x, y, z, w)."""
+    stamp = to_time(stamp_ns)
+    out = []
+    for parent, child, t, q in zip(parents, children, translations_m.tolist(), rotations_xyzw.tolist()):
+        tf = TransformStamped(child_frame_id=child)
+        tf.header.stamp, tf.header.frame_id = stamp, parent
+        tf.transform.translation.x, tf.transform.translation.y, tf.transform.translation.z = t
+        tf.transform.rotation.x, tf.transform.rotation.y, tf.transform.rotation.z, tf.transform.rotation.w = q
+        out.append(tf)
+    return TFMessage(transforms=out)

@@ -79,6 +79,38 @@ def test_batch_bag_has_every_contract_topic_once_per_cycle_and_the_ros_metadata(
     assert info.metadata["engine"] == "batch" and info.metadata["config_hash"] == config.config_hash()
 
 
+def test_batch_bag_shows_the_machine_to_viewers_as_sim_node_does(batch: Recording, bag: Path) -> None:
+    """robot_description and /tf_static once at 0, /tf and /joint_states at the view cycles; the URDF's links
+    are the TF tree's frames, rooted at `machine`, and the joint states are the plant's carriage positions."""
+    info = open_bag(bag)
+    cycles = len(batch.setpoint.stamps_ns)
+    views = [contract.stamp_ns(k, batch.control_period_ns) for k in range(cycles)
+             if contract.is_view_cycle(k, cycles - 1)]
+    for topic in (contract.TF, contract.JOINT_STATES):
+        assert info.topics[topic.name].stamps_ns.tolist() == views, topic.name
+    for topic in (contract.ROBOT_DESCRIPTION, contract.TF_STATIC):
+        assert info.topics[topic.name].stamps_ns.tolist() == [0], topic.name
+    store = get_typestore(Stores.ROS2_JAZZY)
+
+    def decoded(topic: contract.Topic) -> list:
+        return [store.deserialize_cdr(d, topic.type_name) for d in info.messages[topic.name].data]
+
+    import xml.etree.ElementTree as ET
+
+    urdf = ET.fromstring(decoded(contract.ROBOT_DESCRIPTION)[0].data)
+    links = {link.get("name") for link in urdf.iter("link")}
+    edges = {(tf.header.frame_id, tf.child_frame_id) for m in decoded(contract.TF) + decoded(contract.TF_STATIC)
+             for tf in m.transforms}
+    joints = {(j.find("parent").get("link"), j.find("child").get("link")) for j in urdf.iter("joint")}
+    assert edges == joints and links == {contract.FRAME_ID} | {child for _, child in edges}
+    static = {tf.child_frame_id for tf in decoded(contract.TF_STATIC)[0].transforms}
+    assert static == {"head", "tcp"}  # the condensed ram: both sites on one body
+    joint_states = decoded(contract.JOINT_STATES)
+    k = views.index(next(t for t in views if t > 0.2 * views[-1]))  # a view while the machine moves
+    scale = batch.scale_position.values[views[k] // batch.control_period_ns]
+    np.testing.assert_allclose(joint_states[k].position, scale, rtol=0, atol=1e-7)  # the scale reads the carriage
+
+
 def test_rosbags_decodes_every_message_of_a_batch_bag(bag: Path) -> None:
     store = get_typestore(Stores.ROS2_JAZZY)
     with Reader(bag) as reader:

@@ -17,11 +17,12 @@ from nav_msgs.msg import Path
 from rosbags.typesys import Stores, get_typestore
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import String
 
 from hybridpos import cdrwrite
 from hybridpos import contract as c
 from hybridpos.pva import Pva, PvaSegment
-from hybridpos.rosio import fine_to_msg, pva_to_msg, to_time
+from hybridpos.rosio import fine_to_msg, pva_to_msg, to_time, transforms_to_msg
 from tests.unit.bag_synth import serialize
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
@@ -108,6 +109,17 @@ def test_diagnostic_array_and_path_equal_rmw() -> None:
         pose.pose.orientation.w = 1.0
         path.poses.append(pose)
     assert_same(np.frombuffer(cdrwrite.path(points), np.uint8)[None], [path], c.PATH)
+
+
+def test_transform_rows_and_the_robot_description_equal_rmw() -> None:
+    parents, children = ("machine", "bridge", "bridge_bend"), ("bridge", "bridge_bend", "y_slide")
+    translations = RNG.normal(size=(len(STAMPS), 3, 3))
+    rotations = RNG.normal(size=(len(STAMPS), 3, 4))
+    rows = cdrwrite.transform_rows(STAMPS, parents, children, translations, rotations)
+    assert_same(rows, [transforms_to_msg(int(t), parents, children, translations[i], rotations[i])
+                       for i, t in enumerate(STAMPS)], c.TF)
+    urdf = '<?xml version="1.0"?>\n<robot name="gantry"/>\n'
+    assert_same(np.frombuffer(cdrwrite.string(urdf), np.uint8)[None], [String(data=urdf)], c.ROBOT_DESCRIPTION)
 
 
 def test_rows_refuse_values_of_the_wrong_width() -> None:
