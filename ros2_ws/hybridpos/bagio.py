@@ -10,13 +10,19 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import numpy as np
 import yaml
 
-from hybridpos import cdrread, contract
-from hybridpos.bagwriter import CONFIG_ATTACHMENT, CONTROL_PERIOD_KEY, PROGRAM_ATTACHMENT, PROGRAM_NAME_KEY
+from hybridpos import cdrread, contract, rosbag2meta
+from hybridpos.bagwriter import (
+    CONFIG_ATTACHMENT,
+    CONTROL_PERIOD_KEY,
+    METADATA_NAME,
+    PROGRAM_ATTACHMENT,
+    PROGRAM_NAME_KEY,
+)
 from hybridpos.errors import BagError
 from hybridpos.mcapscan import RawAttachment, RawChannel, scan_mcap
 from hybridpos.recording import Diagnostic, FineSeries, PvaSeries, Recording, VectorSeries
@@ -34,7 +40,8 @@ class TopicInfo:
 
 @dataclass(frozen=True)
 class BagInfo:
-    """What a bag holds. `messages` keeps the raw CDR bodies (e.g. for replay)."""
+    """What a bag holds. `messages` keeps the raw CDR bodies (e.g. for replay); `metadata` is the hybridpos
+    record's, `rosbag2` the bag's rosbag2 metadata (its last record, parsed; empty when absent)."""
 
     path: str
     topics: dict[str, TopicInfo]
@@ -45,6 +52,8 @@ class BagInfo:
     cut_reason: str
     recovered_bytes: int
     file_bytes: int
+    rosbag2: dict[str, Any]
+    chunk_compression: tuple[str, ...]
 
     def attachment_text(self, name: str) -> str:
         found = self.attachments.get(name)
@@ -95,11 +104,14 @@ def open_bag(path: str | Path) -> BagInfo:
         name: TopicInfo(name, ch.type_name, len(ch.data), np.asarray(ch.log_time_ns, dtype=np.int64))
         for name, ch in scan.channels.items()
     }
-    metadata: dict[str, str] = {}
-    for record in scan.metadata.values():
-        metadata.update(record)
-    return BagInfo(str(path), topics, scan.attachments, metadata, scan.channels, scan.cut, scan.cut_reason,
-                   scan.valid_bytes, scan.file_bytes)
+    serialized = scan.metadata.get(rosbag2meta.METADATA_RECORD, {}).get(rosbag2meta.SERIALIZED_KEY, "")
+    try:
+        rosbag2 = yaml.safe_load(serialized) or {} if serialized else {}
+    except yaml.YAMLError as exc:
+        raise BagError(f"{path}: the rosbag2 metadata record is not YAML ({exc})") from None
+    return BagInfo(str(path), topics, scan.attachments, dict(scan.metadata.get(METADATA_NAME, {})), scan.channels,
+                   scan.cut, scan.cut_reason, scan.valid_bytes, scan.file_bytes, rosbag2,
+                   tuple(sorted(scan.chunk_compression)))
 
 
 def _datas(info: BagInfo, topic: contract.Topic) -> list[bytes]:

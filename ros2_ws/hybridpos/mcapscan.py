@@ -55,7 +55,8 @@ class Scan:
     profile: str = ""
     channels: dict[str, RawChannel] = field(default_factory=dict)
     attachments: dict[str, RawAttachment] = field(default_factory=dict)
-    metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+    metadata: dict[str, dict[str, str]] = field(default_factory=dict)  # records of one name merged in file order
+    chunk_compression: set[str] = field(default_factory=set)  # "" for uncompressed chunks
     cut: bool = False
     cut_reason: str = ""
     valid_bytes: int = 0  # bytes up to the end of the last complete record of the data section
@@ -81,6 +82,7 @@ class _Collector:
             channel.publish_time_ns.append(record.publish_time)
             channel.data.append(record.data)
         elif isinstance(record, Chunk):
+            scan.chunk_compression.add(record.compression)
             try:
                 records = breakup_chunk(record, validate_crc=True)
             except Exception as exc:  # any decompressor's or reader's error: a corrupt chunk

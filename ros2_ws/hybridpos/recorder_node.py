@@ -1,22 +1,26 @@
-"""The recorder process (DESIGN §8): every contract topic, raw, into one MCAP bag.
+"""The recorder process (DESIGN §8): the contract topics (or any others), raw, into one MCAP bag.
 
-    hybridpos_recorder --out PATH | --no-write  [--end-stamp-ns N] [--attach NAME=FILE]... \
-                       [--metadata KEY=VALUE]... [--ros-args ...]
+    hybridpos_recorder --out PATH | --no-write  [--end-stamp-ns N] [--program FILE] [--attach NAME=FILE]...
+                       [--metadata KEY=VALUE]... [--all | --topics NAME...] [--ros-args ...]
 
 Subscribes with the contract QoS and writes the serialized bytes as received (hybridpos.bagwriter).
-With --end-stamp-ns N > 0 it exits 0 by itself, after closing the bag, once every per-cycle topic has
-delivered a message stamped >= N; SIGINT/SIGTERM also close the bag and exit 0. When the bag cannot be
-written (disk full, file size limit, I/O error) it stops recording and exits 1 with one line naming the
-file, the error and the stamp; the bag is then cut (readable up to its last complete chunk). With --no-write it only
-watches for the end stamp. Attaching `program=FILE` also records metadata program_name = FILE's name.
-`--executor events` (default) uses rclpy's EventsExecutor: it records 1000 cycles/s at about a third of a
-core; `--executor single` (the SingleThreadedExecutor fallback) needs about 0.55 core for 500 cycles/s.
+`--all` adds every other topic of the graph as it appears, `--topics` records exactly the names given
+(both include remapped contract topics; hybridpos.bagtopics). The program (`--program FILE`, else the
+`program_file` of the graph's trajectory_node), the configuration (`--attach config=FILE`, else sim_node's
+`config_file`) and compensator_node's strategy parameters are attached, the graph's ones as soon as the
+nodes answer, so a bag recorded by hand is scored like one of `hybridpos run`.
+With --end-stamp-ns N > 0 it exits 0 by itself, after closing the bag, once every topic of
+contract.LAST_STAMP_TOPICS has delivered a message stamped >= N; SIGINT/SIGTERM also close the bag and
+exit 0. When the bag cannot be written (disk full, file size limit, I/O error) it stops recording and exits
+1 with one line naming the file, the error and the stamp; the bag is then cut (readable up to its last
+complete chunk). With --no-write it only watches for the end stamp. `--executor events` (default) uses rclpy's
+EventsExecutor: it records 1000 cycles/s at about a third of a core; `--executor single` (the
+SingleThreadedExecutor fallback) needs about 0.55 core for 500 cycles/s.
 """
 
 from __future__ import annotations
 
 import argparse
-import mimetypes
 import sys
 import time
 from collections.abc import Callable
@@ -28,29 +32,74 @@ from typing import Any
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 from rclpy.task import Future
 
-from hybridpos import contract
-from hybridpos.bagwriter import PROGRAM_ATTACHMENT, PROGRAM_NAME_KEY, BagWriter, header_stamp_ns
+from hybridpos import bagtopics, contract
+from hybridpos.bagwriter import (
+    CONFIG_ATTACHMENT,
+    LATEST_STAMP,
+    PROGRAM_ATTACHMENT,
+    PROGRAM_NAME_KEY,
+    BagWriter,
+    media_type,
+    message_stamp_ns,
+)
+from hybridpos.graphfacts import GraphFacts
 from hybridpos.nodebase import spin_until_done
-from hybridpos.rosio import qos_profile, topic_class
+from hybridpos.rosio import msg_class, qos_profile
 
 NODE_NAME = "hybridpos_recorder"
+DISCOVERY_PERIOD_S = 0.5
 
 
 class RecorderNode(Node):
-    """Hands every contract message to `sink(topic, data, receive_time_ns) -> stamp_ns`; `finished`
-    completes once each per-cycle topic has delivered a stamp >= end_stamp_ns (never when it is 0)."""
+    """Hands every message to `sink(topic, data, receive_time_ns) -> stamp_ns` (new topics first to
+    `on_topic(topic)`); `finished` completes once each topic of contract.LAST_STAMP_TOPICS recorded has
+    delivered a stamp >= end_stamp_ns (never when it is 0). `wanted` is None for the contract topics, a set
+    of names for --topics; `everything` adds each other topic of the graph (--all)."""
 
-    def __init__(self, sink: Callable[[str, bytes, int], int], end_stamp_ns: int) -> None:
+    def __init__(self, sink: Callable[[str, bytes, int], int], on_topic: Callable[[contract.Topic], None],
+                 end_stamp_ns: int, wanted: set[str] | None = None, everything: bool = False) -> None:
         super().__init__(NODE_NAME)
-        self._sink = sink
+        self._sink, self._on_topic = sink, on_topic
         self._end_stamp_ns = end_stamp_ns
-        self._waiting = {t.name for t in contract.PER_CYCLE_TOPICS} if end_stamp_ns > 0 else set()
+        self._wanted, self._everything = wanted, everything
+        self._topics: dict[str, contract.Topic] = {}
+        self._refused: set[str] = set()
         self.finished = Future()  # the last stamp, or the OSError that stopped the writing
-        for topic in contract.TOPICS:
-            self.create_subscription(topic_class(topic), topic.name, partial(self._on_message, topic.name),
-                                     qos_profile(topic.qos), raw=True)
+        self._waiting: set[str] = set()
+        for topic in contract.TOPICS if wanted is None else [contract.TOPICS_BY_NAME[n] for n in wanted
+                                                              if n in contract.TOPICS_BY_NAME]:
+            self._record(topic)
+        if wanted is not None or everything:
+            self.create_timer(DISCOVERY_PERIOD_S, self._discover)
+
+    def _record(self, topic: contract.Topic) -> None:
+        self._topics[topic.name] = topic
+        self._on_topic(topic)
+        if self._end_stamp_ns > 0 and bagtopics.contract_topic(topic.name) in contract.LAST_STAMP_TOPICS:
+            self._waiting.add(topic.name)
+        self.create_subscription(msg_class(topic.type_name), topic.name, partial(self._on_message, topic.name),
+                                 qos_profile(topic.qos), raw=True)
+
+    def _discover(self) -> None:
+        """Subscribe to the graph's topics that are wanted and not recorded yet (their type from the graph)."""
+        for name, types in self.get_topic_names_and_types():
+            if name in self._topics or name in self._refused or not (self._everything or name in (self._wanted or ())):
+                continue
+            offers = [bagtopics.QosSpec(reliable=i.qos_profile.reliability == ReliabilityPolicy.RELIABLE,
+                                        transient_local=i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL)
+                      for i in self.get_publishers_info_by_topic(name)]
+            try:
+                topic = bagtopics.recorded_topic(name, types[0], offers)
+                msg_class(topic.type_name)
+            except (KeyError, ImportError, AttributeError):
+                self._refused.add(name)
+                self.get_logger().warning(f"not recording {name}: type {types[0]} has no definition here")
+                continue
+            self.get_logger().info(f"recording {name} ({topic.type_name})")
+            self._record(topic)
 
     def _on_message(self, topic: str, data: bytes) -> None:
         if self.finished.done():
@@ -58,7 +107,7 @@ class RecorderNode(Node):
         try:
             stamp = self._sink(topic, data, time.time_ns())
         except OSError as exc:  # disk full, file too large, I/O error: the bag ends here
-            self.finished.set_result(WriteFailed(f"{topic} stamp {header_stamp_ns(data)} ns", exc))
+            self.finished.set_result(WriteFailed(f"{topic} stamp {stamp_of(self._topics[topic], data)} ns", exc))
             return
         if stamp >= self._end_stamp_ns and topic in self._waiting:
             self._waiting.discard(topic)
@@ -96,20 +145,29 @@ def parse_args(argv: list[str]) -> tuple[argparse.Namespace, dict[str, tuple[byt
     out.add_argument("--no-write", action="store_true", help="write nothing, only watch for the end stamp")
     parser.add_argument("--end-stamp-ns", type=int, default=0, metavar="N",
                         help="exit once every per-cycle topic reached stamp N ns (0: run until stopped)")
+    parser.add_argument("--program", type=Path, metavar="FILE",
+                        help="the G-code program to attach (default: the graph's trajectory_node program_file)")
     parser.add_argument("--attach", action="append", default=[], metavar="NAME=FILE", help="attach a file")
     parser.add_argument("--metadata", action="append", default=[], metavar="KEY=VALUE", help="metadata entry")
+    which = parser.add_mutually_exclusive_group()
+    which.add_argument("--all", action="store_true", help="also every other topic of the graph, as it appears")
+    which.add_argument("--topics", nargs="+", metavar="NAME", help="exactly these topics (remapped ones too)")
     parser.add_argument("--executor", choices=EXECUTORS, default="events",
                         help="rclpy executor: events (rclpy.experimental.EventsExecutor) or single (default)")
     args = parser.parse_args(argv)
     if args.end_stamp_ns < 0:
         parser.error(f"--end-stamp-ns must be >= 0, got {args.end_stamp_ns}")
     metadata = _pairs(args.metadata, "--metadata", parser)
+    files = _pairs(args.attach, "--attach", parser)
+    if args.program is not None:
+        files = {PROGRAM_ATTACHMENT: str(args.program), **files}
     attachments = {}
-    for name, file in _pairs(args.attach, "--attach", parser).items():
+    for name, file in files.items():
         try:
-            attachments[name] = (Path(file).read_bytes(), mimetypes.guess_type(file)[0] or "text/plain")
+            attachments[name] = (Path(file).read_bytes(), media_type(file))
         except OSError as exc:
-            parser.error(f"--attach {name}={file}: cannot read the file ({exc.strerror})")
+            flag = "--program" if name == PROGRAM_ATTACHMENT and args.program is not None else f"--attach {name}="
+            parser.error(f"{flag}{'' if flag.endswith('=') else ' '}{file}: cannot read the file ({exc.strerror})")
         if name == PROGRAM_ATTACHMENT:
             metadata.setdefault(PROGRAM_NAME_KEY, Path(file).name)
     return args, attachments, metadata
@@ -129,32 +187,56 @@ def make_executor(kind: str) -> Any:
     return SingleThreadedExecutor()
 
 
+def stamp_of(topic: contract.Topic, data: bytes) -> int:
+    """A message's stamp where its topic keeps one (0 for a latched or foreign topic)."""
+    offset = topic.stamp_offset
+    return 0 if offset is None or offset == LATEST_STAMP else message_stamp_ns(data, offset)
+
+
+def _watch_only(topics: dict[str, contract.Topic]) -> Callable[[str, bytes, int], int]:
+    """The sink of --no-write: the stamp of each message."""
+    return lambda topic, data, _receive_time_ns: stamp_of(topics[topic], data)
+
+
 def main(argv: list[str] | None = None) -> int:
     full = sys.argv if argv is None else [NODE_NAME, *argv]
     args, attachments, metadata = parse_args(rclpy.utilities.remove_ros_args(full)[1:])
     writer = None
     if not args.no_write:
         try:
-            writer = BagWriter(args.out, metadata=metadata)
-            for name, (data, media_type) in attachments.items():
-                writer.attach(name, data, media_type)
+            writer = BagWriter(args.out, topics=(), metadata=metadata)
+            for name, (data, kind) in attachments.items():
+                writer.attach(name, data, kind)
         except OSError as exc:
             print(f"{NODE_NAME}: error: cannot write {args.out} ({exc.strerror})", file=sys.stderr)
             return 2
     node = None
     failed: WriteFailed | None = None
+    seen: dict[str, contract.Topic] = {}
+
+    def on_topic(topic: contract.Topic) -> None:
+        seen[topic.name] = topic
+        if writer is not None:
+            writer.add_topic(topic)
+
     try:
         rclpy.init(args=full)
-        node = RecorderNode(writer.write if writer else lambda _t, data, _r: header_stamp_ns(data),
-                            args.end_stamp_ns)
+        node = RecorderNode(writer.write if writer else _watch_only(seen), on_topic, args.end_stamp_ns,
+                            set(args.topics) if args.topics else None, args.all)
+        facts = GraphFacts(node, writer, need_program=PROGRAM_ATTACHMENT not in attachments,
+                           need_config=CONFIG_ATTACHMENT not in attachments,
+                           need_strategy="strategy" not in metadata) if writer else None
         executor = make_executor(args.executor)
         executor.add_node(node)
-        node.get_logger().info(f"recording {len(contract.TOPICS)} topics to {args.out or 'nowhere (--no-write)'}"
+        node.get_logger().info(f"recording {len(seen)} topics{' and the graph' if args.all else ''} to "
+                               f"{args.out or 'nowhere (--no-write)'}"
                                + (f" until stamp {args.end_stamp_ns} ns" if args.end_stamp_ns else ""))
         # Bounded spins: EventsExecutor.spin() busy-waits and misses the shutdown (rclpy 7.1).
         spin_until_done(executor, node.finished)
         if node.finished.done() and isinstance(node.finished.result(), WriteFailed):
             failed = node.finished.result()
+        elif facts is not None:
+            facts.finish(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

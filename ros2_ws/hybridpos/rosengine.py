@@ -83,7 +83,7 @@ def _launch(run_dir: Path, program_path: Path, program_name: str, k_last: int, s
     if bag_path is None:
         recorder.append("--no-write")
     else:
-        recorder += ["--out", str(bag_path), "--attach", f"program={program_path.resolve()}",
+        recorder += ["--out", str(bag_path), "--program", str(program_path.resolve()),
                      "--attach", f"config={config_files[contract.SIM]}"]
     for key, value in metadata.items():
         recorder += ["--metadata", f"{key}={value}"]

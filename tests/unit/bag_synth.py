@@ -11,19 +11,21 @@ from typing import Any
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseStamped, Vector3Stamped
+from geometry_msgs.msg import PoseStamped, TransformStamped, Vector3Stamped
 from nav_msgs.msg import Path
 from rclpy.serialization import serialize_message
 from rosbags.typesys import Stores, get_typestore
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState, PointCloud2, PointField
-from std_msgs.msg import Header
+from std_msgs.msg import Header, String
+from tf2_msgs.msg import TFMessage
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from hybridpos import contract as c
 
 PERIOD_NS = 1_000_000
 FINE = 10  # fine samples per cycle
+URDF = '<?xml version="1.0"?>\n<robot name="synth"><link name="machine"/></robot>\n'
 
 
 _EXACT: dict[tuple[str, int], int] = {}
@@ -83,13 +85,28 @@ def fine(k: int, offset: float) -> tuple[np.ndarray, np.ndarray]:
     return pts, t_rel
 
 
+def transforms(t_ns: int, k: int, children: tuple[str, ...]) -> TFMessage:
+    """One transform per child, from `machine`, translated by k·(1, 2, 3) mm."""
+    out = []
+    for i, child in enumerate(children):
+        tf = TransformStamped(header=header(t_ns), child_frame_id=child)
+        tf.transform.translation.x, tf.transform.translation.y, tf.transform.translation.z = k * 1e-3, k * 2e-3, i
+        tf.transform.rotation.w = 1.0
+        out.append(tf)
+    return TFMessage(transforms=out)
+
+
 def cycles(n: int, *, first: int = 0) -> list[tuple[str, bytes]]:
     """(topic, serialized message) for cycles k = first .. first+n−1: one message per per-cycle topic,
-    a path first, and a diagnostic every 100 cycles."""
+    a path, the robot description and the static transforms first, the views (/tf, /joint_states) at the
+    view cycles (the last one included) and a diagnostic every 100 cycles."""
     out: list[tuple[str, bytes]] = []
 
     def add(topic: c.Topic, msg: Any) -> None:
         out.append((topic.name, serialize(msg, topic.type_name)))
+
+    add(c.ROBOT_DESCRIPTION, String(data=URDF))
+    add(c.TF_STATIC, transforms(0, 0, ("head", "tcp")))
 
     add(c.PATH, Path(header=header(first * PERIOD_NS),
                      poses=[pose(i) for i in range(3)]))
@@ -112,6 +129,10 @@ def cycles(n: int, *, first: int = 0) -> list[tuple[str, bytes]]:
         add(c.SCANNER_STATE, vector(t, k * 1e-4))
         add(c.TCP_ACTUAL, cloud(t, *fine(k, 0.5)))
         add(c.TCP_ERROR, vector(t, k * 1e-6))
+        if c.is_view_cycle(k, first + n - 1):
+            add(c.TF, transforms(t, k, ("bridge", "y_slide")))
+            add(c.JOINT_STATES, JointState(header=header(t), name=list(c.AXES), position=[k * 1e-3, 0.0, 0.0],
+                                           velocity=[0.0, 0.0, 0.0]))
         if k % 100 == 0:
             status = DiagnosticStatus(level=DiagnosticStatus.WARN, name="lockstep", message=f"cycle {k}",
                                       hardware_id=c.SIM, values=[KeyValue(key="k", value=str(k))])

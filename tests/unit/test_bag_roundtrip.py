@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -52,8 +53,7 @@ def test_mcap_reader_decodes_every_message_with_its_stamp_as_log_time(messages) 
     for schema, channel, message, decoded in reader.iter_decoded_messages(log_time_order=False):
         assert schema.encoding == "ros2msg" and channel.message_encoding == "cdr"
         assert schema.name == c.TOPICS_BY_NAME[channel.topic].type_name
-        stamp = decoded.clock if channel.topic == c.CLOCK.name else decoded.header.stamp
-        assert message.log_time == c.join_stamp(stamp.sec, stamp.nanosec)
+        assert message.log_time == stamp_of(channel.topic, decoded)
         seen.append((channel.topic, message.data, message.publish_time))
     assert [(t, d) for t, d, _ in seen] == messages  # raw bytes as written, in order
     assert [p for _, _, p in seen] == [1_000_000_000 + i for i in range(len(messages))]
@@ -62,9 +62,22 @@ def test_mcap_reader_decodes_every_message_with_its_stamp_as_log_time(messages) 
     assert all(ci.compression == "zstd" for ci in summary.chunk_indexes)
     attachments = {a.name: a.data for a in reader.iter_attachments()}
     assert attachments == {"program": PROGRAM.encode(), "config": CONFIG.encode()}
-    (meta,) = list(reader.iter_metadata())
-    assert meta.name == "hybridpos"
-    assert meta.metadata == {"contract_version": str(c.CONTRACT_VERSION), "strategy": "none", "gain": "0.5"}
+    records = list(reader.iter_metadata())
+    assert [m.name for m in records] == ["hybridpos", "rosbag2", "rosbag2"]  # rosbag2's at the start and the end
+    assert records[0].metadata == {"contract_version": str(c.CONTRACT_VERSION), "strategy": "none", "gain": "0.5"}
+
+
+def stamp_of(topic: str, decoded: Any) -> int:
+    """The sim time a message describes: its header stamp, the clock, the first transform's, 0 when latched."""
+    if topic == c.CLOCK.name:
+        stamp = decoded.clock
+    elif topic in (c.TF.name, c.TF_STATIC.name):
+        stamp = decoded.transforms[0].header.stamp
+    elif topic == c.ROBOT_DESCRIPTION.name:
+        return 0
+    else:
+        stamp = decoded.header.stamp
+    return c.join_stamp(stamp.sec, stamp.nanosec)
 
 
 def test_rosbags_reads_the_mcap_file_directly(bag_file: Path, messages) -> None:  # type: ignore[no-untyped-def]
@@ -159,7 +172,7 @@ def test_writer_finishes_the_bag_when_the_block_raises(tmp_path: Path, messages)
 
 
 def test_header_stamp_is_read_after_the_encapsulation_header() -> None:
-    _topic, clock = bag_synth.cycles(3)[3 * 0 + 2]  # path, status, then the first /clock
+    _topic, clock = next(m for m in bag_synth.cycles(3) if m[0] == c.CLOCK.name)
     assert header_stamp_ns(clock) == 0
     big_endian = b"\x00\x00\x00\x00" + clock[4:]
     with pytest.raises(ValueError, match="little-endian"):
