@@ -3,9 +3,9 @@
 `hybridpos_recorder --all` or `--topics NAME...` records topics found in the graph: a remapped contract
 topic (`/m1/machine/command`: the contract name after a namespace) keeps the contract's QoS and stamp; any
 other topic gets the QoS its publishers offer, adapted as rosbag2 does (RELIABLE only if every publisher is,
-TRANSIENT_LOCAL only if every publisher is) with a history deep enough for a starved reader, and its stamp
-from the first field of its type (a std_msgs/Header or builtin_interfaces/Time), else the latest stamp
-recorded so far. Types outside rosbags' Jazzy store (no message definition for the schema) are refused.
+TRANSIENT_LOCAL only if every publisher is) with a history deep enough for a starved reader, and is logged
+at the latest sim-time stamp recorded so far: its own header may be wall time (/rosout's is), and a bag has
+one time base. Types outside rosbags' Jazzy store (no message definition for the schema) are refused.
 """
 
 from __future__ import annotations
@@ -18,7 +18,6 @@ from hybridpos.bagwriter import LATEST_STAMP
 from hybridpos.contract import QosSpec, Topic
 
 MIN_DEPTH = 1000
-_STAMPS = ("std_msgs/msg/Header", "builtin_interfaces/msg/Time")
 
 
 def contract_topic(name: str) -> Topic | None:
@@ -26,17 +25,6 @@ def contract_topic(name: str) -> Topic | None:
     if name in contract.TOPICS_BY_NAME:
         return contract.TOPICS_BY_NAME[name]
     return next((t for t in contract.TOPICS if name.endswith(t.name)), None)
-
-
-def stamp_offset(type_name: str) -> int:
-    """Where a message of `type_name` keeps its stamp (contract.Topic.stamp_offset), LATEST_STAMP if nowhere."""
-    same_type = [t for t in contract.TOPICS if t.type_name == type_name and t.stamp_offset is not None]
-    if same_type:
-        return same_type[0].stamp_offset  # type: ignore[return-value]
-    _consts, fields = rosbag2meta.typestore().fielddefs[type_name]
-    if fields and fields[0][1][0].name == "NAME" and fields[0][1][1] in _STAMPS:
-        return 4
-    return LATEST_STAMP
 
 
 def recorded_topic(name: str, type_name: str, offered: Sequence[QosSpec]) -> Topic:
@@ -48,4 +36,4 @@ def recorded_topic(name: str, type_name: str, offered: Sequence[QosSpec]) -> Top
     qos = QosSpec(reliable=bool(offered) and all(q.reliable for q in offered),
                   depth=max([MIN_DEPTH, *(q.depth for q in offered)]),
                   transient_local=bool(offered) and all(q.transient_local for q in offered))
-    return Topic(name, type_name, "", (), per_cycle=False, qos=qos, stamp_offset=stamp_offset(type_name))
+    return Topic(name, type_name, "", (), per_cycle=False, qos=qos, stamp_offset=LATEST_STAMP)

@@ -5,8 +5,8 @@ Layout of a hybridpos bag (readable by Foxglove, `mcap` + mcap-ros2-support, ros
   typestore), one channel per topic (encoding `cdr`; rosbag2's channel metadata `offered_qos_profiles` and
   `topic_type_hash`, hybridpos.rosbag2meta);
 - messages in zstd-compressed chunks; log_time = the message's stamp (sim time, integer ns: the topic's
-  `stamp_offset`; 0 for a latched contract topic without one, the latest stamp so far for another topic
-  without one), publish_time = the wall time at which the recorder received it;
+  `stamp_offset`; 0 for a latched contract topic without one; the latest stamp so far for a topic outside
+  the contract, LATEST_STAMP), publish_time = the wall time at which the recorder received it;
 - attachments (`program`, `config`, others by name) and metadata records `hybridpos` (contract version,
   strategy, parameters, all as strings) and `rosbag2` (the bag's rosbag2 metadata), written at the start
   so that a cut bag keeps them; `rosbag2` again with the counts when the bag closes, as rosbag2 does.
@@ -38,7 +38,7 @@ CONFIG_ATTACHMENT = "config"
 DEFAULT_CHUNK_SIZE = 512 * 1024
 
 _CDR_LE = b"\x00\x01"  # encapsulation kind CDR_LE (what rmw serializes), first 2 of the 4 header bytes
-LATEST_STAMP = -1  # stamp_offset of a topic whose messages carry no stamp: log them at the latest stamp so far
+LATEST_STAMP = -1  # stamp_offset of a topic outside the contract: logged at the latest sim-time stamp so far
 
 
 def message_stamp_ns(data: bytes | memoryview, offset: int = 4) -> int:
@@ -108,7 +108,7 @@ class BagWriter:
 
     def add_topic(self, topic: Topic) -> None:
         """Register a channel for `topic` (its schema too, once per type); its messages' stamps are read at
-        `topic.stamp_offset` (LATEST_STAMP for a topic outside the contract whose messages carry none)."""
+        `topic.stamp_offset` (LATEST_STAMP for a topic outside the contract)."""
         if topic.name in self._channels:
             return
         if topic.type_name not in self._schemas:

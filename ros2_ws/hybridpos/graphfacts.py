@@ -12,6 +12,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
@@ -24,6 +26,11 @@ from hybridpos.errors import HybridposError
 
 POLL_PERIOD_S = 0.5
 FINISH_WAIT_S = 3.0  # at the end, how long to wait for nodes that have not answered yet
+
+
+def _plain(value: Any) -> Any:
+    """A parameter value as the StrategySettings field holds it (arrays as tuples)."""
+    return value if isinstance(value, (bool, int, float, str)) else tuple(value)
 
 
 class GraphFacts:
@@ -39,22 +46,27 @@ class GraphFacts:
         self._timer = node.create_timer(POLL_PERIOD_S, self._poll)
 
     def _poll(self) -> None:
-        for name, (client, names) in self._asks.items():
+        for name, (client, _names) in self._asks.items():
             if name not in self._futures and client.services_are_ready():
-                future = client.get_parameters(names)
-                future.add_done_callback(lambda f, name=name: self._answered(name, f))
+                future = client.list_parameters()  # then only what it declares: an unknown name empties the answer
+                future.add_done_callback(lambda f, name=name: self._listed(name, f))
                 self._futures[name] = future
         if len(self._futures) == len(self._asks):
             self._timer.cancel()
 
-    def _answered(self, name: str, future: Any) -> None:
-        names = self._asks[name][1]
-        values = {n: parameter_value_to_python(v) for n, v in zip(names, future.result().values)
-                  if v.type}  # type 0: not set on that node
+    def _listed(self, name: str, future: Any) -> None:
+        client, names = self._asks[name]
+        declared = set(future.result().result.names)
+        asked = [n for n in names if n in declared]
+        client.get_parameters(asked).add_done_callback(lambda f: self._answered(name, asked, f))
+
+    def _answered(self, name: str, names: list[str], future: Any) -> None:
+        """(In a done callback: an exception here would be swallowed, so every failure is logged.)"""
         self.missing.discard(name)
         try:
+            values = {n: _plain(parameter_value_to_python(v)) for n, v in zip(names, future.result().values)}
             self._record(name, values)
-        except (OSError, ValueError, HybridposError) as exc:
+        except (OSError, ValueError, TypeError, HybridposError) as exc:
             self._node.get_logger().warning(f"{name}'s parameters not recorded: {exc}")
 
     def _record(self, name: str, values: dict[str, Any]) -> None:
@@ -73,8 +85,11 @@ class GraphFacts:
     def finish(self, executor: Any) -> None:
         """Give the nodes that have not answered a little longer, then say what the bag lacks."""
         deadline = time.monotonic() + FINISH_WAIT_S
-        while self.missing and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.05)
+        while self.missing and rclpy.ok() and time.monotonic() < deadline:  # not after SIGINT/SIGTERM
+            try:
+                executor.spin_once(timeout_sec=0.05)
+            except RCLError:  # a signal shut the context down meanwhile
+                break
         if contract.TRAJECTORY in self.missing:
             self._node.get_logger().warning("no program attached (trajectory_node did not answer): give "
                                             "--program FILE for `hybridpos score` to read the bag")

@@ -1,4 +1,5 @@
-"""The ROS engine's launcher: the four nodes and the recorder as separate OS processes (DESIGN §7).
+"""The ROS engine's launcher: the four nodes and the recorder (and, when asked, the live view) as separate OS
+processes (DESIGN §7).
 
 Each child runs its console script in a private ROS_DOMAIN_ID with localhost-only discovery and its DDS
 transports bound to the loopback interface (ros2_ws/config/fastdds_localhost.xml), its output in a log
@@ -198,18 +199,22 @@ def exit_description(code: int) -> str:
 
 
 class Graph:
-    """The four nodes and the recorder for one run; `run()` blocks until the end or a failure.
+    """The four nodes and the recorder for one run; `run()` blocks until the end or a failure. With
+    `live_view_args` the live view (hybridpos.live_view) runs beside them and is stopped with the nodes.
 
     A failure (RunFailed) names what happened, what the bag at `bag_path` holds and where the logs were kept."""
 
     def __init__(self, node_params: dict[str, dict[str, object]], recorder_args: list[str], log_dir: Path,
-                 bag_path: Path | None = None) -> None:
+                 bag_path: Path | None = None, live_view_args: list[str] | None = None) -> None:
         self.log_dir, self.bag_path = log_dir, bag_path
         log_dir.mkdir(parents=True, exist_ok=True)
         self.recorder = Child("recorder", [console_script("hybridpos_recorder"), *recorder_args],
                               log_dir / "recorder.log")
         self.nodes = [Child(name, [console_script(name), *ros_args(node_params.get(name, {}))],
                             log_dir / f"{name}.log") for name in contract.NODES]
+        if live_view_args is not None:
+            self.nodes.append(Child("live_view", [console_script("hybridpos_live_view"), *live_view_args],
+                                    log_dir / "live_view.log"))
 
     def run(self, timeout_s: float) -> LaunchResult:
         lease = DomainLease()

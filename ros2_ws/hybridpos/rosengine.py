@@ -2,8 +2,9 @@
 
 The program is parsed and planned here first (bad input fails before any process starts, exit 2) to
 know the run's last cycle; every node gets its resolved configuration file (hybridpos.config.node_config:
-the controller side without the scenario's variations and faults) and that stop time. Both live in a
-temporary folder that is removed on every exit path (a failed run's logs are kept: hybridpos.run_failure).
+the controller side without the scenario's variations and faults) and that stop time (`plan_graph`). Both
+live in a temporary folder that is removed on every exit path (a failed run's logs are kept:
+hybridpos.run_failure).
 """
 
 from __future__ import annotations
@@ -43,25 +44,27 @@ def write_node_configs(config: MachineConfig, directory: Path) -> dict[str, Path
     return files
 
 
-def run_ros(program_path: str | Path, settings: StrategySettings, config: MachineConfig, *,
-            bag_path: Path | None, mode: str | None = None, interpreter: str = "builtin") -> RosRun:
-    """Run the graph to the program's end plus the settle time; the bag (if any) is closed on return."""
-    program_path = Path(program_path)
-    if bag_path is not None:
-        writable_file(bag_path, "bag")
+@dataclass(frozen=True)
+class GraphPlan:
+    """What the nodes of one run are given: parameters per node, the run's last cycle, the resolved
+    configuration (the machine's nodes' file, attached to the bag) and the bag's metadata."""
+
+    params: dict[str, dict[str, object]]
+    k_last: int
+    config_file: Path
+    metadata: dict[str, str]
+
+
+def plan_graph(program_path: Path, settings: StrategySettings, config: MachineConfig, run_dir: Path, *,
+               mode: str | None = None, interpreter: str = "builtin", extra_subscribers: int = 1) -> GraphPlan:
+    """Parse and plan the program (bad input fails here, exit 2) and write the nodes' configuration files
+    into `run_dir`."""
     program = load_program(program_path, travel=config.travel, kerf_widths_m=config.kerf.kerf_width_m,
                            interpreter=interpreter)
     k_last = last_cycle(plan_path(program, config.path_limits), config)
-    with tempfile.TemporaryDirectory(prefix="hybridpos-run-") as run_dir:  # removed on every exit path
-        return _launch(Path(run_dir), program_path, program.name, k_last, settings, config, bag_path, mode,
-                       interpreter)
-
-
-def _launch(run_dir: Path, program_path: Path, program_name: str, k_last: int, settings: StrategySettings,
-            config: MachineConfig, bag_path: Path | None, mode: str | None, interpreter: str) -> RosRun:
     stop_time_s = k_last * config.timing.control_period_s
     config_files = write_node_configs(config, run_dir)
-    common = {"stop_time_s": stop_time_s, "extra_subscribers": 1}
+    common = {"stop_time_s": stop_time_s, "extra_subscribers": extra_subscribers}
     params: dict[str, dict[str, object]] = {
         contract.SIM: {**common, **({"mode": mode} if mode else {})},
         contract.TRAJECTORY: {**common, "program_file": str(program_path.resolve()), "interpreter": interpreter},
@@ -77,16 +80,34 @@ def _launch(run_dir: Path, program_path: Path, program_name: str, k_last: int, s
     for node, path in config_files.items():
         params[node] = {"config_file": str(path), **params[node]}
     metadata = {"engine": "ros", **settings_metadata(settings),
-                "contract_version": str(contract.CONTRACT_VERSION), "program": program_name,
+                "contract_version": str(contract.CONTRACT_VERSION), "program": program.name,
                 "config_hash": config.config_hash(), "interpreter": interpreter}
-    recorder = ["--end-stamp-ns", str(contract.stamp_ns(k_last, config.timing.control_period_ns))]
-    if bag_path is None:
-        recorder.append("--no-write")
-    else:
-        recorder += ["--out", str(bag_path), "--program", str(program_path.resolve()),
-                     "--attach", f"config={config_files[contract.SIM]}"]
-    for key, value in metadata.items():
-        recorder += ["--metadata", f"{key}={value}"]
-    timeout_s = RUN_TIMEOUT_MARGIN_S + config.timing.startup_timeout_s + 100.0 * stop_time_s
-    launch = Graph(params, recorder, run_dir / "logs", bag_path).run(timeout_s)
-    return RosRun(bag_path, k_last + 1, stop_time_s, launch)
+    return GraphPlan(params, k_last, config_files[contract.SIM], metadata)
+
+
+def run_ros(program_path: str | Path, settings: StrategySettings, config: MachineConfig, *,
+            bag_path: Path | None, mode: str | None = None, interpreter: str = "builtin",
+            live_view: tuple[str, int] | None = None) -> RosRun:
+    """Run the graph to the program's end plus the settle time; the bag (if any) is closed on return.
+    `live_view` = (host, port) serves the run to Foxglove (hybridpos.live_view); the graph starts once the live
+    view is subscribed too, so it shows the run from its first cycle."""
+    program_path = Path(program_path)
+    if bag_path is not None:
+        writable_file(bag_path, "bag")
+    with tempfile.TemporaryDirectory(prefix="hybridpos-run-") as tmp:  # removed on every exit path
+        run_dir = Path(tmp)
+        plan = plan_graph(program_path, settings, config, run_dir, mode=mode, interpreter=interpreter,
+                          extra_subscribers=1 if live_view is None else 2)
+        recorder = ["--end-stamp-ns", str(contract.stamp_ns(plan.k_last, config.timing.control_period_ns))]
+        if bag_path is None:
+            recorder.append("--no-write")
+        else:
+            recorder += ["--out", str(bag_path), "--program", str(program_path.resolve()),
+                         "--attach", f"config={plan.config_file}"]
+        for key, value in plan.metadata.items():
+            recorder += ["--metadata", f"{key}={value}"]
+        stop_time_s = plan.k_last * config.timing.control_period_s
+        timeout_s = RUN_TIMEOUT_MARGIN_S + config.timing.startup_timeout_s + 100.0 * stop_time_s
+        viewer = None if live_view is None else ["--host", live_view[0], "--port", str(live_view[1])]
+        launch = Graph(plan.params, recorder, run_dir / "logs", bag_path, live_view_args=viewer).run(timeout_s)
+    return RosRun(bag_path, plan.k_last + 1, stop_time_s, launch)

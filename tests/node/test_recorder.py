@@ -190,3 +190,56 @@ def test_a_recorder_that_cannot_write_stops_with_one_line_and_leaves_a_cut_bag(g
     assert info.cut and bag.stat().st_size <= 200_000
     assert info.last_complete_stamp_ns is not None and info.last_complete_stamp_ns >= 100 * bag_synth.PERIOD_NS
     assert stamp_gaps(info.topics[c.SETPOINT.name].stamps_ns, bag_synth.PERIOD_NS) == []
+
+
+def test_all_records_remapped_and_foreign_topics_with_the_program_given(graph: Publisher, ros_context: object,
+                                                                        tmp_path: Path) -> None:
+    """--all: a contract topic under a namespace keeps its stamps; a topic outside the contract is logged at the
+    latest stamp recorded so far. --program attaches the file."""
+    from std_msgs.msg import String
+
+    program = tmp_path / "part.ngc"
+    program.write_text("G1 X0.01 F1200\n")
+    remapped, note = "/m1" + c.MACHINE_COMMAND.name, "/operator/note"
+    node = graph.node
+    extra = {remapped: node.create_publisher(topic_class(c.MACHINE_COMMAND), remapped,
+                                             qos_profile(c.MACHINE_COMMAND.qos)),
+             note: node.create_publisher(String, note, 10)}
+    bag = tmp_path / "all.mcap"
+    proc = start(ros_context, "--out", str(bag), "--all", "--program", str(program), cwd=tmp_path)
+    graph.wait_for_recorder()
+    spin_until(graph.executor, lambda: all(p.get_subscription_count() > 0 for p in extra.values()), DEADLINE_S)
+    messages = bag_synth.cycles(5, first=1)
+    graph.publish(messages)
+    for _topic, data in (m for m in messages if m[0] == c.MACHINE_COMMAND.name):
+        extra[remapped].publish(data)
+    assert all(p.wait_for_all_acked(Duration(seconds=DEADLINE_S)) for p in (*graph.pubs.values(), extra[remapped]))
+    extra[note].publish(String(data="nozzle changed"))
+    assert extra[note].wait_for_all_acked(Duration(seconds=DEADLINE_S))
+    proc.send_signal(signal.SIGINT)
+    rc, out = finish(proc)
+    assert rc == 0, out
+    info = open_bag(bag)
+    assert info.messages[remapped].log_time_ns == [k * bag_synth.PERIOD_NS for k in range(1, 6)]
+    assert info.topics[note].type_name == "std_msgs/msg/String" and info.topics[note].count == 1
+    (noted,) = info.messages[note].log_time_ns  # the latest stamp the recorder had written: timing-dependent
+    assert 0 <= noted <= 5 * bag_synth.PERIOD_NS
+    assert info.attachment_text("program") == program.read_text() and info.metadata["program_name"] == "part.ngc"
+    qos = {q["topic_metadata"]["name"]: q["topic_metadata"]["offered_qos_profiles"][0]
+           for q in info.rosbag2["topics_with_message_count"]}
+    assert qos[remapped]["depth"] == c.PER_CYCLE_DEPTH and qos[note]["durability"] == "volatile"
+
+
+def test_topics_records_exactly_the_names_given(graph: Publisher, ros_context: object, tmp_path: Path) -> None:
+    bag = tmp_path / "some.mcap"
+    proc = start(ros_context, "--out", str(bag), "--topics", c.TCP_ERROR.name, c.CLOCK.name, cwd=tmp_path)
+    spin_until(graph.executor, lambda: graph.pubs[c.TCP_ERROR.name].get_subscription_count() > 0, DEADLINE_S)
+    messages = bag_synth.cycles(3)
+    graph.publish(messages)
+    assert graph.pubs[c.TCP_ERROR.name].wait_for_all_acked(Duration(seconds=DEADLINE_S))
+    assert graph.pubs[c.CLOCK.name].wait_for_all_acked(Duration(seconds=DEADLINE_S))
+    proc.send_signal(signal.SIGINT)
+    rc, out = finish(proc)
+    assert rc == 0, out
+    info = open_bag(bag)
+    assert set(info.topics) == {c.TCP_ERROR.name, c.CLOCK.name} and info.topics[c.TCP_ERROR.name].count == 3

@@ -140,3 +140,13 @@ def test_run_engine_batch_with_bag_writes_a_bag_that_score_reads(tmp_path: Path,
     assert cli.main(["inspect", str(bag), "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
     assert not report["cut"] and all(not t.get("gaps") for t in report["topics"])
+    last_ns = max(t["last_stamp_ns"] for t in report["topics"] if t["count"])
+    assert (report["storage_id"], report["ros_distro"], report["compression"]) == ("mcap", "jazzy", ["zstd"])
+    assert (report["start_ns"], report["end_ns"], report["duration_ns"]) == (0, last_ns, last_ns)
+    assert report["message_count"] == sum(t.count for t in open_bag(bag).topics.values())
+    assert cli.main(["inspect", str(bag)]) == 0
+    text = capsys.readouterr().out
+    assert f"Duration:          {last_ns / 1e9:.9f}s" in text and "Storage id:        mcap" in text
+    clock = next(t for t in report["topics"] if t["topic"] == contract.CLOCK.name)
+    assert (f"Topic information: Topic: /clock | Type: rosgraph_msgs/msg/Clock | Count: {clock['count']} | "
+            "Serialization Format: cdr") in text

@@ -91,6 +91,7 @@ def test_the_urdf_has_a_link_per_frame_and_the_configured_joints_and_masses(conf
     masses = {link.get("name"): float(link.find("inertial/mass").get("value"))
               for link in robot.iter("link") if link.find("inertial") is not None}
     plant = config.plant
-    assert masses == {"bridge": plant.bridge.mass_kg, "y_slide": plant.y_slide.mass_kg, "z_slide": plant.z_slide.mass_kg}
+    assert masses == {"bridge": plant.bridge.mass_kg, "y_slide": plant.y_slide.mass_kg,
+                      "z_slide": plant.z_slide.mass_kg}
     head = joints["head"].find("origin").get("xyz").split()
     assert float(head[2]) == -plant.z_slide.length_m

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from compensator_node.registry import STRATEGY_NAMES, validate
 from compensator_node.strategy import StrategySettings
-from hybridpos.cli_options import add_config_options, add_interpreter_option, config_from_args
+from hybridpos.cli_options import add_config_options, add_interpreter_option, add_live_view_options, config_from_args
 from hybridpos.errors import BadInputError
 from hybridpos.output_path import writable_file
 
@@ -37,6 +37,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_config_options(p)
     add_interpreter_option(p)
     p.add_argument("--mode", choices=("lockstep", "realtime"), help="override timing.mode (ROS engine)")
+    add_live_view_options(p)
     p.add_argument("--json", action="store_true", help="print the score as JSON")
     p.set_defaults(func=handle)
 
@@ -47,6 +48,11 @@ def handle(args: argparse.Namespace) -> int:
 
     if not args.program.is_file():
         raise BadInputError(f"{args.program}: no such program file (see ros2_ws/programs/ or `hybridpos program`)")
+    if args.foxglove is not None and args.engine == "batch":
+        raise BadInputError("--foxglove serves the running ROS graph; the batch engine has none (use --engine ros, "
+                            "or open the bag in Foxglove afterwards)")
+    if args.foxglove is not None and not 0 < args.foxglove < 65536:
+        raise BadInputError(f"--foxglove {args.foxglove}: not a TCP port (1-65535)")
     config = config_from_args(args)
     settings = validate(StrategySettings(args.strategy, args.filter_order, args.cutoff_frequency_hz,
                                          model_dir=str(args.model_dir or ""),
@@ -79,7 +85,11 @@ def handle(args: argparse.Namespace) -> int:
     from hybridpos.bagio import load_recording
     from hybridpos.rosengine import run_ros
 
-    run = run_ros(args.program, settings, config, bag_path=bag, mode=args.mode, interpreter=args.interpreter)
+    live_view = None if args.foxglove is None else (args.foxglove_host, args.foxglove)
+    if live_view:
+        print(f"live view: Foxglove -> Open connection -> ws://{live_view[0]}:{live_view[1]}", flush=True)
+    run = run_ros(args.program, settings, config, bag_path=bag, mode=args.mode, interpreter=args.interpreter,
+                  live_view=live_view)
     print(f"ROS graph: {run.cycles} cycles ({run.simulated_time_s:.3f} s simulated) in "
           f"{run.launch.wall_time_s:.2f} s wall, including start-up")
     if bag is None:
