@@ -72,5 +72,10 @@ def test_foxglove_layout_shows_the_contract_topics_in_its_panels() -> None:
     assert sorted(leaves(layout["layout"])) == sorted(panels)
     assert set(panels["3D!paths"]["topics"]) == {"/trajectory/path", "/tcp/actual", "/machine/tcp_true"}
     plotted = {p["value"].split(".")[0] for key, cfg in panels.items() if key.startswith("Plot!") for p in cfg["paths"]}
-    assert {"/tcp/error", "/scanner/state"} <= plotted
-    assert plotted | set(panels["3D!paths"]["topics"]) <= set(contract.TOPICS_BY_NAME)
+    assert {"/tcp/error", "/scanner/state", contract.TF.name} <= plotted
+    machine = panels["3D!machine"]
+    urdf = machine["layers"]["urdf"]  # the gantry from robot_description, its links placed by /tf and /tf_static
+    assert (urdf["layerId"], urdf["sourceType"], urdf["topic"], urdf["controlMode"]) == (
+        "foxglove.Urdf", "topic", contract.ROBOT_DESCRIPTION.name, "transforms")
+    shown = plotted | set(panels["3D!paths"]["topics"]) | set(machine["topics"]) | {urdf["topic"]}
+    assert shown <= set(contract.TOPICS_BY_NAME)
