@@ -24,7 +24,7 @@ carriage and TCP together (columns on y_lin and y_err), and a bias on the second
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -76,6 +76,7 @@ class AxisIdentification:
     model: StateSpaceModel
     stribeck: StribeckParams | None
     fit_percent: dict[str, float]  # validation run, per output
+    records: dict[str, AxisRecord] = field(default_factory=dict)  # per run (identification, validation, ...)
 
 
 def axis_record(rows: list[tuple[PvaSegment, Any]], axis: int, signal: str, stribeck: StribeckParams | None,

@@ -27,6 +27,7 @@ from compensator_node.excitation import AxisProfile, axis_excitation, constant_v
 from compensator_node.identify import (
     SIGNALS,
     AxisIdentification,
+    AxisRecord,
     IdentificationSettings,
     axis_record,
     fit_model,
@@ -153,8 +154,8 @@ def identify_axis(plant: PlantProtocol, config: MachineConfig, axis: int, signal
     mousehole = _mousehole_fit(driver, config, axis, signal, stribeck, drive.motor_constant_n_a, model,
                                settings.block_rows, at_y_m)
     if mousehole is not None:
-        fits["mousehole"] = mousehole
-        progress("  mousehole fit: " + ", ".join(f"{k} {v:.2f} %" for k, v in mousehole.items()))
+        fits["mousehole"], runs["mousehole"] = mousehole
+        progress("  mousehole fit: " + ", ".join(f"{k} {v:.2f} %" for k, v in fits["mousehole"].items()))
     driver.move(axis, 0.0)
     meta = {**extra, "axis": AXES[axis], "signal": signal, "plant_config_hash": config.identification_hash(),
             "at_y_m": at_y_m, "fit_percent": fits,
@@ -163,13 +164,14 @@ def identify_axis(plant: PlantProtocol, config: MachineConfig, axis: int, signal
             "peak_command_acceleration_m_s2": float(a_max)}
     if stribeck is not None:
         meta.update(stribeck=stribeck.as_dict(), motor_constant_n_a=drive.motor_constant_n_a)
-    return AxisIdentification(model.with_metadata(**meta), stribeck, fits["validation"])
+    return AxisIdentification(model.with_metadata(**meta), stribeck, fits["validation"], runs)
 
 
 def _mousehole_fit(driver: Driver, config: MachineConfig, axis: int, signal: str, stribeck: StribeckParams | None,
                    motor_constant_n_a: float, model: StateSpaceModel, burn: int, at_y_m: float | None,
-                   ) -> dict[str, float] | None:
-    """NRMSE fit % per output on the mousehole at 21 m/min (module doc, step 5); None for an axis it leaves."""
+                   ) -> tuple[dict[str, float], AxisRecord] | None:
+    """NRMSE fit % per output on the mousehole at 21 m/min (module doc, step 4) and the run's record; None for
+    an axis it leaves."""
     T, period_ns = config.timing.control_period_s, config.timing.control_period_ns
     path = plan_path(parse_program(mousehole_gcode(21.0), "mousehole.ngc", travel=config.travel), config.path_limits)
     n = int(np.ceil(round((path.duration_s + config.timing.settle_time_s) / T, 9)))
@@ -180,7 +182,7 @@ def _mousehole_fit(driver: Driver, config: MachineConfig, axis: int, signal: str
         driver.move(i, rest)
     record = axis_record(driver.run_path(segments), axis, signal, stribeck, motor_constant_n_a)
     u, y = record.u - record.u.mean(axis=0), record.y - record.y.mean(axis=0)
-    return dict(zip(model.output_names, nrmse_fit_percent(y[burn:], model.simulate(u)[burn:]).tolist()))
+    return dict(zip(model.output_names, nrmse_fit_percent(y[burn:], model.simulate(u)[burn:]).tolist())), record
 
 
 def _friction_runs(driver: Driver, axis: int, low: float, high: float, motor_constant_n_a: float,

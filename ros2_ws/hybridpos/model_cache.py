@@ -12,7 +12,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from compensator_node.identify import IdentificationSettings
+from compensator_node.identify import AxisIdentification, IdentificationSettings
 from compensator_node.model_store import SCHEDULE_Y_M, load_axis_model, model_dir_for, schedule_timing_path
 from compensator_node.sensor_timing import SensorTiming, save_timings
 from compensator_node.statespace import ModelFileError, model_stem, read_model, save_model
@@ -33,12 +33,16 @@ class IdentifiedAxis:
     fit_percent: dict[str, float]
     path: Path
     stribeck: dict[str, float] | None
+    signal: str
+    at_y_m: float | None
+    result: AxisIdentification  # the model with its runs' records (hybridpos.identify_report plots them)
 
 
 def identify_models(config: MachineConfig, signal: str, axes: Sequence[str] = AXES, *, model_dir: Path | None = None,
                     at_y_m: float | None = None, progress: Callable[[str], None] = print,
-                    settings: IdentificationSettings = IdentificationSettings()) -> list[IdentifiedAxis]:
-    """Identify and store the models of `axes` for `signal` (each on a fresh plant)."""
+                    settings: IdentificationSettings = IdentificationSettings(),
+                    done: Callable[[IdentifiedAxis], None] = lambda row: None) -> list[IdentifiedAxis]:
+    """Identify and store the models of `axes` for `signal` (each on a fresh plant); `done` after each axis."""
     directory = model_dir_for(config, model_dir)
     rows = []
     for name in axes:
@@ -46,7 +50,9 @@ def identify_models(config: MachineConfig, signal: str, axes: Sequence[str] = AX
                                progress=progress)
         path = save_model(result.model, directory, model_stem(name, signal, at_y_m))
         rows.append(IdentifiedAxis(name, result.model.order, result.fit_percent, path,
-                                   None if result.stribeck is None else result.stribeck.as_dict()))
+                                   None if result.stribeck is None else result.stribeck.as_dict(), signal, at_y_m,
+                                   result))
+        done(rows[-1])
     return rows
 
 
@@ -81,7 +87,7 @@ SCHEDULE_FLAGS = ("velocity_dc_constrained",)  # metadata a grid model must carr
 
 def identify_schedule(config: MachineConfig, signal: str, grid_m: Sequence[float] = SCHEDULE_Y_M, *,
                       model_dir: Path | None = None, progress: Callable[[str], None] = print,
-                      ) -> list[IdentifiedAxis]:
+                      done: Callable[[IdentifiedAxis], None] = lambda row: None) -> list[IdentifiedAxis]:
     """Identify the models of every axis at every grid y that the cache lacks, and the sensor timing.
 
     Grid models are identified with the v column's DC gain from both runs (SCHEDULE_IDENTIFICATION), so the
@@ -93,7 +99,7 @@ def identify_schedule(config: MachineConfig, signal: str, grid_m: Sequence[float
         if todo:
             progress(f"schedule y = {y:+.3f} m: identifying axis {', '.join(todo)} for signal {signal}")
             rows += identify_models(config, signal, todo, model_dir=model_dir, at_y_m=y, progress=progress,
-                                    settings=SCHEDULE_IDENTIFICATION)
+                                    settings=SCHEDULE_IDENTIFICATION, done=done)
     timing_path = schedule_timing_path(directory, signal)
     if not timing_path.is_file():
         progress(f"sensor timing of {signal}: identifying (short excitation per axis)")

@@ -6,6 +6,10 @@ into --model-dir. `--schedule` identifies what the scheduled strategies need and
 every y of the schedule grid, and the sensor timing the models are made with. `--timing-out` identifies only
 the sensor timing (delay, bandwidth) of this configuration into a file, for `timing_file` of the scheduled
 strategies when the sensor changed after the models were made.
+
+Every model identified gets its report in --report-dir (default reports/identify/, hybridpos.identify_report):
+measured and modelled frequency response, measured and simulated runs, the fits, and a WARNING line for any
+fit below 80 % with what to do. A progress bar counts the models, with the time left.
 """
 
 from __future__ import annotations
@@ -14,13 +18,15 @@ import argparse
 import time
 from pathlib import Path
 
+from tqdm import tqdm
+
 from compensator_node.identify import SIGNALS
 from compensator_node.model_store import SCHEDULE_Y_M
 from compensator_node.sensor_timing import save_timings
 from hybridpos.cli_options import add_config_options, config_from_args
 from hybridpos.contract import AXES
 from hybridpos.errors import BadInputError
-from hybridpos.model_cache import identify_models, identify_schedule, identify_timings
+from hybridpos.model_cache import identify_models, identify_schedule, identify_timings, missing_schedule
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -40,6 +46,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--timing-out", type=Path, metavar="FILE",
                    help="identify only the sensor timing (delay, bandwidth per axis) into FILE (YAML)")
     p.add_argument("--model-dir", type=Path, help="output directory (default: the cache for this plant config)")
+    p.add_argument("--report-dir", type=Path, default=Path("reports") / "identify",
+                   help="figures and index of the identified models (default: reports/identify)")
     add_config_options(p)
     p.set_defaults(func=handle)
 
@@ -62,14 +70,14 @@ def handle(args: argparse.Namespace) -> int:
                   f"lag {t.lag_s * 1e6:7.1f} µs  (fit residual {t.residual_rms:.3g})")
         print(f"sensor timing of {args.signal} in {time.perf_counter() - started:.1f} s: {args.timing_out}")
         return 0
-    if args.schedule:
-        if args.axis != "all":
-            raise BadInputError("--schedule identifies every axis: leave out --axis")
-        rows = identify_schedule(config, args.signal, model_dir=args.model_dir,
-                                 progress=lambda message: print(message, flush=True))
-    else:
-        rows = identify_models(config, args.signal, axes, model_dir=args.model_dir, at_y_m=args.at_y_m,
-                               progress=lambda message: print(message, flush=True))
+    if args.schedule and args.axis != "all":
+        raise BadInputError("--schedule identifies every axis: leave out --axis")
+    total = (len([m for m in missing_schedule(config, args.signal, args.model_dir) if m[1] != "timing"])
+             if args.schedule else len(axes))
+    with tqdm(total=total, unit="model", desc=f"identify {args.signal}", dynamic_ncols=True) as bar:
+        kwargs = {"model_dir": args.model_dir, "progress": bar.write, "done": lambda _row: bar.update()}
+        rows = (identify_schedule(config, args.signal, **kwargs) if args.schedule
+                else identify_models(config, args.signal, axes, at_y_m=args.at_y_m, **kwargs))
     for row in rows:
         if row.stribeck is not None:
             print(f"  {row.axis}: Stribeck fit: {row.stribeck}")
@@ -78,4 +86,10 @@ def handle(args: argparse.Namespace) -> int:
     for row in rows:
         fits = "  ".join(f"{k} {v:6.2f}" for k, v in row.fit_percent.items())
         print(f"{row.axis:<5} {row.order:>5}  {fits:<34} {row.path}")
+    if rows:
+        from hybridpos.identify_report import write_report
+
+        for line in write_report(rows, args.report_dir):
+            print(line)
+        print(f"report: {args.report_dir / 'index.md'} (Bode plots, runs and fits per model)")
     return 0
