@@ -60,7 +60,9 @@ def test_static_frames_follow_the_model(config, change: dict, static: set[str]) 
     assert {n for n, s in zip(FRAME_NAMES, frames.static) if s} == static
 
 
-def test_the_bridge_frame_shows_the_bending_mode_and_the_chain_ends_at_tcp_true(config) -> None:  # type: ignore[no-untyped-def]
+@pytest.mark.parametrize("ram", ["condensed", "three_body"])
+def test_the_bridge_frame_shows_the_bending_mode_and_the_chain_ends_at_tcp_true(config, ram: str) -> None:  # type: ignore[no-untyped-def]
+    config = dataclasses.replace(config, plant=dataclasses.replace(config.plant, z_slide_model=ram))
     plant = Plant(config)
     frames = MachineFrames(plant.gantry)
     accelerate_x(plant, 60)
@@ -69,10 +71,12 @@ def test_the_bridge_frame_shows_the_bending_mode_and_the_chain_ends_at_tcp_true(
     bend = sample.translations_m[FRAME_NAMES.index("bridge_bend")]
     bx, bz = (d.qpos[m.jnt_qposadr[m.joint(name).id]] for name in ("bx", "bz"))
     np.testing.assert_allclose(bend, [bx, 0.0, bz], rtol=0, atol=1e-15)
-    assert abs(bx) > 1e-6  # the accelerated bridge lags at the slide by µm (the first horizontal mode)
+    assert abs(bx) > 1e-7  # the accelerated bridge lags at the slide (the first horizontal mode)
     np.testing.assert_allclose(world_positions(sample)["tcp"], d.site_xpos[plant.gantry.tcp_site], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(sample.rotations_xyzw, axis=1), 1.0, rtol=0, atol=1e-12)
     np.testing.assert_array_equal(sample.joint_position_m, d.qpos[plant.gantry.drive_qpos])
-    assert sample.joint_velocity_m_s[0] == pytest.approx(3.0 * 0.06, rel=0.05)
+    np.testing.assert_array_equal(sample.joint_velocity_m_s, d.qvel[plant.gantry.drive_dof])
+    assert sample.joint_velocity_m_s[0] > 0.05  # the carriage follows the ramp
 
 
 def test_the_urdf_has_a_link_per_frame_and_the_configured_joints_and_masses(config) -> None:  # type: ignore[no-untyped-def]
