@@ -41,7 +41,7 @@ class TopicInfo:
 @dataclass(frozen=True)
 class BagInfo:
     """What a bag holds. `messages` keeps the raw CDR bodies (e.g. for replay); `metadata` is the hybridpos
-    record's, `rosbag2` the bag's rosbag2 metadata (its last record, parsed; empty when absent)."""
+    records', `rosbag2_text` the last rosbag2 record's serialized metadata ("" when absent; `rosbag2()`)."""
 
     path: str
     topics: dict[str, TopicInfo]
@@ -52,8 +52,15 @@ class BagInfo:
     cut_reason: str
     recovered_bytes: int
     file_bytes: int
-    rosbag2: dict[str, Any]
+    rosbag2_text: str
     chunk_compression: tuple[str, ...]
+
+    def rosbag2(self) -> dict[str, Any]:
+        """The bag's rosbag2 BagMetadata, parsed (empty when the bag has none)."""
+        try:
+            return rosbag2meta.parse(self.rosbag2_text) if self.rosbag2_text else {}
+        except yaml.YAMLError as exc:
+            raise BagError(f"{self.path}: the rosbag2 metadata record is not YAML ({exc})") from None
 
     def attachment_text(self, name: str) -> str:
         found = self.attachments.get(name)
@@ -105,12 +112,8 @@ def open_bag(path: str | Path) -> BagInfo:
         for name, ch in scan.channels.items()
     }
     serialized = scan.metadata.get(rosbag2meta.METADATA_RECORD, {}).get(rosbag2meta.SERIALIZED_KEY, "")
-    try:
-        rosbag2 = yaml.safe_load(serialized) or {} if serialized else {}
-    except yaml.YAMLError as exc:
-        raise BagError(f"{path}: the rosbag2 metadata record is not YAML ({exc})") from None
     return BagInfo(str(path), topics, scan.attachments, dict(scan.metadata.get(METADATA_NAME, {})), scan.channels,
-                   scan.cut, scan.cut_reason, scan.valid_bytes, scan.file_bytes, rosbag2,
+                   scan.cut, scan.cut_reason, scan.valid_bytes, scan.file_bytes, serialized,
                    tuple(sorted(scan.chunk_compression)))
 
 

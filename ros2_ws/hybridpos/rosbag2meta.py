@@ -28,6 +28,8 @@ VERSION = 9
 ROS_DISTRO = "jazzy"
 STORAGE_ID = "mcap"
 NEVER_NS = 2**63 - 1  # std::chrono::nanoseconds::max(), the opening record's starting_time
+_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)  # libyaml's: ≈ 6x faster on a bag's metadata
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 _INFINITE = {"sec": 9223372036, "nsec": 854775807}  # RMW_DURATION_INFINITE
 
 
@@ -42,7 +44,7 @@ def qos_profile(spec: QosSpec) -> dict[str, object]:
 
 def offered_qos_yaml(spec: QosSpec) -> str:
     """The channel metadata `offered_qos_profiles`: a YAML list of one profile."""
-    return yaml.safe_dump([qos_profile(spec)], sort_keys=False)
+    return yaml.dump([qos_profile(spec)], Dumper=_DUMPER, sort_keys=False)
 
 
 @cache
@@ -89,4 +91,9 @@ def serialized_metadata(file_name: str, topics: list[TopicCount], start_ns: int 
                    "duration": {"nanoseconds": duration}, "message_count": count}],
         "custom_data": dict(custom_data), "ros_distro": ROS_DISTRO,
     }
-    return yaml.safe_dump(info, sort_keys=False)
+    return yaml.dump(info, Dumper=_DUMPER, sort_keys=False)
+
+
+def parse(serialized: str) -> dict[str, Any]:
+    """The BagMetadata of a `serialized_metadata` text (yaml.YAMLError when it is not YAML)."""
+    return yaml.load(serialized, Loader=_LOADER) or {}

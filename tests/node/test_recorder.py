@@ -226,7 +226,7 @@ def test_all_records_remapped_and_foreign_topics_with_the_program_given(graph: P
     assert 0 <= noted <= 5 * bag_synth.PERIOD_NS
     assert info.attachment_text("program") == program.read_text() and info.metadata["program_name"] == "part.ngc"
     qos = {q["topic_metadata"]["name"]: q["topic_metadata"]["offered_qos_profiles"][0]
-           for q in info.rosbag2["topics_with_message_count"]}
+           for q in info.rosbag2()["topics_with_message_count"]}
     assert qos[remapped]["depth"] == c.PER_CYCLE_DEPTH and qos[note]["durability"] == "volatile"
 
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -55,14 +54,14 @@ def test_at_rest_the_tcp_frame_is_the_origin_and_only_the_ram_sites_are_static(c
 @pytest.mark.parametrize(("change", "static"), [({"structure": "rigid"}, {"bridge_bend", "head", "tcp"}),
                                                 ({"z_slide_model": "three_body"}, {"tcp"})])
 def test_static_frames_follow_the_model(config, change: dict, static: set[str]) -> None:  # type: ignore[no-untyped-def]
-    varied = dataclasses.replace(config, plant=dataclasses.replace(config.plant, **change))
+    varied = config.model_copy(update={"plant": config.plant.model_copy(update=change)})
     frames = MachineFrames(Plant(varied).gantry)
     assert {n for n, s in zip(FRAME_NAMES, frames.static) if s} == static
 
 
 @pytest.mark.parametrize("ram", ["condensed", "three_body"])
 def test_the_bridge_frame_shows_the_bending_mode_and_the_chain_ends_at_tcp_true(config, ram: str) -> None:  # type: ignore[no-untyped-def]
-    config = dataclasses.replace(config, plant=dataclasses.replace(config.plant, z_slide_model=ram))
+    config = config.model_copy(update={"plant": config.plant.model_copy(update={"z_slide_model": ram})})
     plant = Plant(config)
     frames = MachineFrames(plant.gantry)
     accelerate_x(plant, 60)

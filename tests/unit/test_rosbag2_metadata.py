@@ -66,7 +66,7 @@ def test_the_last_rosbag2_record_counts_every_message_and_the_first_none(bag: tu
         meta = entry["topic_metadata"]
         assert meta["type_description_hash"] == rosbag2meta.type_hash(meta["type"])
         assert meta["offered_qos_profiles"][0]["reliability"] == "reliable"
-    assert info.rosbag2 == last and info.chunk_compression == ("zstd",)
+    assert info.rosbag2() == last and info.chunk_compression == ("zstd",)
 
 
 def test_rosbags_accepts_the_serialized_metadata_as_a_bag_directorys(bag: tuple[Path, list],

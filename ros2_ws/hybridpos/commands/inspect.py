@@ -39,11 +39,12 @@ def summarize(info: BagInfo) -> dict[str, Any]:
     starts = [t["first_stamp_ns"] for t in topics if t["count"]]
     ends = [t["last_stamp_ns"] for t in topics if t["count"]]
     start, end = (min(starts), max(ends)) if starts else (None, None)
+    rosbag2 = info.rosbag2()
     return {
         "path": info.path,
         "file_bytes": info.file_bytes,
-        "storage_id": info.rosbag2.get("storage_identifier", "mcap"),
-        "ros_distro": info.rosbag2.get("ros_distro", ""),
+        "storage_id": rosbag2.get("storage_identifier", "mcap"),
+        "ros_distro": rosbag2.get("ros_distro", ""),
         "compression": [COMPRESSION_NAMES.get(c, c) for c in info.chunk_compression],
         "start_ns": start, "end_ns": end, "duration_ns": None if start is None or end is None else end - start,
         "message_count": sum(t["count"] for t in topics),
