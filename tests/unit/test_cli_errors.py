@@ -43,3 +43,13 @@ def test_unreadable_bag(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> N
         code, err = _run(capsys, command, str(bag))
         assert code == 2, command
         assert "junk.mcap" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--engine", "batch", "--foxglove"], "--foxglove serves the running ROS graph"),
+    (["--foxglove", "70000"], "--foxglove 70000: not a TCP port"),
+])
+def test_the_live_view_needs_the_ros_graph_and_a_port(capsys: pytest.CaptureFixture[str], args: list[str],
+                                                      message: str) -> None:
+    code, err = _run(capsys, "run", "ros2_ws/programs/corner_r5.ngc", "--no-bag", *args)
+    assert code == 2 and message in err and "Traceback" not in err
