@@ -51,20 +51,21 @@ def test_at_rest_the_tcp_frame_is_the_origin_and_only_the_ram_sites_are_static(c
                                                       "z_slide": False, "head": True, "tcp": True}
 
 
-@pytest.mark.parametrize(("change", "static"), [({"structure": "rigid"}, {"bridge_bend", "head", "tcp"}),
-                                                ({"z_slide_model": "three_body"}, {"tcp"})])
-def test_static_frames_follow_the_model(config, change: dict, static: set[str]) -> None:  # type: ignore[no-untyped-def]
-    varied = config.model_copy(update={"plant": config.plant.model_copy(update=change)})
-    frames = MachineFrames(Plant(varied).gantry)
+THREE_BODY = {"plant": {"z_slide_model": "three_body"}, "timing": {"physics_period_s": 1e-6}}  # 5e9 N·m/rad
+
+
+@pytest.mark.parametrize(("overrides", "static"), [({"plant": {"structure": "rigid"}}, {"bridge_bend", "head", "tcp"}),
+                                                   (THREE_BODY, {"tcp"})])
+def test_static_frames_follow_the_model(overrides: dict, static: set[str]) -> None:
+    frames = MachineFrames(Plant(load_config(overrides=overrides)).gantry)
     assert {n for n, s in zip(FRAME_NAMES, frames.static) if s} == static
 
 
-@pytest.mark.parametrize("ram", ["condensed", "three_body"])
-def test_the_bridge_frame_shows_the_bending_mode_and_the_chain_ends_at_tcp_true(config, ram: str) -> None:  # type: ignore[no-untyped-def]
-    config = config.model_copy(update={"plant": config.plant.model_copy(update={"z_slide_model": ram})})
-    plant = Plant(config)
+@pytest.mark.parametrize(("overrides", "cycles"), [({}, 60), (THREE_BODY, 20)])  # three bodies: 1000 steps a cycle
+def test_the_bridge_frame_shows_the_bending_mode_and_the_chain_ends_at_tcp_true(overrides: dict, cycles: int) -> None:
+    plant = Plant(load_config(overrides=overrides))
     frames = MachineFrames(plant.gantry)
-    accelerate_x(plant, 60)
+    accelerate_x(plant, cycles)
     sample = frames.sample()
     m, d = plant.model, plant.data
     bend = sample.translations_m[FRAME_NAMES.index("bridge_bend")]
@@ -75,7 +76,7 @@ def test_the_bridge_frame_shows_the_bending_mode_and_the_chain_ends_at_tcp_true(
     np.testing.assert_allclose(np.linalg.norm(sample.rotations_xyzw, axis=1), 1.0, rtol=0, atol=1e-12)
     np.testing.assert_array_equal(sample.joint_position_m, d.qpos[plant.gantry.drive_qpos])
     np.testing.assert_array_equal(sample.joint_velocity_m_s, d.qvel[plant.gantry.drive_dof])
-    assert sample.joint_velocity_m_s[0] > 0.05  # the carriage follows the ramp
+    assert sample.joint_velocity_m_s[0] == pytest.approx(3.0 * cycles * 1e-3, rel=0.1)  # it follows the ramp
 
 
 def test_the_urdf_has_a_link_per_frame_and_the_configured_joints_and_masses(config) -> None:  # type: ignore[no-untyped-def]
