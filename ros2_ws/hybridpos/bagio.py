@@ -10,13 +10,19 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import numpy as np
 import yaml
 
-from hybridpos import cdrread, contract
-from hybridpos.bagwriter import CONFIG_ATTACHMENT, CONTROL_PERIOD_KEY, PROGRAM_ATTACHMENT, PROGRAM_NAME_KEY
+from hybridpos import cdrread, contract, rosbag2meta
+from hybridpos.bagwriter import (
+    CONFIG_ATTACHMENT,
+    CONTROL_PERIOD_KEY,
+    METADATA_NAME,
+    PROGRAM_ATTACHMENT,
+    PROGRAM_NAME_KEY,
+)
 from hybridpos.errors import BagError
 from hybridpos.mcapscan import RawAttachment, RawChannel, scan_mcap
 from hybridpos.recording import Diagnostic, FineSeries, PvaSeries, Recording, VectorSeries
@@ -34,7 +40,8 @@ class TopicInfo:
 
 @dataclass(frozen=True)
 class BagInfo:
-    """What a bag holds. `messages` keeps the raw CDR bodies (e.g. for replay)."""
+    """What a bag holds. `messages` keeps the raw CDR bodies (e.g. for replay); `metadata` is the hybridpos
+    records', `rosbag2_text` the last rosbag2 record's serialized metadata ("" when absent; `rosbag2()`)."""
 
     path: str
     topics: dict[str, TopicInfo]
@@ -45,6 +52,15 @@ class BagInfo:
     cut_reason: str
     recovered_bytes: int
     file_bytes: int
+    rosbag2_text: str
+    chunk_compression: tuple[str, ...]
+
+    def rosbag2(self) -> dict[str, Any]:
+        """The bag's rosbag2 BagMetadata, parsed (empty when the bag has none)."""
+        try:
+            return rosbag2meta.parse(self.rosbag2_text) if self.rosbag2_text else {}
+        except yaml.YAMLError as exc:
+            raise BagError(f"{self.path}: the rosbag2 metadata record is not YAML ({exc})") from None
 
     def attachment_text(self, name: str) -> str:
         found = self.attachments.get(name)
@@ -95,11 +111,10 @@ def open_bag(path: str | Path) -> BagInfo:
         name: TopicInfo(name, ch.type_name, len(ch.data), np.asarray(ch.log_time_ns, dtype=np.int64))
         for name, ch in scan.channels.items()
     }
-    metadata: dict[str, str] = {}
-    for record in scan.metadata.values():
-        metadata.update(record)
-    return BagInfo(str(path), topics, scan.attachments, metadata, scan.channels, scan.cut, scan.cut_reason,
-                   scan.valid_bytes, scan.file_bytes)
+    serialized = scan.metadata.get(rosbag2meta.METADATA_RECORD, {}).get(rosbag2meta.SERIALIZED_KEY, "")
+    return BagInfo(str(path), topics, scan.attachments, dict(scan.metadata.get(METADATA_NAME, {})), scan.channels,
+                   scan.cut, scan.cut_reason, scan.valid_bytes, scan.file_bytes, serialized,
+                   tuple(sorted(scan.chunk_compression)))
 
 
 def _datas(info: BagInfo, topic: contract.Topic) -> list[bytes]:
