@@ -1,9 +1,14 @@
-"""`hybridpos bench accuracy` rows: the issue-6 cases, scored on the batch engine, feed-reduced cases refused."""
+"""`hybridpos bench accuracy` rows: the issue-6 cases, scored on the batch engine, feed-reduced cases refused;
+(slow) every row of every table within its required bound."""
+
+from typing import Any
 
 import pytest
 
 from compensator_node.strategy import StrategySettings
+from hybridpos.bench.accuracy import bench_accuracy
 from hybridpos.bench.accuracy_paper import AccuracyCase, _program_text, accuracy_rows, paper_cases, render_accuracy
+from hybridpos.bench.bounds import bound_failures, bound_rows
 from hybridpos.programs import shipped_programs
 
 UM = 1e-6
@@ -38,6 +43,8 @@ def test_rows_give_ours_beside_the_uncompensated_figure_and_judge_the_limits(row
     assert calibration["ours_um"] == pytest.approx(calibration["uncompensated_um"], rel=1e-12)  # none: same run
     assert 2000 <= calibration["ours_um"] <= 3000 and calibration["result"] == "pass"  # measured 2469 µm
     assert tight["result"] == "FAIL" and tight["met_required"] is False
+    assert bound_failures(rows) == ["[1]: corner r20, tight, none: 690.9 µm, required <= 1 µm",
+                                    "[3]: corner r2 at 50 m/min, none: not run (feed reduced), required <= 1 m"]
     assert loose["result"] == "pass (stretch)" and loose["met_stretch"] is True
     assert tight["uncompensated_um"] == pytest.approx(690.9, abs=1.0)  # r20 at 21 m/min, no compensation
 
@@ -54,3 +61,34 @@ def test_render_prints_every_row_with_both_figures_and_the_notes(rows: list[dict
     assert lines[0].split()[:2] == ["case", "strategy"] and "uncomp. µm" in lines[0]
     assert f"{rows[0]['ours_um']:.1f}" in lines[2] and "pass" in lines[2]
     assert "row 4 (corner r2 at 50 m/min, none): not the paper's case, feed reduced" in text
+
+
+@pytest.fixture(scope="module")
+def bench() -> dict[str, Any]:
+    """The whole `hybridpos bench accuracy` result (slow: about 40 batch runs; models from the cache, identified
+    first when missing)."""
+    return bench_accuracy()
+
+
+# bounded rows each table has at least (a row that lost its bound would otherwise pass silently)
+BOUNDED_ROWS = {"ideal": 9, "off_centre": 4, "dynamic_scanner": 9}
+
+
+@pytest.mark.slow
+def test_every_row_of_bench_accuracy_meets_its_required_bound(bench: dict[str, Any]) -> None:
+    """The generic check (hybridpos.bench.bounds): any table's rows, the robustness and fault rows included."""
+    failures = bound_failures(bench)
+    assert not failures, "rows that miss their required bound:\n" + "\n".join(failures)
+    for table, at_least in BOUNDED_ROWS.items():
+        bounded = [row for _, row in bound_rows(bench[table]) if row["met_required"] is not None]
+        assert len(bounded) >= at_least, table
+
+
+@pytest.mark.slow
+def test_the_dynamic_scanner_lag_costs_accuracy_that_the_precompensation_gives_back(bench: dict[str, Any]) -> None:
+    rows = {r["case"]: r for r in bench["dynamic_scanner"]}
+    assert rows["mousehole 21 m/min, kalman_acc"]["max_um"] > 30.0  # 0.33 ms galvo lag on ≈ 0.3 m/s: tens of µm
+    for radius in (2, 5, 10, 20):
+        row = rows[f"corner r = {radius} mm at 21 m/min, kalman_acc"]
+        assert row["max_um"] > 2 * row["max_precompensated_um"]
+    assert rows["mousehole 21 m/min, none"]["max_precompensated_um"] is None

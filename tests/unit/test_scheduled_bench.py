@@ -1,4 +1,5 @@
-"""Off-centre accuracy rows of the scheduled estimator: programs, and (slow) the required figures."""
+"""Off-centre accuracy rows of the scheduled estimator: the programs (their required figures: the slow tier of
+tests/unit/test_bench_accuracy.py)."""
 
 import math
 
@@ -24,19 +25,3 @@ def test_the_mismatched_bandwidth_adds_50_us_of_lag():
     lag = 1 / (2 * math.pi * f) - 1 / (2 * math.pi * CONFIG.sensors.accelerometer_bandwidth_hz)
     assert lag == pytest.approx(50e-6, abs=1e-12)
 
-
-@pytest.mark.slow
-def test_scheduled_meets_the_off_centre_mousehole_requirement():
-    """Issue 7: <= 20 µm on the off-centre mousehole and at least 2x better than the fixed model there
-    (uses the model cache; identifies the schedule first when it lacks it)."""
-    from hybridpos.bench.accuracy_scheduled import accuracy_rows_scheduled
-    from hybridpos.model_cache import ensure_models
-
-    ensure_models(CONFIG, "kalman_acc")
-    ensure_models(CONFIG, "kalman_acc_scheduled")
-    rows = {(r["case"], r["y_m"], r["strategy"]): r["max_contour_um"] for r in accuracy_rows_scheduled()}
-    for y in (-0.8, 0.8):
-        scheduled = rows[("mousehole 21 m/min", y, "kalman_acc_scheduled")]
-        assert scheduled <= 20.0
-        assert 2 * scheduled <= rows[("mousehole 21 m/min", y, "kalman_acc")]
-        assert rows[("r18 corner 50 m/min", y, "kalman_acc_scheduled")] <= 150.0

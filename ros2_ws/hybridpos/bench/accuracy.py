@@ -6,22 +6,26 @@ Batch engine, sensor noise on, fixed seeds, max contour error per DESIGN §9:
   (hybridpos.bench.accuracy_scheduled);
 - `dynamic_scanner`: the ideal rows again with a realistic galvo, without and with pre-compensation
   (hybridpos.bench.accuracy_dynamic).
+Every row with a required bound is a bound row (hybridpos.bench.bounds): `hybridpos bench accuracy` exits 1 and
+names the rows that miss theirs. A new table joins by adding its rows function to TABLES.
 """
 
 from __future__ import annotations
 
+import importlib
 import time
 from typing import Any
 
+# table name -> (module, rows function); each function returns the table's rows (dicts)
+TABLES = {"ideal": ("hybridpos.bench.accuracy_paper", "accuracy_rows"),
+          "off_centre": ("hybridpos.bench.accuracy_scheduled", "accuracy_rows_scheduled"),
+          "dynamic_scanner": ("hybridpos.bench.accuracy_dynamic", "accuracy_rows_dynamic")}
+
 
 def bench_accuracy() -> dict[str, Any]:
-    from hybridpos.bench.accuracy_dynamic import accuracy_rows_dynamic
-    from hybridpos.bench.accuracy_paper import accuracy_rows
-    from hybridpos.bench.accuracy_scheduled import accuracy_rows_scheduled
-
     out: dict[str, Any] = {}
-    for name, rows in (("ideal", accuracy_rows), ("off_centre", accuracy_rows_scheduled),
-                       ("dynamic_scanner", accuracy_rows_dynamic)):
+    for name, (module, function) in TABLES.items():
+        rows = getattr(importlib.import_module(module), function)
         started = time.perf_counter()
         out[name] = rows()
         out[f"{name}_wall_s"] = round(time.perf_counter() - started, 1)
@@ -48,9 +52,9 @@ def render(result: dict[str, Any]) -> str:
     return "\n\n".join([
         f"ideal scanner, bridge centre ({result['ideal_wall_s']} s)\n" + render_accuracy(result["ideal"]),
         f"off centre, fixed vs scheduled Kalman ({result['off_centre_wall_s']} s)\n" + _table(
-            result["off_centre"], ("case", "y_m", "strategy", "max_contour_um", "uncompensated_um", "required_um",
-                                   "stretch_um")),
+            result["off_centre"], ("case", "y_m", "strategy", "max_contour_um", "uncompensated_um", "stretch_um",
+                                   "required", "met_required")),
         f"dynamic scanner ({result['dynamic_scanner_wall_s']} s)\n" + _table(
             result["dynamic_scanner"], ("case", "max_um", "max_precompensated_um", "uncompensated_um",
-                                        "saturation_s", "scanner")),
+                                        "saturation_s", "required", "met_required", "scanner")),
     ])

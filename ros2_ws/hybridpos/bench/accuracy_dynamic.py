@@ -6,13 +6,17 @@ damping ratio 0.7, transport delay 50 µs, i.e. a tracking error τ + 2ζ/ω of 
 Every row runs twice on the batch engine, without and with `scanner_precompensation` (the inverse scanner
 model in compensator_node.precompensation); the uncompensated machine error (tcp_true) is given beside it.
 Kalman models are the cache's: the scanner is not part of the plant config hash, so ideal and dynamic runs
-share them.
+share them. Required (bound rows of hybridpos.bench.bounds): with pre-compensation, each row meets the limit of
+the same case with the ideal scanner (hybridpos.bench.accuracy_paper.paper_cases); `none`, which has no scanner
+command, meets the calibration band on its plain figure.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
+from hybridpos.bench.accuracy_paper import AccuracyCase, paper_cases
+from hybridpos.bench.bounds import judge
 from hybridpos.config import MachineConfig, load_config
 from hybridpos.study.cases import Case, CaseResult
 from hybridpos.study.runner import run_all
@@ -33,7 +37,22 @@ def accuracy_cases() -> list[tuple[str, Case]]:
     return rows
 
 
-def _row(name: str, plain: CaseResult, pre: CaseResult | None, config: MachineConfig) -> dict[str, Any]:
+def _ideal_case(case: Case) -> AccuracyCase:
+    """The case of the ideal-scanner table with the same program and strategy (its limits apply here)."""
+    feed = "" if case.feed_m_min == 21.0 else f"_f{case.feed_m_min:g}"
+    program = "mousehole.ngc" if case.program == "mousehole" else f"corner_r{case.radius_mm:g}{feed}.ngc"
+    return next(c for c in paper_cases() if c.program == program and c.strategy == case.settings())
+
+
+def _bound(name: str, case: Case, plain: CaseResult, pre: CaseResult | None) -> dict[str, Any]:
+    ideal = _ideal_case(case)
+    figure = plain if pre is None else pre
+    label = name + ("" if pre is None else ", pre-compensated")
+    upper, lower = (None if m is None else round(m * 1e6, 6) for m in (ideal.required_m, ideal.lower_m))
+    return judge(label, figure.max_m * 1e6, upper=upper, lower=lower, digits=2)
+
+
+def _row(name: str, case: Case, plain: CaseResult, pre: CaseResult | None, config: MachineConfig) -> dict[str, Any]:
     sc = config.scanner
     return {"case": name, "scanner": f"dynamic {sc.natural_frequency_hz[0]:g} Hz, zeta {sc.damping_ratio[0]:g}, "
                                       f"delay {sc.delay_s * 1e6:g} us",
@@ -41,7 +60,8 @@ def _row(name: str, plain: CaseResult, pre: CaseResult | None, config: MachineCo
             "max_precompensated_um": None if pre is None else round(pre.max_m * 1e6, 2),
             "uncompensated_um": round(plain.max_true_m * 1e6, 1),
             "saturation_s": plain.saturation_s,
-            "saturation_precompensated_s": None if pre is None else pre.saturation_s}
+            "saturation_precompensated_s": None if pre is None else pre.saturation_s,
+            **_bound(name, case, plain, pre)}
 
 
 def accuracy_rows_dynamic(jobs: int = 2, config: MachineConfig | None = None) -> list[dict[str, Any]]:
@@ -58,5 +78,5 @@ def accuracy_rows_dynamic(jobs: int = 2, config: MachineConfig | None = None) ->
            for _, case in named if case.strategy != "none"}
     results, _ = run_all([case for _, case in named] + list(pre.values()), config, friction_speeds_m_min=(),
                          jobs=jobs)
-    return [_row(name, results[case.key], results[pre[case.key].key] if case.key in pre else None, config)
+    return [_row(name, case, results[case.key], results[pre[case.key].key] if case.key in pre else None, config)
             for name, case in named]

@@ -8,6 +8,7 @@ programmed feed anywhere (`PlannedPath.feed_reductions`) is not the paper's case
 
 Required and stretch limits are the project's accuracy targets; `none` is the calibration row (2.5 mm ± 20 %), and the
 second-order frequency split is reported without a limit (its ≈ 28 mm lag exceeds the ±20 mm field).
+Each row is a bound row of hybridpos.bench.bounds (`met_required`, `label`, `measured`, `required`).
 """
 
 from __future__ import annotations
@@ -94,18 +95,19 @@ def _run(program: Program, settings: StrategySettings, config: MachineConfig) ->
 def _row(case: AccuracyCase, score: Score | None, uncompensated_m: float | None, reductions: list[str]
          ) -> dict[str, Any]:
     row: dict[str, Any] = {"case": case.case, "strategy": _label(case.strategy), "paper": case.paper,
+                           "label": f"{case.case}, {_label(case.strategy)}", "measured": "not run",
                            "required": case.required, "stretch": case.stretch,
                            "required_um": None if case.required_m is None else case.required_m / UM,
                            "stretch_um": None if case.stretch_m is None else case.stretch_m / UM,
                            "ours_um": None, "uncompensated_um": None if uncompensated_m is None
                            else uncompensated_m / UM, "scanner_saturation_s": None, "note": ""}
     if reductions:
-        row.update(result="FAIL", met_required=False, met_stretch=False,
+        row.update(result="FAIL", met_required=False, met_stretch=False, measured="not run (feed reduced)",
                    note="not the paper's case, feed reduced: " + "; ".join(reductions))
         return row
     assert score is not None
     ours = score.contour.max_m
-    row.update(ours_um=ours / UM, scanner_saturation_s=score.scanner.saturation_time_s)
+    row.update(ours_um=ours / UM, measured=f"{ours / UM:.1f} µm", scanner_saturation_s=score.scanner.saturation_time_s)
     if case.required_m is None:
         row.update(result="reported", met_required=None, met_stretch=None)
     else:

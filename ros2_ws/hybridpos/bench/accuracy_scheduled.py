@@ -30,6 +30,7 @@ import yaml
 from compensator_node.model_store import model_dir_for, schedule_timing_path
 from compensator_node.sensor_timing import save_timings
 from compensator_node.strategy import StrategySettings
+from hybridpos.bench.bounds import judge
 from hybridpos.config import MachineConfig, load_config
 from hybridpos.engine import run
 from hybridpos.model_cache import copy_model, identify_timings
@@ -39,6 +40,7 @@ from trajectory_node.gcode import Program, parse_program
 
 ROW_Y_M = (-0.8, 0.8)
 CASES = {"mousehole 21 m/min": (10.0, 20.0), "r18 corner 50 m/min": (50.0, 150.0)}  # (stretch, required) µm
+GAIN_OVER_FIXED = {"mousehole 21 m/min": 2.0}  # issue 7: scheduled at least 2x better than the fixed model there
 TIMING_MISMATCH_S = 50e-6
 
 
@@ -88,18 +90,37 @@ def _settings(strategy: str, model_dir: Path | None, **extra: Any) -> StrategySe
     return StrategySettings(strategy=strategy, model_dir="" if model_dir is None else str(model_dir), **extra)
 
 
+def _scheduled_bound(label: str, case: str, scheduled_um: float, fixed_um: float) -> dict[str, Any]:
+    """Issue 7's requirement of a scheduled row: its case's limit and, where required, a gain over the fixed model."""
+    bound = judge(label, scheduled_um, upper=CASES[case][1], digits=2)
+    gain = GAIN_OVER_FIXED.get(case)
+    if gain is not None:
+        bound["required"] += f" and {gain:g}x better than kalman_acc ({fixed_um:.2f} µm)"
+        bound["met_required"] = bound["met_required"] and gain * scheduled_um <= fixed_um
+    return bound
+
+
 def accuracy_rows_scheduled(y_values_m: Sequence[float] = ROW_Y_M) -> list[dict[str, Any]]:
-    """Rows for `hybridpos bench accuracy`: fixed vs scheduled kalman_acc off-centre, uncompensated beside."""
+    """Rows for `hybridpos bench accuracy`: fixed vs scheduled kalman_acc off-centre, uncompensated beside.
+
+    Scheduled rows are bound rows (hybridpos.bench.bounds) with issue 7's requirement; fixed rows are reported."""
     config = load_config()
     rows = []
     for case, (stretch, required) in CASES.items():
         for y in y_values_m:
             program = case_program(case, y, config)
+            fixed_um = math.nan
             for strategy in ("kalman_acc", "kalman_acc_scheduled"):
                 err, true = max_contour_um(program, _settings(strategy, None), config)
+                label = f"{case} at y = {y:+g} m, {strategy}"
+                scheduled = strategy.endswith("scheduled")
+                if scheduled:
+                    bound = _scheduled_bound(label, case, err, fixed_um)
+                else:
+                    bound, fixed_um = judge(label, err, digits=2), err
                 rows.append({"case": case, "y_m": y, "strategy": strategy, "max_contour_um": round(err, 2),
-                             "uncompensated_um": round(true, 1), "required_um": required if
-                             strategy.endswith("scheduled") else None, "stretch_um": stretch})
+                             "uncompensated_um": round(true, 1), "required_um": required if scheduled else None,
+                             "stretch_um": stretch, **bound})
     return rows
 
 

@@ -1,12 +1,19 @@
-"""`hybridpos bench graph|plant|gcode|compensator|sweep|accuracy|bagread`: figures as a table and JSON."""
+"""`hybridpos bench graph|plant|gcode|compensator|sweep|accuracy|bagread`: figures as a table and JSON.
+
+Exit 1 when any bound row of the result (hybridpos.bench.bounds: a dict with `met_required` False, anywhere in
+it) misses its required bound; each such row is printed. Any benchmark gets this by returning bound rows.
+"""
 
 from __future__ import annotations
 
 import argparse
 import importlib
 import json
+import sys
 from pathlib import Path
 from typing import Any
+
+from hybridpos.bench.bounds import bound_failures
 
 # benchmark name -> (module, function); each function returns a flat-ish dict of measured figures
 BENCHMARKS = {
@@ -47,14 +54,20 @@ def handle(args: argparse.Namespace) -> int:
     out.write_text(json.dumps(result, indent=2) + "\n")
     if args.json:
         print(json.dumps(result, indent=2))
-        return 0
-    print(f"bench {args.name}")
-    if hasattr(module, "render"):  # a benchmark with tables renders itself
-        print(module.render(result))
     else:
-        rows = _rows(result)
-        width = max(len(k) for k, _ in rows)
-        for key, value in rows:
-            print(f"  {key:<{width}}  {value}")
-    print(f"(JSON: {out})")
+        print(f"bench {args.name}")
+        if hasattr(module, "render"):  # a benchmark with tables renders itself
+            print(module.render(result))
+        else:
+            rows = _rows(result)
+            width = max(len(k) for k, _ in rows)
+            for key, value in rows:
+                print(f"  {key:<{width}}  {value}")
+        print(f"(JSON: {out})")
+    failures = bound_failures(result)
+    if failures:
+        print(f"bench {args.name}: {len(failures)} row(s) miss their required bound:", file=sys.stderr)
+        for line in failures:
+            print(f"  FAIL {line}", file=sys.stderr)
+        return 1
     return 0
