@@ -33,7 +33,7 @@ from compensator_node.strategy import StrategySettings
 from hybridpos.bench.bounds import judge
 from hybridpos.config import MachineConfig, load_config
 from hybridpos.engine import run
-from hybridpos.model_cache import copy_model, identify_timings
+from hybridpos.model_cache import copy_model, ensure_models, identify_timings
 from hybridpos.programs import corner_gcode, mousehole_gcode
 from hybridpos.scoring import score_recording
 from trajectory_node.gcode import Program, parse_program
@@ -103,8 +103,11 @@ def _scheduled_bound(label: str, case: str, scheduled_um: float, fixed_um: float
 def accuracy_rows_scheduled(y_values_m: Sequence[float] = ROW_Y_M) -> list[dict[str, Any]]:
     """Rows for `hybridpos bench accuracy`: fixed vs scheduled kalman_acc off-centre, uncompensated beside.
 
-    Scheduled rows are bound rows (hybridpos.bench.bounds) with issue 7's requirement; fixed rows are reported."""
+    Scheduled rows are bound rows (hybridpos.bench.bounds) with issue 7's requirement; fixed rows are reported.
+    Models come from the cache (identified first when missing, as `run` does)."""
     config = load_config()
+    for strategy in ("kalman_acc", "kalman_acc_scheduled"):
+        ensure_models(config, strategy)
     rows = []
     for case, (stretch, required) in CASES.items():
         for y in y_values_m:
