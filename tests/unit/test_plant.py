@@ -1,12 +1,11 @@
-"""The reference plant: rest state, bad commands, config refusals, Y-dependent modes, force budget, the
-calibrated uncompensated mousehole and its independence of the physics period, condensed vs 3-body ram."""
+"""The reference plant: rest state, bad commands, config refusals, Y-dependent modes, force budget, condensed vs
+3-body ram (the calibrated uncompensated mousehole: test_calibration.py)."""
 
 import math
 
 import numpy as np
 import pytest
 
-from hybridpos.calibration import TARGET_ERROR_M, uncompensated_error_m
 from hybridpos.config import load_config
 from hybridpos.errors import ConfigError, RunFailed
 from hybridpos.pva import Pva, PvaSegment
@@ -125,15 +124,6 @@ def test_force_budget_allows_the_paper_cases_at_constant_feed() -> None:
         )[:2]:
             needed = mass * v * v / radius_m + float(stribeck_force_n(v, friction))
             assert needed < 0.9 * drive.motor_constant_n_a * drive.current_limit_a
-    assert pytest.approx(61.25) == 0.35**2 / 0.002
-
-
-def test_calibrated_mousehole_error_is_the_papers_and_independent_of_the_physics_period() -> None:
-    """Uncompensated mousehole at 21 m/min: 2.5 mm ± 20 % (seed §2.5); halving Δt changes it by < 2 %."""
-    error = uncompensated_error_m(load_config())
-    error_half = uncompensated_error_m(load_config(overrides={"timing": {"physics_period_s": 5e-5}}))
-    assert error == pytest.approx(TARGET_ERROR_M, rel=0.2)
-    assert error_half == pytest.approx(error, rel=0.02)
 
 
 @pytest.mark.slow

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from hybridpos.bench.accuracy_paper import AccuracyCase, paper_cases
+from hybridpos.bench.accuracy_paper import paper_case_of
 from hybridpos.bench.bounds import judge
 from hybridpos.config import MachineConfig, load_config
 from hybridpos.study.cases import Case, CaseResult
@@ -37,15 +37,9 @@ def accuracy_cases() -> list[tuple[str, Case]]:
     return rows
 
 
-def _ideal_case(case: Case) -> AccuracyCase:
-    """The case of the ideal-scanner table with the same program and strategy (its limits apply here)."""
-    feed = "" if case.feed_m_min == 21.0 else f"_f{case.feed_m_min:g}"
-    program = "mousehole.ngc" if case.program == "mousehole" else f"corner_r{case.radius_mm:g}{feed}.ngc"
-    return next(c for c in paper_cases() if c.program == program and c.strategy == case.settings())
-
-
 def _bound(name: str, case: Case, plain: CaseResult, pre: CaseResult | None) -> dict[str, Any]:
-    ideal = _ideal_case(case)
+    ideal = paper_case_of(case)
+    assert ideal is not None, case.key
     figure = plain if pre is None else pre
     label = name + ("" if pre is None else ", pre-compensated")
     upper, lower = (None if m is None else round(m * 1e6, 6) for m in (ideal.required_m, ideal.lower_m))

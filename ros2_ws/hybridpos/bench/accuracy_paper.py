@@ -23,6 +23,7 @@ from hybridpos.config import MachineConfig, load_config
 from hybridpos.model_cache import ensure_models
 from hybridpos.programs import corner_gcode, mousehole_gcode
 from hybridpos.scoring import Score, score_recording
+from hybridpos.study.cases import Case
 from trajectory_node.gcode import Program, parse_program
 from trajectory_node.planner import plan_path
 
@@ -74,6 +75,14 @@ def paper_cases() -> tuple[AccuracyCase, ...]:
     cases.append(AccuracyCase("corner r = 18 mm, 50 m/min", "corner_r18_f50.ngc", acc, '"possible" (Fig. 15)',
                               "<= 150 µm", 150 * UM, 50 * UM))
     return tuple(cases)
+
+
+def paper_case_of(case: Case) -> AccuracyCase | None:
+    """The case of this table with the same program, feed and strategy as a study case (its limits apply to it),
+    or None."""
+    feed = "" if case.feed_m_min == 21.0 else f"_f{case.feed_m_min:g}"
+    program = "mousehole.ngc" if case.program == "mousehole" else f"corner_r{case.radius_mm:g}{feed}.ngc"
+    return next((c for c in paper_cases() if c.program == program and c.strategy == case.settings()), None)
 
 
 def _label(s: StrategySettings) -> str:
