@@ -1,19 +1,42 @@
 """Shared test fixtures. ROS tests get a private ROS_DOMAIN_ID (a lease, as runs do) and DDS on the loopback
 interface only (the launcher's environment: discovery on this host, every socket on 127.0.0.1), and wait on
-conditions with deadlines, never blindly."""
+conditions with deadlines, never blindly.
+
+Hypothesis profiles, chosen by HYPOTHESIS_PROFILE: `ci` (the default) is derandomised, so every run tries the
+same examples and a failure reproduces by re-running; `explore` draws new examples from a seed printed in the
+test header (re-run a failure with `--hypothesis-seed=N`). Both keep no example database and print the
+reproduction blob (`@reproduce_failure`) of a failure."""
 
 from __future__ import annotations
 
 import os
+import random
 import time
 from collections.abc import Callable, Iterator
 
 import pytest
+from hypothesis import settings
 
 from hybridpos.launcher import loopback_dds_environment
 
 os.environ.update(loopback_dds_environment())  # before any participant: Fast DDS reads its profiles once
 os.environ.pop("ROS_LOCALHOST_ONLY", None)
+
+HYPOTHESIS_PROFILES = {"ci": {"derandomize": True}, "explore": {"derandomize": False}}
+for _name, _values in HYPOTHESIS_PROFILES.items():
+    settings.register_profile(_name, database=None, print_blob=True, **_values)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
+
+
+@pytest.hookimpl(tryfirst=True)  # before hypothesis's own pytest_configure reads --hypothesis-seed
+def pytest_configure(config: pytest.Config) -> None:
+    if not settings.default.derandomize and config.getoption("hypothesis_seed") is None:
+        config.option.hypothesis_seed = str(random.SystemRandom().getrandbits(32))
+
+
+def pytest_report_header(config: pytest.Config) -> str:
+    seed = "derandomised" if settings.default.derandomize else f"seed {config.getoption('hypothesis_seed')}"
+    return f"hypothesis profile {settings.get_current_profile_name()!r}: {seed}"
 
 
 _LEASES: list[object] = []

@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import itertools
 import math
+import os
 
 import numpy as np
 from hypothesis import HealthCheck, given, settings
@@ -17,6 +18,7 @@ from trajectory_node.gcode import check_program, parse_program
 from trajectory_node.planner import plan_path
 
 CONFIG = load_config()
+
 WORDS = ["G0", "G1", "G2", "G3", "G4", "G17", "G18", "G19", "G20", "G21", "G90", "G91", "G90.1", "G91.1",
          "G61", "G61.1", "G64", "G80", "M2", "M3", "M5", "M30", "X", "Y", "Z", "I", "J", "K", "R", "P", "F", "S",
          "N", "T", "(", ")", ";", "%", "[", "#", "O", "-", ".", " ", "\n", "e", "inf", "nan"]
@@ -87,3 +89,10 @@ def test_random_valid_programs_plan_within_the_limits_and_end_at_the_last_point(
     top = max(limits.max_feed_m_s, limits.rapid_velocity_m_s)
     assert np.linalg.norm(v, axis=1).max() <= top * (1 + 1e-9)
     np.testing.assert_allclose(p[-1], end_point(program.moves[-1].segment), atol=1e-9)
+
+
+def test_hypothesis_runs_derandomised_unless_another_profile_is_chosen() -> None:
+    """tests/conftest.py: HYPOTHESIS_PROFILE=ci (the default) tries the same examples on every run."""
+    profile = os.environ.get("HYPOTHESIS_PROFILE", "ci")
+    assert settings.get_current_profile_name() == profile
+    assert settings.default.derandomize == (profile == "ci") and settings.default.database is None
