@@ -1,4 +1,5 @@
-"""The whole graph headless, as processes: lockstep, recording, both engines agree, crashes stop cleanly."""
+"""The whole graph headless, as processes: lockstep, recording, both engines agree, crashes stop cleanly,
+realtime mode completes."""
 
 from __future__ import annotations
 
@@ -18,10 +19,14 @@ from compensator_node.strategy import StrategySettings
 from hybridpos import contract, engine
 from hybridpos.bagio import load_recording, open_bag
 from hybridpos.config import PROGRAM_DIR, load_config
+from hybridpos.engine import last_cycle
 from hybridpos.errors import RunFailed
 from hybridpos.launcher import console_script
+from hybridpos.programs import corner_gcode
 from hybridpos.rosengine import run_ros
 from hybridpos.scoring import score_recording
+from trajectory_node.gcode import load_program
+from trajectory_node.planner import plan_path
 
 PROGRAM = PROGRAM_DIR / "corner_r5.ngc"
 
@@ -179,6 +184,11 @@ def _kept_logs(message: str, ros_log_dir: Path) -> Path:
 
 def test_a_killed_node_stops_the_graph_within_5_s_and_leaves_a_closed_bag(tmp_path: Path, config,  # type: ignore[no-untyped-def]
                                                                          ros_log_dir: Path) -> None:
+    """A correctness deadline, not a speed claim: DESIGN §7 requires every process stopped and the bag closed
+    within 5 s of a crash, and the launcher meets it by its own timers, not by how fast the machine is: it polls
+    every 50 ms and escalates SIGINT → SIGTERM → SIGKILL after 1.5 s and 1.0 s (hybridpos.launcher.stop).
+    Nodes and recorder that honour SIGINT are down in well under a second even under load; missing 5 s means
+    a process ignored SIGINT or the exit went unnoticed, i.e. the shutdown path is broken."""
     error, stopped_after_s, bag, run_dir = _kill_during_run(tmp_path, config, contract.COMPENSATOR)
     assert stopped_after_s < 5.0
     message = str(error)
@@ -232,6 +242,24 @@ def test_a_stop_signal_to_the_launcher_stops_the_run_cleanly(tmp_path: Path, ros
     _kept_logs(err, ros_log_dir)
     assert not run_dir.exists()
     assert not [pid for pid in children if Path(f"/proc/{pid}").exists()]
+
+
+def test_a_realtime_run_finishes_with_a_complete_readable_bag(tmp_path: Path, config) -> None:  # type: ignore[no-untyped-def]
+    """`--mode realtime` paces sim_node to the wall clock and uses the latest command; on a loaded machine the
+    graph may lag behind the wall clock, so only what is deterministic is asserted: the run ends, the bag is
+    closed and holds one message per per-cycle topic for every cycle through the last, and it decodes."""
+    program = tmp_path / "corner_short.ngc"
+    program.write_text(corner_gcode(5.0, leg_mm=10.0))
+    bag = tmp_path / "realtime.mcap"
+    run_ros(program, StrategySettings("frequency_split"), config, bag_path=bag, mode="realtime")
+    info = open_bag(bag)
+    cycles = last_cycle(plan_path(load_program(program, travel=config.travel), config.path_limits), config) + 1
+    assert not info.cut
+    assert {t.name: info.topics[t.name].count for t in contract.PER_CYCLE_TOPICS} == {
+        t.name: cycles for t in contract.PER_CYCLE_TOPICS}
+    recording = load_recording(bag)
+    for series in (recording.setpoint, recording.machine_command, recording.scanner_command):
+        np.testing.assert_array_equal(series.stamps_ns, np.arange(cycles) * recording.control_period_ns)
 
 
 @pytest.mark.slow

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import numpy as np
@@ -62,13 +61,13 @@ def test_a_command_with_one_point_is_refused_naming_the_topic(tmp_path: Path) ->
         load_recording(path)
 
 
-def test_two_thousand_cycles_load_well_under_a_second(tmp_path: Path) -> None:
+def test_two_thousand_cycles_load_completely(tmp_path: Path) -> None:
+    """(How fast: `hybridpos bench graph`, bag load per cycle, a bound row.)"""
     path = tmp_path / "long.mcap"
     with BagWriter(path, attachments={"config": "timing:\n  control_period_s: 0.001\n"}) as bag:
         for topic, data in bag_synth.cycles(2000):
             bag.write(topic, data, 0)
-    start = time.perf_counter()
     rec = load_recording(path)
-    elapsed_s = time.perf_counter() - start
     assert rec.tcp_actual.times_ns.shape == (2000 * bag_synth.FINE,) and rec.machine_command.p0.shape == (2000, 3)
-    assert elapsed_s < 0.5, f"loading 2000 cycles took {elapsed_s:.3f} s"
+    np.testing.assert_array_equal(rec.setpoint.stamps_ns, np.arange(2000) * bag_synth.PERIOD_NS)
+    np.testing.assert_array_equal(rec.scale_position.values[-1], [1999.0, 3998.0, 5997.0])

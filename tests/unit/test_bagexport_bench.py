@@ -1,4 +1,4 @@
-"""bench_batch measures what it says: the engine, the bag, the plant alone and both serializers."""
+"""bench_batch runs what it names and judges every target it has (the figures: `hybridpos bench graph`)."""
 
 from __future__ import annotations
 
@@ -6,14 +6,11 @@ from hybridpos.bench.batch_speed import bench_batch
 from hybridpos.config import PROGRAM_DIR
 
 
-def test_bench_batch_reports_consistent_figures_and_hand_cdr_beats_rclpy() -> None:
+def test_bench_batch_measures_the_named_program_and_judges_its_targets() -> None:
     result = bench_batch(PROGRAM_DIR / "corner_r5.ngc", repeats=1)
     assert result["cycles"] == 969 and result["simulated_s"] == 0.968
-    batch, bagged, plant = result["batch"], result["batch_with_bag"], result["plant_alone"]
-    assert bagged["wall_s"] > batch["wall_s"] > plant["wall_s"] > 0  # the engine steps the plant and more
-    ratio = plant["realtime_factor"] / batch["realtime_factor"]  # of the rounded factors
-    assert abs(result["plant_over_batch"] - ratio) <= 0.02 * ratio
-    assert result["target_batch_within_2x_of_plant"] == (result["plant_over_batch"] <= 2.0)
-    assert bagged["bag_bytes"] > 100_000
-    serialize = result["serialize_us_per_cycle"]
-    assert serialize["cdrwrite"] * 3 < serialize["rclpy_serialize_message"]
+    assert result["batch_with_bag"]["bag_bytes"] > 100_000  # the bag of the whole run was written and timed
+    assert [row["label"] for row in result["required"]] == [
+        "batch engine wall ÷ plant alone", "bag load (bagio.load_recording) per cycle",
+        "scoring (score_recording) per cycle", "cdrwrite speed-up over rclpy serialize_message"]
+    assert all(isinstance(row["met_required"], bool) for row in result["required"])

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import time
 
 import numpy as np
 import pytest
@@ -240,7 +239,7 @@ def test_ideal_scanner_at_rest_is_not_saturated() -> None:
     assert s.saturation_time_s == 0.0 and s.max_abs_m == (0.0, 0.0, 0.0)
 
 
-# --- output and speed ------------------------------------------------------------------------------------
+# --- output ------------------------------------------------------------------------------------------------
 
 
 def test_score_dict_is_strict_json() -> None:
@@ -250,15 +249,12 @@ def test_score_dict_is_strict_json() -> None:
     assert len(data["segments"]) == 3
 
 
-def test_scoring_2000_cycles_is_fast() -> None:
+def test_scoring_2000_cycles_of_a_serpentine_finds_the_offsets() -> None:
+    """(How fast: `hybridpos bench graph`, scoring per cycle, a bound row.)"""
     segs = serpentine()
     chain = Chain([dwell(start_point(segs[0]), 10), *[move(s, 0.09) for s in segs], dwell(end_point(segs[-1]), 10)])
     rec = recording(chain, actual=offset_normal(5 * UM), true=offset_normal(20 * UM))
     assert len(rec.setpoint.stamps_ns) == pytest.approx(2000, rel=0.01)
-    score(rec, segs)  # warm-up
-    t0 = time.perf_counter()
     s = score(rec, segs)
-    elapsed = time.perf_counter() - t0
     assert s.contour.max_m == pytest.approx(5 * UM, abs=1e-9)
     assert s.contour_true.max_m == pytest.approx(20 * UM, abs=1e-9)
-    assert elapsed < 0.5  # measured ≈ 36 ms here (budget 100 ms); generous because the machine is shared

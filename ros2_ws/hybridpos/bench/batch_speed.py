@@ -7,8 +7,12 @@ plant alone, and the cost of serializing a cycle's messages by hand (hybridpos.c
 - serialization: every per-cycle message of the run, as the nodes would publish it, either built with
   hybridpos.rosio and sim_node's message code and serialized by rclpy.serialization.serialize_message,
   or written by cdrwrite (vectorised per topic). Both in µs per cycle.
+- bag load and scoring: `bagio.load_recording` of that bag and `scoring.score_recording` of the run, in µs
+  per cycle.
 Each figure is the best of `repeats` runs (the machine is shared; engine and plant runs alternate so that
-both see the same load); the target is batch ≤ 2 × plant alone.
+both see the same load). `required` holds the bound rows (hybridpos.bench.bounds): batch ≤ 2 × plant alone
+(issue 3); bag load and scoring ≤ 250 µs per cycle each (0.5 s for 2000 cycles, the budget the CI tier used to
+time); cdrwrite ≥ 3x faster than rclpy's serialize_message.
 """
 
 from __future__ import annotations
@@ -19,10 +23,12 @@ from pathlib import Path
 from typing import Any
 
 from compensator_node.strategy import StrategySettings
-from hybridpos import bagexport, contract, engine
+from hybridpos import bagexport, bagio, contract, engine
+from hybridpos.bench.bounds import judge
 from hybridpos.config import PROGRAM_DIR, MachineConfig, load_config
 from hybridpos.pva import Pva, PvaSegment
 from hybridpos.recording import PvaSeries, Recording
+from hybridpos.scoring import score_recording
 from sim_node.plant import Plant
 from trajectory_node.gcode import load_program
 from trajectory_node.planner import plan_path
@@ -99,6 +105,13 @@ def _best(repeats: int, measure: Any) -> float:
     return min(measure() for _ in range(repeats))
 
 
+def _timed(call: Any) -> float:
+    """Wall seconds of one call."""
+    started = time.perf_counter()
+    call()
+    return time.perf_counter() - started
+
+
 def bench_batch(program: Path = DEFAULT_PROGRAM, strategy: str = "frequency_split",
                 config: MachineConfig | None = None, repeats: int = 3) -> dict[str, Any]:
     """Measured figures for the batch engine on `program` (see the module docstring)."""
@@ -112,19 +125,18 @@ def bench_batch(program: Path = DEFAULT_PROGRAM, strategy: str = "frequency_spli
     plant_s = min(plant_runs_s)
     simulated_s, cycles = result.simulated_time_s, result.cycles
     with tempfile.TemporaryDirectory() as tmp:
+        bag = Path(tmp) / "bench.mcap"
         bagexport.write_bag(result.recording, Path(tmp) / "warm.mcap", program_file=program, config=config)
-
-        def export() -> float:
-            started = time.perf_counter()
-            bagexport.write_bag(result.recording, Path(tmp) / "bench.mcap", program_file=program, config=config)
-            return time.perf_counter() - started
-
-        export_s = _best(repeats, export)
-        bag_bytes = (Path(tmp) / "bench.mcap").stat().st_size
+        export_s = _best(repeats, lambda: _timed(lambda: bagexport.write_bag(result.recording, bag,
+                                                                            program_file=program, config=config)))
+        bag_bytes = bag.stat().st_size
+        load_s = _best(repeats, lambda: _timed(lambda: bagio.load_recording(bag)))
+    score_s = _best(repeats, lambda: _timed(lambda: score_recording(result.recording)))
     rclpy_s = _best(repeats, lambda: rclpy_serialize_s(result.recording, config))
     cdr_s = _best(repeats, lambda: cdrwrite_serialize_s(result.recording, config, program))
     batch_rtf = simulated_s / result.wall_time_s
     plant_rtf = (cycles - 1) * config.timing.control_period_s / plant_s
+    load_us, score_us = (round(1e6 * t / cycles, 1) for t in (load_s, score_s))
     return {
         "program": program.name, "strategy": strategy, "cycles": cycles, "simulated_s": round(simulated_s, 3),
         "batch": {"wall_s": round(result.wall_time_s, 3), "realtime_factor": round(batch_rtf, 2),
@@ -135,7 +147,13 @@ def bench_batch(program: Path = DEFAULT_PROGRAM, strategy: str = "frequency_spli
         "plant_alone": {"wall_s": round(plant_s, 3), "realtime_factor": round(plant_rtf, 2),
                         "us_per_cycle": round(1e6 * plant_s / (cycles - 1), 1)},
         "plant_over_batch": round(plant_rtf / batch_rtf, 2),
-        "target_batch_within_2x_of_plant": bool(plant_rtf / batch_rtf <= 2.0),
+        "bag_load_us_per_cycle": load_us, "score_us_per_cycle": score_us,
         "serialize_us_per_cycle": {"rclpy_serialize_message": round(1e6 * rclpy_s / cycles, 1),
                                    "cdrwrite": round(1e6 * cdr_s / cycles, 1)},
+        "required": [
+            judge("batch engine wall ÷ plant alone", plant_rtf / batch_rtf, upper=2.0, unit="x", digits=2),
+            judge("bag load (bagio.load_recording) per cycle", load_us, upper=250.0, unit="µs"),
+            judge("scoring (score_recording) per cycle", score_us, upper=250.0, unit="µs"),
+            judge("cdrwrite speed-up over rclpy serialize_message", rclpy_s / cdr_s, lower=3.0, unit="x"),
+        ],
     }

@@ -3,13 +3,15 @@
 The estimator is the two-mass drive (compensator_node.synthetic) augmented with the force and bias states
 (6 states, 2 measurements, 1 input), in the fast steady-state form and in filterpy's full form; and the
 whole `kalman_acc` strategy step (3 axes, the same model standing in for the identified ones, scanner PVA
-included). Each figure is the best of 5 repeats of the mean time per call.
+included). Each figure is the best of 5 repeats of the mean time per call. Required (a bound row,
+hybridpos.bench.bounds): the per-axis filter step <= 20 µs (issue 6).
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -18,6 +20,7 @@ from compensator_node.kalman_strategy import KalmanAcc
 from compensator_node.statespace import StateSpaceModel
 from compensator_node.strategy import SensorFrame
 from compensator_node.synthetic import two_mass_drive
+from hybridpos.bench.bounds import judge
 from hybridpos.config import load_config
 from hybridpos.pva import Pva, PvaSegment
 
@@ -32,19 +35,21 @@ def _best_mean_us(call: Callable[[], object], calls: int, repeats: int = 5) -> f
     return best * 1e6
 
 
-def bench_compensator(calls: int = 20000) -> dict[str, float]:
+def bench_compensator(calls: int = 20000) -> dict[str, Any]:
     """µs per call: steady-state step, its hold step, and filterpy's update + predict (same system)."""
     plant = two_mass_drive()
     noise = NoiseModel((1e-8, 1e-2), 1e-6, 1.0, 1e-4)
     system = augment(plant.model, ("lin", "acc"), "tcp", plant.disturbance_b, noise, plant.disturbance_d, "acc")
     fast, full = SteadyStateEstimator(system), FullEstimator(system)
     y, u = np.array([1e-6, 0.01]), np.array([1e-4])
+    step_us = _best_mean_us(lambda: fast.step(y, u), calls)
     return {
         "state_dim": float(system.dim),
-        "steady_state_step_us": _best_mean_us(lambda: fast.step(y, u), calls),
+        "steady_state_step_us": step_us,
         "steady_state_hold_us": _best_mean_us(lambda: fast.hold(u), calls),
         "filterpy_step_us": _best_mean_us(lambda: full.step(y, u), max(1, calls // 10)),
         "kalman_acc_strategy_3_axes_us": _strategy_step_us(plant.model, max(1, calls // 4)),
+        "required": [judge("per-axis estimator step (steady state)", step_us, upper=20.0, unit="µs", digits=2)],
     }
 
 

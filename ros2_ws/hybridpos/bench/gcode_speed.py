@@ -6,6 +6,8 @@ chain at constant F), odd parts are sharp squares (every corner stops at rest). 
 tracemalloc during parse + plan, measured at 10 000 and 100 000 lines (a separate, untimed pass).
 With LinuxCNC's interpreter in the cache (trajectory_node.linuxcnc_tree), the same program is also read through it
 (`check --interpreter linuxcnc`: its two processes stream while the moves are built) and planned.
+Required (bound rows, hybridpos.bench.bounds), pro rata for other sizes: parse + plan of 100 000 lines <= 2 s;
+the same through LinuxCNC's interpreter <= 3 s.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import tracemalloc
 
 import numpy as np
 
+from hybridpos.bench.bounds import judge
 from hybridpos.config import PathLimits, load_config
 from trajectory_node.gcode import parse_program
 from trajectory_node.planner import PlannedPath, plan_path
@@ -91,7 +94,10 @@ def _linuxcnc_check_s(text: str, limits: PathLimits) -> dict:
             t2 = time.perf_counter()
             if best is None or t2 - t0 < best[0] + best[1]:
                 best = (t1 - t0, t2 - t1)
-    return {"interpret_s": best[0], "plan_s": best[1], "check_s": best[0] + best[1], "target_s": 3.0}
+    lines = len(text.splitlines())
+    return {"interpret_s": best[0], "plan_s": best[1], "check_s": best[0] + best[1],
+            "required": judge(f"check --interpreter linuxcnc + plan of {lines} lines", best[0] + best[1],
+                              upper=3.0 * lines / 100_000, unit="s", digits=3)}
 
 
 def bench_gcode(n_lines: int = 100_000) -> dict:
@@ -122,7 +128,8 @@ def bench_gcode(n_lines: int = 100_000) -> dict:
         "plan_s": plan_s,
         "parse_plan_s": parse_s + plan_s,
         "parse_plan_cpu_s": cpu_s,
-        "target_s": 2.0,
+        "required": [judge(f"parse + plan of {n_lines} lines", parse_s + plan_s, upper=2.0 * n_lines / 100_000,
+                           unit="s", digits=3)],
         "peak_memory_mb": {str(n_lines // 10): mem_small, str(n_lines): mem_large},
         "memory_ratio_10x_lines": mem_large / mem_small,
         "sample_2_times_us": pair_us,

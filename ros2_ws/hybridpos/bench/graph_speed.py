@@ -1,4 +1,5 @@
 """`hybridpos bench graph`: lockstep cycles per second of the four node processes with the recorder on.
+Required (a bound row, hybridpos.bench.bounds): >= 250 cycles/s (issue 2); the batch figures carry their own.
 
 The rate is measured from the bag itself: the wall receive times (MCAP publish_time) of the first and
 the last /clock message, so process start-up and discovery are left out. CPU per process comes from
@@ -16,6 +17,7 @@ from mcap.reader import make_reader
 
 from compensator_node.strategy import StrategySettings
 from hybridpos import contract
+from hybridpos.bench.bounds import judge
 from hybridpos.config import PROGRAM_DIR, MachineConfig, load_config
 from hybridpos.rosengine import run_ros
 
@@ -66,4 +68,6 @@ def bench_graph_and_batch() -> dict[str, Any]:
     ros_rtf = ros["realtime_factor"]
     return {"ros": ros, "batch": batch, "batch_over_ros_realtime_factor": {
         "no_bag": round(batch["batch"]["realtime_factor"] / ros_rtf, 1),
-        "with_bag": round(batch["batch_with_bag"]["realtime_factor"] / ros_rtf, 1)}}
+        "with_bag": round(batch["batch_with_bag"]["realtime_factor"] / ros_rtf, 1)},
+        "required": [judge("lockstep rate, four node processes + recorder", ros["cycles_per_s"], lower=250.0,
+                           unit="cycles/s")]}

@@ -3,6 +3,7 @@
 The plant is stepped on a moving command (a 5 Hz circle of 10 mm radius in XY, 20 m/s² peak, with a
 small Z motion: friction, drives and modes all active) at the configured physics period; the same model
 is then stepped by bare `mujoco.mj_step` (no drives, no friction drop, no sensors) for comparison.
+Required (a bound row, hybridpos.bench.bounds): the plant >= 3x real time (issue 5).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from hybridpos.bench.bounds import judge
 from hybridpos.config import MachineConfig, load_config
 from hybridpos.pva import Pva, PvaSegment
 from sim_node.plant import Plant
@@ -63,4 +65,5 @@ def bench_plant(config: MachineConfig | None = None, cycles: int = 3000) -> dict
             "us_per_physics_step": round(bare_step_us, 2),
         },
         "plant_over_bare": round(plant_step_us / bare_step_us, 2),
+        "required": [judge("plant real-time factor", cycles * period / plant_s, lower=3.0, unit="x", digits=2)],
     }

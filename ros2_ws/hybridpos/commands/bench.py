@@ -38,10 +38,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=handle)
 
 
+VERDICT = {True: "pass", False: "FAIL", None: "reported"}
+
+
 def _rows(value: Any, prefix: str = "") -> list[tuple[str, str]]:
-    """Flatten nested dicts into (dotted key, value) rows."""
+    """Flatten nested dicts and lists into (dotted key, value) rows; a bound row is one line with its verdict."""
+    if isinstance(value, dict) and "met_required" in value:
+        return [(prefix[:-1], f"{value['label']}: {value['measured']}, required {value['required']}: "
+                              f"{VERDICT[value['met_required']]}")]
     if isinstance(value, dict):
         return [row for k, v in value.items() for row in _rows(v, f"{prefix}{k}.")]
+    if isinstance(value, list) and any(isinstance(v, dict) for v in value):
+        return [row for i, v in enumerate(value) for row in _rows(v, f"{prefix}{i}.")]
     return [(prefix[:-1], str(value))]
 
 
