@@ -53,3 +53,16 @@ def test_too_few_samples_for_the_block_rows_is_refused() -> None:
     u, y, _ = _data(samples=100)
     with pytest.raises(ValueError, match="too few"):
         Moesp(u, y, block_rows=20)
+
+
+def test_nrmse_fit_is_100_for_a_perfect_predictor_and_100_minus_the_relative_error_for_a_scaled_one() -> None:
+    """ŷ = ȳ + s (y − ȳ) misses by (1 − s)(y − ȳ): NRMSE |1 − s|, fit 100 (1 − |1 − s|), whatever the mean."""
+    t = np.arange(2000) * 1e-3
+    y = np.column_stack([np.sin(2 * np.pi * 5 * t), 0.3 + np.cos(2 * np.pi * 11 * t) + 0.1 * t])
+    assert nrmse_fit_percent(y, y) == pytest.approx([100.0, 100.0], abs=1e-12)
+    for s, fit in ((0.8, 80.0), (1.25, 75.0), (0.0, 0.0)):
+        assert nrmse_fit_percent(y, y.mean(axis=0) + s * (y - y.mean(axis=0))) == pytest.approx([fit, fit], abs=1e-9)
+    # a plain scale s·y also scales the mean: NRMSE |1 − s| ‖y‖ / ‖y − ȳ‖ (1 for the zero-mean sine)
+    ratio = np.linalg.norm(y, axis=0) / np.linalg.norm(y - y.mean(axis=0), axis=0)
+    assert nrmse_fit_percent(y, 0.9 * y) == pytest.approx(100.0 * (1.0 - 0.1 * ratio), abs=1e-9)
+    assert ratio[0] == pytest.approx(1.0, abs=1e-9) and ratio[1] > 1.05
