@@ -18,6 +18,7 @@ def test_calibrated_mousehole_error_is_the_papers_and_independent_of_the_physics
     error = uncompensated_error_m(load_config())
     error_half = uncompensated_error_m(load_config(overrides={"timing": {"physics_period_s": 5e-5}}))
     assert error == pytest.approx(TARGET_ERROR_M, rel=REL_TOL)
+    assert f"{error * 1e3:.2f} mm" == "2.47 mm"  # the README's figure, to its digits
     assert error_half == pytest.approx(error, rel=0.02)
 
 

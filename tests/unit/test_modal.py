@@ -50,3 +50,13 @@ def test_loader_bound_covers_the_stiffest_mode() -> None:
         for y in (-1.0, 0.0):
             highest = modes(config.plant, config.timing.physics_period_s, y).frequency_hz.max() * 2 * math.pi
             assert highest <= bound
+
+
+def test_the_readme_figures_of_the_modes_across_y() -> None:
+    """README (`hybridpos machine`): first x mode 17.05 Hz at the bridge centre, 20.70 Hz at y = ±0.8 m (+21 %);
+    first z mode 23.6 → 29.7 Hz; to the digits printed there."""
+    config = load_config()
+    centre, side = (modes(config.plant, config.timing.physics_period_s, y) for y in (0.0, 0.8))
+    assert (round(centre.first("x"), 2), round(side.first("x"), 2)) == (17.05, 20.70)
+    assert (round(centre.first("z"), 1), round(side.first("z"), 1)) == (23.6, 29.7)
+    assert round(100 * (side.first("x") / centre.first("x") - 1)) == 21
