@@ -36,6 +36,8 @@ def _table(rows: list[dict[str, Any]], columns: tuple[str, ...]) -> str:
     def cell(value: Any) -> str:
         if value is None:
             return "—"
+        if isinstance(value, bool):  # met_required
+            return "pass" if value else "FAIL"
         return f"{value:.1f}" if isinstance(value, float) else str(value)
 
     body = [[cell(r.get(c)) for c in columns] for r in rows]
