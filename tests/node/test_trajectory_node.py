@@ -78,3 +78,27 @@ def test_setpoints_lead_the_clock_by_lead_cycles_and_statuses_follow_the_program
     assert len(paths) == 1 and len(paths[0].poses) > 10
     node.destroy_node()
     peer.destroy_node()
+
+
+def test_without_a_stop_time_the_setpoints_keep_lead_cycles_ahead(ros_context: object, tmp_path: Path) -> None:
+    """stop_time_s 0 (run until stopped): the same lead, with no last cycle to clip it."""
+    program_file = tmp_path / "corner.ngc"
+    program_file.write_text(corner_gcode(5.0, leg_mm=10.0))
+    node = TrajectoryNode(context=ros_context, parameter_overrides=[
+        Parameter("program_file", value=str(program_file)), Parameter("lead_cycles", value=LEAD)])
+    peer = Node("peer", context=ros_context)
+    clock = peer.create_publisher(topic_class(contract.CLOCK), contract.CLOCK.name, qos_profile(contract.CLOCK.qos))
+    stamps: set[int] = set()
+    consumers = consumer_peers(ros_context, (contract.SETPOINT,), lambda _, m: stamps.add(from_time(m.header.stamp)))
+    executor = SingleThreadedExecutor(context=ros_context)
+    for n in (node, peer, *consumers):
+        executor.add_node(n)
+    spin_until(executor, lambda: clock.get_subscription_count() >= 1 and node.outputs_matched)
+    period_ns = node.period_ns
+    for k in range(STEPPED):
+        clock.publish(Clock(clock=to_time(k * period_ns)))
+        spin_until(executor, lambda k=k: len(stamps) == k + LEAD + 1)
+        assert node.next_k == k + LEAD + 1
+    assert sorted(stamps) == [k * period_ns for k in range(STEPPED + LEAD)]
+    node.destroy_node()
+    peer.destroy_node()
