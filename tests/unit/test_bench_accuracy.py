@@ -1,4 +1,4 @@
-"""`hybridpos bench accuracy` rows: the issue-6 cases, scored on the batch engine, feed-reduced cases refused;
+"""`hybridpos bench accuracy` rows: the paper's cases, scored on the batch engine, feed-reduced cases refused;
 (slow) every row of every table within its required bound."""
 
 from typing import Any

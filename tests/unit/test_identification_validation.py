@@ -1,5 +1,5 @@
 """Identification's fit figures: NRMSE per output on both runs (a perfect and a scaled predictor), and the
-validation on the mousehole (issue 6): the planned path driven on the plant."""
+validation on the mousehole: the planned path driven on the plant."""
 
 import numpy as np
 import pytest

@@ -40,7 +40,7 @@ from trajectory_node.gcode import Program, parse_program
 
 ROW_Y_M = (-0.8, 0.8)
 CASES = {"mousehole 21 m/min": (10.0, 20.0), "r18 corner 50 m/min": (50.0, 150.0)}  # (stretch, required) µm
-GAIN_OVER_FIXED = {"mousehole 21 m/min": 2.0}  # issue 7: scheduled at least 2x better than the fixed model there
+GAIN_OVER_FIXED = {"mousehole 21 m/min": 2.0}  # scheduled at least 2x better than fixed there
 TIMING_MISMATCH_S = 50e-6
 
 
@@ -91,7 +91,7 @@ def _settings(strategy: str, model_dir: Path | None, **extra: Any) -> StrategySe
 
 
 def _scheduled_bound(label: str, case: str, scheduled_um: float, fixed_um: float) -> dict[str, Any]:
-    """Issue 7's requirement of a scheduled row: its case's limit and, where required, a gain over the fixed model."""
+    """The requirement of a scheduled row: its case's limit and, where required, a gain over the fixed model."""
     bound = judge(label, scheduled_um, upper=CASES[case][1], digits=2)
     gain = GAIN_OVER_FIXED.get(case)
     if gain is not None:
@@ -103,7 +103,7 @@ def _scheduled_bound(label: str, case: str, scheduled_um: float, fixed_um: float
 def accuracy_rows_scheduled(y_values_m: Sequence[float] = ROW_Y_M) -> list[dict[str, Any]]:
     """Rows for `hybridpos bench accuracy`: fixed vs scheduled kalman_acc off-centre, uncompensated beside.
 
-    Scheduled rows are bound rows (hybridpos.bench.bounds) with issue 7's requirement; fixed rows are reported.
+    Scheduled rows are bound rows (hybridpos.bench.bounds) with the off-centre requirement; fixed rows are reported.
     Models come from the cache (identified first when missing, as `run` does)."""
     config = load_config()
     for strategy in ("kalman_acc", "kalman_acc_scheduled"):

@@ -10,8 +10,8 @@ plant alone, and the cost of serializing a cycle's messages by hand (hybridpos.c
 - bag load and scoring: `bagio.load_recording` of that bag and `scoring.score_recording` of the run, in µs
   per cycle.
 Each figure is the best of `repeats` runs (the machine is shared; engine and plant runs alternate so that
-both see the same load). `required` holds the bound rows (hybridpos.bench.bounds): batch ≤ 2 × plant alone
-(issue 3); bag load and scoring ≤ 250 µs per cycle each (0.5 s for 2000 cycles, the budget the CI tier used to
+both see the same load). `required` holds the bound rows (hybridpos.bench.bounds): batch ≤ 2 × plant alone;
+bag load and scoring ≤ 250 µs per cycle each (0.5 s for 2000 cycles, the budget the CI tier used to
 time); cdrwrite ≥ 3x faster than rclpy's serialize_message.
 """
 

@@ -10,8 +10,8 @@ text, "9.2 µm") and `required` (the bound as text, "<= 20 µm"), which is what 
 
 The row judges itself, so any kind of bound fits: an upper limit or a band (`judge`), a ratio to another row
 (the scheduled estimator at least 2x better than the fixed one), several criteria at once (a fault detected
-within 20 ms *and* a max contour error <= 250 µm). A new table (the robustness rows of issue 12, the fault rows
-of issue 13) plugs in by putting such rows into the dict its bench function returns: `bound_failures` finds
+within 20 ms *and* a max contour error <= 250 µm). A new table (robustness against model error, sensor faults)
+plugs in by putting such rows into the dict its bench function returns: `bound_failures` finds
 them wherever they are, and nothing in hybridpos.commands.bench changes. Its slow test is the generic one in
 tests/unit/test_bench_accuracy.py, which runs `bench_accuracy()` and fails on every `bound_failures` line.
 """

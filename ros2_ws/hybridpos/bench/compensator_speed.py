@@ -4,7 +4,7 @@ The estimator is the two-mass drive (compensator_node.synthetic) augmented with 
 (6 states, 2 measurements, 1 input), in the fast steady-state form and in filterpy's full form; and the
 whole `kalman_acc` strategy step (3 axes, the same model standing in for the identified ones, scanner PVA
 included). Each figure is the best of 5 repeats of the mean time per call. Required (a bound row,
-hybridpos.bench.bounds): the per-axis filter step <= 20 µs (issue 6).
+hybridpos.bench.bounds): the per-axis filter step <= 20 µs.
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """`hybridpos bench graph`: lockstep cycles per second of the four node processes with the recorder on.
-Required (a bound row, hybridpos.bench.bounds): >= 250 cycles/s (issue 2); the batch figures carry their own.
+Required (a bound row, hybridpos.bench.bounds): >= 250 cycles/s; the batch figures carry their own.
 
 The rate is measured from the bag itself: the wall receive times (MCAP publish_time) of the first and
 the last /clock message, so process start-up and discovery are left out. CPU per process comes from

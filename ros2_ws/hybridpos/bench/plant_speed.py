@@ -3,7 +3,7 @@
 The plant is stepped on a moving command (a 5 Hz circle of 10 mm radius in XY, 20 m/s² peak, with a
 small Z motion: friction, drives and modes all active) at the configured physics period; the same model
 is then stepped by bare `mujoco.mj_step` (no drives, no friction drop, no sensors) for comparison.
-Required (a bound row, hybridpos.bench.bounds): the plant >= 3x real time (issue 5).
+Required (a bound row, hybridpos.bench.bounds): the plant >= 3x real time.
 """
 
 from __future__ import annotations
