@@ -8,6 +8,7 @@ programmed feed anywhere (`PlannedPath.feed_reductions`) is not the paper's case
 
 Required and stretch limits are the project's accuracy targets; `none` is the calibration row (2.5 mm ± 20 %), and the
 second-order frequency split is reported without a limit (its ≈ 28 mm lag exceeds the ±20 mm field).
+Each row is a bound row of hybridpos.bench.bounds (`met_required`, `label`, `measured`, `required`).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from hybridpos.config import MachineConfig, load_config
 from hybridpos.model_cache import ensure_models
 from hybridpos.programs import corner_gcode, mousehole_gcode
 from hybridpos.scoring import Score, score_recording
+from hybridpos.study.cases import Case
 from trajectory_node.gcode import Program, parse_program
 from trajectory_node.planner import plan_path
 
@@ -75,6 +77,14 @@ def paper_cases() -> tuple[AccuracyCase, ...]:
     return tuple(cases)
 
 
+def paper_case_of(case: Case) -> AccuracyCase | None:
+    """The case of this table with the same program, feed and strategy as a study case (its limits apply to it),
+    or None."""
+    feed = "" if case.feed_m_min == 21.0 else f"_f{case.feed_m_min:g}"
+    program = "mousehole.ngc" if case.program == "mousehole" else f"corner_r{case.radius_mm:g}{feed}.ngc"
+    return next((c for c in paper_cases() if c.program == program and c.strategy == case.settings()), None)
+
+
 def _label(s: StrategySettings) -> str:
     if s.strategy == "frequency_split":
         return f"frequency_split order {s.filter_order}, {s.cutoff_frequency_hz:g} Hz"
@@ -94,18 +104,19 @@ def _run(program: Program, settings: StrategySettings, config: MachineConfig) ->
 def _row(case: AccuracyCase, score: Score | None, uncompensated_m: float | None, reductions: list[str]
          ) -> dict[str, Any]:
     row: dict[str, Any] = {"case": case.case, "strategy": _label(case.strategy), "paper": case.paper,
+                           "label": f"{case.case}, {_label(case.strategy)}", "measured": "not run",
                            "required": case.required, "stretch": case.stretch,
                            "required_um": None if case.required_m is None else case.required_m / UM,
                            "stretch_um": None if case.stretch_m is None else case.stretch_m / UM,
                            "ours_um": None, "uncompensated_um": None if uncompensated_m is None
                            else uncompensated_m / UM, "scanner_saturation_s": None, "note": ""}
     if reductions:
-        row.update(result="FAIL", met_required=False, met_stretch=False,
+        row.update(result="FAIL", met_required=False, met_stretch=False, measured="not run (feed reduced)",
                    note="not the paper's case, feed reduced: " + "; ".join(reductions))
         return row
     assert score is not None
     ours = score.contour.max_m
-    row.update(ours_um=ours / UM, scanner_saturation_s=score.scanner.saturation_time_s)
+    row.update(ours_um=ours / UM, measured=f"{ours / UM:.1f} µm", scanner_saturation_s=score.scanner.saturation_time_s)
     if case.required_m is None:
         row.update(result="reported", met_required=None, met_stretch=None)
     else:

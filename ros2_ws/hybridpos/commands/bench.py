@@ -1,12 +1,19 @@
-"""`hybridpos bench graph|plant|gcode|compensator|sweep|accuracy|bagread`: figures as a table and JSON."""
+"""`hybridpos bench graph|plant|gcode|compensator|sweep|accuracy|bagread`: figures as a table and JSON.
+
+Exit 1 when any bound row of the result (hybridpos.bench.bounds: a dict with `met_required` False, anywhere in
+it) misses its required bound; each such row is printed. Any benchmark gets this by returning bound rows.
+"""
 
 from __future__ import annotations
 
 import argparse
 import importlib
 import json
+import sys
 from pathlib import Path
 from typing import Any
+
+from hybridpos.bench.bounds import bound_failures
 
 # benchmark name -> (module, function); each function returns a flat-ish dict of measured figures
 BENCHMARKS = {
@@ -31,10 +38,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=handle)
 
 
+VERDICT = {True: "pass", False: "FAIL", None: "reported"}
+
+
 def _rows(value: Any, prefix: str = "") -> list[tuple[str, str]]:
-    """Flatten nested dicts into (dotted key, value) rows."""
+    """Flatten nested dicts and lists into (dotted key, value) rows; a bound row is one line with its verdict."""
+    if isinstance(value, dict) and "met_required" in value:
+        return [(prefix[:-1], f"{value['label']}: {value['measured']}, required {value['required']}: "
+                              f"{VERDICT[value['met_required']]}")]
     if isinstance(value, dict):
         return [row for k, v in value.items() for row in _rows(v, f"{prefix}{k}.")]
+    if isinstance(value, list) and any(isinstance(v, dict) for v in value):
+        return [row for i, v in enumerate(value) for row in _rows(v, f"{prefix}{i}.")]
     return [(prefix[:-1], str(value))]
 
 
@@ -47,14 +62,20 @@ def handle(args: argparse.Namespace) -> int:
     out.write_text(json.dumps(result, indent=2) + "\n")
     if args.json:
         print(json.dumps(result, indent=2))
-        return 0
-    print(f"bench {args.name}")
-    if hasattr(module, "render"):  # a benchmark with tables renders itself
-        print(module.render(result))
     else:
-        rows = _rows(result)
-        width = max(len(k) for k, _ in rows)
-        for key, value in rows:
-            print(f"  {key:<{width}}  {value}")
-    print(f"(JSON: {out})")
+        print(f"bench {args.name}")
+        if hasattr(module, "render"):  # a benchmark with tables renders itself
+            print(module.render(result))
+        else:
+            rows = _rows(result)
+            width = max(len(k) for k, _ in rows)
+            for key, value in rows:
+                print(f"  {key:<{width}}  {value}")
+        print(f"(JSON: {out})")
+    failures = bound_failures(result)
+    if failures:
+        print(f"bench {args.name}: {len(failures)} row(s) miss their required bound:", file=sys.stderr)
+        for line in failures:
+            print(f"  FAIL {line}", file=sys.stderr)
+        return 1
     return 0
