@@ -11,6 +11,8 @@ compensator_node.identify (inputs u_k = (a*, v*)(t_k+1); outputs in error coordi
   tuned by hand on the batch engine (noise on) over the mousehole and the corners: see `KalmanTuning`.
 Each cycle gives ê_k|k, ê_k+1|k, ê_k+2|k (+ the identified mean of y_err); the scanner's two-point PVA is
 −ê at t_k and t_k+1 with velocities and accelerations from central differences of (ê_k−1, …, ê_k+2).
+Every estimator starts settled at the first stamp (`AxisFilter.start`; the machine stands at rest before it,
+DESIGN §5): steady-state covariance, model state at rest, disturbances explaining the first measurement.
 A non-finite measurement skips the update (the prediction is held) for at most `max_hold_cycles` cycles;
 then `SensorFault` names the topic and stamp. The strategy never sees tcp_true.
 """
@@ -92,10 +94,20 @@ class AxisFilter:
         self.started = False
         self.previous: float | None = None
 
-    def start(self, y: np.ndarray) -> None:
-        """Initialise d and β so that the first measurement is explained at rest (model state 0)."""
+    def start(self, y: np.ndarray, u_rest: np.ndarray) -> None:
+        """Start settled (the machine stands at rest before the first stamp): the model state at rest under the
+        input u_rest that held before it, x = (I − A)⁻¹ B (u_rest − ū), and the disturbances (d, β) solving
+        H_d (d, β) = y − ȳ − C_meas x, so the first measurement is explained; the covariance is the steady one.
+
+        At rest the input deviation from the identification's mean (made at ±v0) is not zero; a model state of 0
+        starts a transient that decays only with the slowest model pole (measured: 378 µm in the first 3 ms of a
+        mousehole cut from t = 0 with kalman_acc, against 9 µm for the same cut after a rapid)."""
+        s = self.estimator.system
+        n = s.model_order
+        x = np.linalg.solve(np.eye(n) - s.F[:n, :n], s.G[:n] @ (u_rest - self.u_mean))
         z = self.estimator.state
-        z[-2:] = y - self.meas_mean
+        z[:n] = x
+        z[n:] = np.linalg.solve(s.H[:, n:], y - self.meas_mean - s.H[:, :n] @ x)
         self.estimator.set_state(z)
         self.started = True
 
@@ -139,7 +151,7 @@ class KalmanEstimation:
             u = np.array([setpoint.end.a[axis], setpoint.end.v[axis]]) - f.u_mean
             if np.isfinite(y).all():
                 if not f.started:
-                    f.start(y)
+                    f.start(y, np.array([setpoint.start.a[axis], setpoint.start.v[axis]]))
                 out = f.estimator.step(y - f.meas_mean, u)
             else:
                 bad = bad or (contract.LINEAR_SCALE.name if not np.isfinite(y[0]) else topic)

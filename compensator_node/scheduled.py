@@ -19,8 +19,8 @@ Sensor timing (compensator_node.sensor_timing): the models hold the sensor timin
 machine's sensor was re-identified with another lag (`timing_file`), the second measurement is shifted by the
 difference before it reaches the estimators.
 
-Start: every estimator starts settled (`settled_start`): model state at rest under the first input, disturbances
-explaining the first measurement.
+Start: every estimator starts settled (kalman_strategy.AxisFilter.start): model state at rest under the input
+before the first stamp, disturbances explaining the first measurement.
 
 Choice, measured (batch engine, noise on, max contour error µm; `bench_scheduled.schedule_design_rows`, grid
 models from `identify --schedule`):
@@ -123,22 +123,6 @@ class _BankEstimator:
         return self._advance(self._W_hold, self._c_hold, np.zeros(2), u)
 
 
-def settled_start(f: AxisFilter, y: np.ndarray, u: np.ndarray) -> None:
-    """Start one estimator settled: the model state at rest under the first input, x = (I − A)⁻¹ B (u − ū),
-    and the disturbances (d, β) solving H_d (d, β) = y − ȳ − C_meas x, so the first measurement is explained.
-
-    At rest the input deviation from the identification's mean (made at ±v0) is not zero; a model state of 0
-    would start a transient that decays only with the slowest model pole (seconds for a pole near 1)."""
-    s = f.estimator.system
-    n = s.model_order
-    x = np.linalg.solve(np.eye(n) - s.F[:n, :n], s.G[:n] @ (u - f.u_mean))
-    z = f.estimator.state
-    z[:n] = x
-    z[n:] = np.linalg.solve(s.H[:, n:], y - f.meas_mean - s.H[:, :n] @ x)
-    f.estimator.set_state(z)
-    f.started = True
-
-
 class _ScheduledAxisFilter:
     """Stands in for kalman_strategy's per-axis filter: means are handled per grid model inside the bank."""
 
@@ -147,11 +131,10 @@ class _ScheduledAxisFilter:
         self.meas_mean, self.u_mean, self.err_mean = np.zeros(2), np.zeros(2), 0.0
         self.started = False
         self.previous: float | None = None
-        self.first_input = np.zeros(2)  # (a*, v*) of the first cycle, set by KalmanScheduled before `start`
 
-    def start(self, y: np.ndarray) -> None:
+    def start(self, y: np.ndarray, u_rest: np.ndarray) -> None:
         for f in self.estimator.filters:
-            settled_start(f, y, self.first_input)
+            f.start(y, u_rest)
         self.estimator.load_states()
         self.started = True
 
@@ -175,9 +158,6 @@ class KalmanScheduled(KalmanEstimation):
         self.schedule_y_m = 0.0
 
     def step(self, setpoint: PvaSegment, sensors: SensorFrame) -> tuple[PvaSegment, PvaSegment]:
-        for axis, f in self._banks.items():
-            if not f.started:
-                f.first_input = np.array([setpoint.end.a[axis], setpoint.end.v[axis]])
         y = float(sensors.scale_position_m[1])
         if np.isfinite(y):
             self.schedule_y_m = y

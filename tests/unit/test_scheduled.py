@@ -79,12 +79,12 @@ def test_between_grid_points_the_output_is_the_blend_of_the_single_model_estimat
     np.testing.assert_allclose(sched, 0.25 * soft + 0.75 * stiff, rtol=0, atol=1e-15)
 
 
-def test_a_single_model_bank_is_the_fixed_strategy_once_the_start_has_decayed():
-    """Same estimator as kalman_acc; only the start differs (settled instead of a model state of 0)."""
+def test_a_single_model_bank_is_the_fixed_strategy():
+    """Same estimator and the same settled start as kalman_acc (the bank only folds the means differently)."""
     fixed = _scanner_p0(KalmanAcc(CONFIG, {a: SOFT for a in range(3)}), _frames(600, -0.8))
     single = _scanner_p0(KalmanAccScheduled(CONFIG, {-0.8: {a: SOFT for a in range(3)}}), _frames(600, -0.8))
-    assert np.abs(fixed[:5] - single[:5]).max() > 1e-7
-    np.testing.assert_allclose(single[500:], fixed[500:], rtol=0, atol=1e-9)  # d and β are slow
+    assert np.abs(fixed).max() > 1e-6
+    np.testing.assert_allclose(single, fixed, rtol=0, atol=1e-12)
 
 
 def test_blending_is_bumpless_while_y_sweeps_and_switching_steps():
@@ -109,25 +109,6 @@ def test_dc_constraint_sets_the_velocity_gain_and_keeps_the_poles():
     np.testing.assert_array_equal(fixed.A, SOFT.A)
     np.testing.assert_array_equal(fixed.B[:, 0], SOFT.B[:, 0])
     assert fixed.metadata["velocity_dc_constrained"] is True
-
-
-def test_the_bank_starts_settled_at_rest():
-    """At rest with an input away from the identification mean, the estimate is the model's steady state
-    from the first cycle on (no transient through the model's slow poles)."""
-    model = SOFT
-    u_dev = -np.asarray(model.metadata["input_mean"])
-    x_ss = np.linalg.solve(np.eye(model.order) - model.A, model.B @ u_dev)
-    y = model.C @ x_ss + np.asarray(model.metadata["output_means"])
-    strategy = KalmanAccScheduled(CONFIG, {0.0: {a: model for a in range(3)}})
-    p = np.array([0.1, 0.0, 0.05])
-    sp = PvaSegment.hold(0, T, p)
-    frame = SensorFrame(0, p + y[0], np.zeros(3), np.array([y[1], y[1], y[1] + GRAVITY_M_S2]), np.zeros(3))
-    estimates = np.array([-strategy.step(PvaSegment(k * 1_000_000, T, sp.start, sp.end),
-                                         SensorFrame(k * 1_000_000, *[getattr(frame, f) for f in
-                                                                      ("scale_position_m", "scale_velocity_m_s",
-                                                                       "specific_force_m_s2", "drive_current_a")])
-                                         )[1].start.p for k in range(100)])
-    np.testing.assert_allclose(estimates, y[2], rtol=0, atol=1e-12)
 
 
 def test_scheduled_strategy_loads_its_grid_from_a_model_directory(tmp_path):
