@@ -151,16 +151,27 @@ def velocity_dc_target(ident: AxisRecord, valid: AxisRecord) -> np.ndarray:
 
 def constrain_velocity_dc_gain(model: StateSpaceModel, target: np.ndarray, input_name: str = "v_cmd",
                                ) -> StateSpaceModel:
-    """The model with the DC gain of input `v_cmd` set to `target` (one value per output) by the smallest
-    change of its B column:  b_v ← b_v + M⁺ (g* − M b_v),  M = C (I − A)⁻¹  (G(1) = M b_v + d_v).
+    """The model with the DC gain of input `v_cmd` set to `target` (one value per output) by `with_dc_gain`.
 
     Why: each run holds one velocity (+v0 or −v0) and its means are removed, so the records say almost
     nothing about the gain at DC; the fitted models put slow poles there at will (on the x axis at y = −0.8 m
     anything from −600 to +360 µm/(m/s) on y_err − y_lin, depending on the order). The two runs' means differ
     by the DC response to 2 v0, which fixes it: g* = (ȳ(+v0) − ȳ(−v0)) / (2 v0)."""
+    return with_dc_gain(model, input_name, target).with_metadata(velocity_dc_constrained=True)
+
+
+def dc_gain(model: StateSpaceModel, input_name: str) -> np.ndarray:
+    """G(1) = C (I − A)⁻¹ b + d of one input column, one value per output."""
+    j = model.input_names.index(input_name)
+    return model.C @ np.linalg.solve(np.eye(model.order) - model.A, model.B[:, j]) + model.D[:, j]
+
+
+def with_dc_gain(model: StateSpaceModel, input_name: str, target: np.ndarray) -> StateSpaceModel:
+    """The model with the DC gain of one input set to `target` by the smallest change of its B column:
+    b ← b + M⁺ (g* − M b − d),  M = C (I − A)⁻¹  (G(1) = M b + d)."""
     j = model.input_names.index(input_name)
     M = model.C @ np.linalg.inv(np.eye(model.order) - model.A)
     B = model.B.copy()
     B[:, j] += np.linalg.pinv(M) @ (np.asarray(target, dtype=float) - M @ B[:, j] - model.D[:, j])
     return StateSpaceModel(model.A, B, model.C, model.D, model.period_s, model.input_names, model.output_names,
-                           {**model.metadata, "velocity_dc_constrained": True})
+                           dict(model.metadata))

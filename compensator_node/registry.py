@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from compensator_node.adaptive import KalmanAccAdaptive, KalmanAdaptive, KalmanCurrentAdaptive, make_adaptive
 from compensator_node.frequency_split import FrequencySplit, NoCompensation
 from compensator_node.kalman_strategy import KalmanAcc, KalmanCurrent
 from compensator_node.model_store import load_axis_models
@@ -30,6 +31,14 @@ def _kalman(cls: type[KalmanAcc] | type[KalmanCurrent]) -> Builder:
     return build
 
 
+def _adaptive(cls: type[KalmanAdaptive]) -> Builder:
+    def build(settings: StrategySettings, config: MachineConfig, start_m: np.ndarray) -> Strategy:
+        models = load_axis_models(config, cls.signal, Path(settings.model_dir) if settings.model_dir else None)
+        return make_adaptive(settings, config, models, cls)
+
+    return build
+
+
 STRATEGIES: dict[str, Builder] = {
     "none": lambda settings, config, start_m: NoCompensation(),
     "frequency_split": lambda settings, config, start_m: FrequencySplit(settings, start_m),
@@ -38,6 +47,8 @@ STRATEGIES: dict[str, Builder] = {
     "kalman_acc_scheduled": lambda settings, config, start_m: make_scheduled(settings, config, KalmanAccScheduled),
     "kalman_current_scheduled": lambda settings, config, start_m: make_scheduled(settings, config,
                                                                                  KalmanCurrentScheduled),
+    "kalman_acc_adaptive": _adaptive(KalmanAccAdaptive),
+    "kalman_current_adaptive": _adaptive(KalmanCurrentAdaptive),
 }
 STRATEGY_NAMES: tuple[str, ...] = tuple(STRATEGIES)
 

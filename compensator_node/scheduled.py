@@ -4,9 +4,9 @@ with models identified at several Y positions y_1 < … < y_n, scheduled on the 
 Why: the coupled bridge mode moves with y (f(a) ≈ (1/2π)·√(c0 / (m0 + Q(a)·m_slides)), DESIGN §6), so a model
 identified at the centre is wrong off-centre, and model error dominates the residual.
 
-Form (a bank of local estimators with blended outputs): every grid model i has its own steady-state Kalman
-estimator (kalman_strategy's, same disturbance model and tuning), and all of them run every cycle on the same
-measurements and inputs, so each one is always converged on the present data. The output is
+Form (a bank of local estimators with blended outputs, compensator_node.kalman_bank): every grid model i has its
+own steady-state Kalman estimator (kalman_strategy's, same disturbance model and tuning), and all of them run every
+cycle on the same measurements and inputs, so each one is always converged on the present data. The output is
 
     ê = Σ_i w_i(y) ê_i,      w_i(y) = linear-interpolation (hat) weights on the grid, clamped at its ends,
 
@@ -44,6 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
+from compensator_node.kalman_bank import BankEstimator
 from compensator_node.kalman_strategy import AxisFilter, KalmanEstimation, KalmanTuning
 from compensator_node.model_store import load_schedule, model_dir_for, schedule_timing_path
 from compensator_node.sensor_timing import LagCorrector, load_timings
@@ -75,59 +76,11 @@ def schedule_weights(y_m: float, grid_m: Sequence[float], mode: str = "blend") -
     return w
 
 
-class _BankEstimator:
-    """The estimators of one axis' grid models stepped together as one block matrix product per cycle.
-
-    Estimator i folds update and predictions into W_i (kalman.SteadyStateEstimator): (z_i⁺, ê_i) = W_i (z_i,
-    y − ȳ_i, u − ū_i). Stacked: (z⁺, ê) = W (z, y, u) + c with c_i = −W_i,y ȳ_i − W_i,u ū_i (+ the error
-    mean on the output rows); the output is Σ_i w_i ê_i with the current weights."""
-
-    def __init__(self, filters: list[AxisFilter]) -> None:
-        self.filters = filters
-        self.weights = np.full(len(filters), 1.0 / len(filters))
-        dims = [f.estimator.system.dim for f in filters]
-        self._n_state, p, m = sum(dims), 2, 2
-        rows, cols = self._n_state + 3 * len(filters), self._n_state + p + m
-        self._W, self._W_hold = np.zeros((rows, cols)), np.zeros((rows, cols))
-        self._c, self._c_hold = np.zeros(rows), np.zeros(rows)
-        start = 0
-        for i, (f, dim) in enumerate(zip(filters, dims)):
-            out = slice(self._n_state + 3 * i, self._n_state + 3 * i + 3)
-            for W, c, gain in ((self._W, self._c, f.estimator.gain),
-                               (self._W_hold, self._c_hold, np.zeros_like(f.estimator.gain))):
-                Wi = f.estimator.folded(gain)  # the estimator's own folding (same floats as the fixed filter)
-                for target, source in ((slice(start, start + dim), slice(0, dim)), (out, slice(dim, dim + 3))):
-                    W[target, start:start + dim] = Wi[source, :dim]
-                    W[target, self._n_state:] = Wi[source, dim:]
-                    c[target] = -Wi[source, dim:dim + p] @ f.meas_mean - Wi[source, dim + p:] @ f.u_mean
-                c[out] += f.err_mean
-            start += dim
-        self._buf = np.zeros(cols)
-
-    def load_states(self) -> None:
-        """Take the priors z_k|k−1 of the member estimators (e.g. after their start)."""
-        self._buf[:self._n_state] = np.concatenate([f.estimator.state for f in self.filters])
-
-    def _advance(self, W: np.ndarray, c: np.ndarray, y: np.ndarray, u: np.ndarray) -> tuple[float, float, float]:
-        buf, n = self._buf, self._n_state
-        buf[n:n + 2], buf[n + 2:] = y, u
-        out = W @ buf + c
-        buf[:n] = out[:n]
-        e = self.weights @ out[n:].reshape(len(self.filters), 3)
-        return float(e[0]), float(e[1]), float(e[2])
-
-    def step(self, y: np.ndarray, u: np.ndarray) -> tuple[float, float, float]:
-        return self._advance(self._W, self._c, y, u)
-
-    def hold(self, u: np.ndarray) -> tuple[float, float, float]:
-        return self._advance(self._W_hold, self._c_hold, np.zeros(2), u)
-
-
 class _ScheduledAxisFilter:
     """Stands in for kalman_strategy's per-axis filter: means are handled per grid model inside the bank."""
 
     def __init__(self, filters: list[AxisFilter]) -> None:
-        self.estimator = _BankEstimator(filters)
+        self.estimator = BankEstimator(filters)
         self.meas_mean, self.u_mean, self.err_mean = np.zeros(2), np.zeros(2), 0.0
         self.started = False
         self.previous: float | None = None

@@ -78,6 +78,13 @@ class StrategySettings:
         "scheduled Kalman: sensor timing identified now (YAML); empty = as when the models were made"))
     schedule_y_m: tuple[float, ...] = _setting((), SettingSpec(
         "scheduled Kalman: grid of model positions; empty = the default grid", -10.0, 10.0, unit="m"))
+    adaptive_range_percent: float = _setting(8.0, SettingSpec(
+        "adaptive Kalman: the bank's models span the identified mode frequency ± this", 0.1, 30.0, unit="%"))
+    adaptive_step_percent: float = _setting(2.0, SettingSpec(
+        "adaptive Kalman: frequency step between the bank's models (<= adaptive_range_percent)", 0.1, 30.0,
+        unit="%"))
+    adaptive_memory_s: float = _setting(0.1, SettingSpec(
+        "adaptive Kalman: forgetting time of the cost that picks the models", 0.005, 10.0, unit="s"))
 
     def __post_init__(self) -> None:
         for f in fields(self):

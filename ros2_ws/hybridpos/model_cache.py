@@ -22,7 +22,8 @@ from hybridpos.identification import identify_axis, identify_sensor_timing
 from sim_node.plant import Plant
 
 SIGNAL_OF_STRATEGY = {"kalman_acc": "acc", "kalman_current": "current",
-                      "kalman_acc_scheduled": "acc", "kalman_current_scheduled": "current"}
+                      "kalman_acc_scheduled": "acc", "kalman_current_scheduled": "current",
+                      "kalman_acc_adaptive": "acc", "kalman_current_adaptive": "current"}
 SCHEDULED_STRATEGIES = ("kalman_acc_scheduled", "kalman_current_scheduled")
 
 

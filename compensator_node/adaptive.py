@@ -1,0 +1,189 @@
+"""`kalman_acc_adaptive`, `kalman_current_adaptive` (DESIGN §5): the Kalman estimation of kalman_strategy on a
+bank of models that differ in the frequency of the structural mode, weighted by how well each one explains the
+sensors now. Only the compensator's inputs and the models identified on the nominal machine are used.
+
+Bank (per axis with a structural mode, compensator_node.mode_family): the identified model moved to frequency
+scales f_i = 1 + δ_i, δ_i on a grid of ±`adaptive_range_percent` in steps of `adaptive_step_percent` (the
+identified model is the member at δ = 0); every member has kalman_strategy's steady-state estimator (same tuning,
+settled start) and all run every cycle as one block-matrix product (compensator_node.kalman_bank). An axis without
+a structural mode (reference y) keeps its one model.
+
+Which member: each cycle a residual r_i per member, band-passed around the mode (2nd-order Butterworth band
+[f_m/2, 2 f_m]) and normalised by the second measurement's noise σ, enters a forgetting cost
+    J_i ← λ J_i + (1 − λ) (r_i² + (δ_i / 1 %)²),   λ = exp(−T / adaptive_memory_s),
+whose second term is a weak prior for the identified frequency (it decides only when nothing excites the mode).
+The frequency estimate δ̂ is the vertex of the parabola through the smallest J and its two neighbours; the output
+is the hat-function blend of the two members around δ̂ (scheduled.schedule_weights), which is first-order exact
+between members 2 % apart (measured: the 50/50 blend of δ = ∓2 % on the nominal plant 8.7 µm, the exact member
+8.9 µm). Residuals:
+  acc      kinematic: r_i = â_i(t − τ) − sf(t), â_i the second difference of member i's TCP estimate p* + ê_i
+           (posterior), τ the accelerometer lag the identified model holds (mode_family.accelerometer_lag_s, x:
+           0.212 ms). The accelerometer measures the TCP's acceleration whatever the model, so the member whose
+           error estimate moves as the accelerometer says is the right one. The models' own acc innovations do
+           not tell it: on a plant with the mode 3 % low their rms is smallest for δ = −1.5 % while the contour
+           error is smallest at −3 % (f = 0.985: 0.158 m/s², 0.97: 0.229 m/s²; contour 89 vs 18 µm).
+  current  the innovation of the current (no accelerometer): biased the same way, measured in `KalmanTuning`'s
+           way on the mousehole (module bench rows in hybridpos.bench.accuracy_robust).
+Measured choices (mousehole 21 m/min, batch engine, noise on; see hybridpos.study.robustness for the sweep).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from scipy.signal import butter
+
+from compensator_node.kalman_bank import BankEstimator
+from compensator_node.kalman_strategy import AxisFilter, KalmanEstimation, KalmanTuning, measurement_std
+from compensator_node.mode_family import accelerometer_lag_s, moved_model, structural_modes
+from compensator_node.scheduled import schedule_weights
+from compensator_node.statespace import StateSpaceModel
+from compensator_node.strategy import SensorFrame, SettingsError, StrategySettings
+from hybridpos import contract
+from hybridpos.config import MachineConfig
+from hybridpos.pva import PvaSegment
+
+PRIOR_STEP = 0.01  # δ of one unit of the prior cost: 1 %
+
+
+def bank_offsets(range_percent: float, step_percent: float) -> np.ndarray:
+    """δ_i: 0 and ±k·step up to ±range (fractions), ascending."""
+    if not 0.0 < step_percent <= range_percent:
+        raise SettingsError(f"'adaptive_step_percent' = {step_percent:g} must be > 0 and <= "
+                            f"'adaptive_range_percent' = {range_percent:g}")
+    k = int(np.floor(range_percent / step_percent + 1e-9))
+    return np.arange(-k, k + 1) * step_percent / 100.0
+
+
+class ModeScaleTracker:
+    """The forgetting cost J over the members and the frequency estimate δ̂ from it (module doc)."""
+
+    def __init__(self, offsets: np.ndarray, mode_hz: float, period_s: float, memory_s: float) -> None:
+        self.offsets = offsets
+        nyquist_hz = 0.5 / period_s
+        band = (0.5 * mode_hz, min(2.0 * mode_hz, 0.9 * nyquist_hz))
+        self._sos = butter(2, band, btype="bandpass", fs=1.0 / period_s, output="sos")
+        self._zi = np.zeros((len(self._sos), 2, len(offsets)))
+        self._forget = float(np.exp(-period_s / memory_s))
+        self._prior = (offsets / PRIOR_STEP) ** 2
+        self.cost = np.zeros(len(offsets))
+        self.offset = 0.0
+
+    def update(self, residual: np.ndarray) -> None:
+        """One cycle's normalised residuals (one per member) into J and δ̂."""
+        x = residual
+        for (b0, b1, b2, _, a1, a2), zi in zip(self._sos, self._zi):  # direct form II transposed per section
+            y = b0 * x + zi[0]
+            zi[0] = b1 * x - a1 * y + zi[1]
+            zi[1] = b2 * x - a2 * y
+            x = y
+        self.cost = self._forget * self.cost + (1.0 - self._forget) * (x * x + self._prior)
+        self.offset = self._vertex()
+
+    def _vertex(self) -> float:
+        J, d = self.cost, self.offsets
+        j = int(np.argmin(J))
+        if j == 0 or j == len(J) - 1:
+            return float(d[j])
+        curvature = J[j + 1] - 2.0 * J[j] + J[j - 1]
+        if curvature <= 0.0:
+            return float(d[j])
+        h = d[j + 1] - d[j]
+        return float(d[j] + np.clip(-0.5 * h * (J[j + 1] - J[j - 1]) / curvature, -0.5 * h, 0.5 * h))
+
+
+class _AdaptiveAxisFilter:
+    """Stands in for kalman_strategy's per-axis filter (as scheduled's does): the bank of one axis' members,
+    means handled per member inside the bank, weights from the tracker."""
+
+    def __init__(self, model: StateSpaceModel, signal: str, config: MachineConfig, tuning: KalmanTuning,
+                 offsets: np.ndarray, memory_s: float) -> None:
+        modes = structural_modes(model)
+        self.offsets = offsets if modes else np.zeros(1)
+        self.estimator = BankEstimator([AxisFilter(moved_model(model, 1.0 + d), signal, config, tuning)
+                                        for d in self.offsets])
+        self.meas_mean, self.u_mean, self.err_mean = np.zeros(2), np.zeros(2), 0.0
+        self.started = False
+        self.previous: float | None = None
+        T = config.timing.control_period_s
+        self.tracker = (ModeScaleTracker(self.offsets, modes[0][0], T, memory_s) if modes else None)
+        self.lag_s = accelerometer_lag_s(model, modes[0][0]) if modes and signal == "acc" else 0.0
+        self.estimator.weights = schedule_weights(0.0, self.offsets)
+        self._tcp = np.zeros((4, len(self.offsets)))  # TCP estimates p* + ê_i at t_k−3 … t_k
+        self._sf = np.zeros(2)  # accelerometer at t_k−1, t_k
+        self._filled = 0
+
+    def start(self, y: np.ndarray, u_rest: np.ndarray) -> None:
+        for f in self.estimator.filters:
+            f.start(y, u_rest)
+        self.estimator.load_states()
+        self.started = True
+
+    def kinematic_residual(self, setpoint_m: float, specific_force_m_s2: float, period_s: float,
+                           ) -> np.ndarray | None:
+        """r_i at t_k−1 (module doc) once four cycles are in, after this cycle's step."""
+        self._tcp = np.roll(self._tcp, -1, axis=0)
+        self._tcp[-1] = setpoint_m + self.estimator.member_outputs[:, 0]
+        self._sf = np.array([self._sf[1], specific_force_m_s2])
+        self._filled = min(self._filled + 1, 4)
+        if self._filled < 4:
+            return None
+        tcp = self._tcp
+        a_prev = (tcp[3] - 2.0 * tcp[2] + tcp[1]) / period_s**2  # at t_k−1
+        a_prev2 = (tcp[2] - 2.0 * tcp[1] + tcp[0]) / period_s**2  # at t_k−2
+        s = self.lag_s / period_s
+        return (1.0 - s) * a_prev + s * a_prev2 - self._sf[0]
+
+
+class KalmanAdaptive(KalmanEstimation):
+    """Shared body of the adaptive strategies; `models` maps axis index → the nominal machine's model."""
+
+    def __init__(self, config: MachineConfig, models: dict[int, StateSpaceModel], max_hold_cycles: int = 5,
+                 tuning: KalmanTuning = KalmanTuning(), offsets: Sequence[float] = tuple(bank_offsets(8.0, 2.0)),
+                 memory_s: float = 0.1) -> None:
+        super().__init__(config, models, max_hold_cycles, tuning)
+        self._sigma = measurement_std(config, self.signal)[1]
+        self._banks = {a: _AdaptiveAxisFilter(models[a], self.signal, config, tuning, np.asarray(offsets, float),
+                                              memory_s) for a in self._axes}
+        self._filters = self._banks  # type: ignore[assignment]  # KalmanEstimation.step drives the banks
+
+    @property
+    def frequency_offsets(self) -> dict[int, float]:
+        """δ̂ per axis with a structural mode (fraction: −0.03 = mode 3 % below the identified one)."""
+        return {a: f.tracker.offset for a, f in self._banks.items() if f.tracker is not None}
+
+    def step(self, setpoint: PvaSegment, sensors: SensorFrame) -> tuple[PvaSegment, PvaSegment]:
+        out = super().step(setpoint, sensors)
+        for axis, f in self._banks.items():
+            if f.tracker is None or not f.started:
+                continue
+            residual = self._residual(axis, f, setpoint, sensors)
+            if residual is not None and np.isfinite(residual).all():
+                f.tracker.update(residual / self._sigma)
+                f.estimator.weights = schedule_weights(f.tracker.offset, f.offsets)
+        return out
+
+    def _residual(self, axis: int, f: _AdaptiveAxisFilter, setpoint: PvaSegment, sensors: SensorFrame,
+                  ) -> np.ndarray | None:
+        if self.signal == "acc":
+            g = contract.GRAVITY_M_S2 if axis == 2 else 0.0
+            return f.kinematic_residual(float(setpoint.start.p[axis]), float(sensors.specific_force_m_s2[axis]) - g,
+                                        self.period_s)
+        return f.estimator.innovations[:, 1].copy()
+
+
+class KalmanAccAdaptive(KalmanAdaptive):
+    name, signal = "kalman_acc_adaptive", "acc"
+
+
+class KalmanCurrentAdaptive(KalmanAdaptive):
+    name, signal = "kalman_current_adaptive", "current"
+
+
+def make_adaptive(settings: StrategySettings, config: MachineConfig, models: dict[int, StateSpaceModel],
+                  cls: type[KalmanAdaptive]) -> KalmanAdaptive:
+    """The adaptive strategy `cls` under `settings` on the nominal machine's models."""
+    offsets = bank_offsets(settings.adaptive_range_percent, settings.adaptive_step_percent)
+    return cls(config, models, max_hold_cycles=settings.max_hold_cycles, offsets=tuple(offsets),
+               memory_s=settings.adaptive_memory_s)

@@ -1,0 +1,86 @@
+"""Models of one axis with its structural mode moved in frequency, derived from the one identified model.
+
+Why: a machine differs from the one identified (temperature, payload, wear, assembly) first of all in the
+frequency of its lightly damped structural modes, and the Kalman estimate is very sensitive to it: on the
+reference x axis (coupled bridge mode 15.9 Hz, ζ 0.078) every 0.1 % of mode frequency error costs ≈ 4 µm of
+contour on the mousehole. compensator_node.adaptive runs a bank of these models and picks between them from the
+data.
+
+Structural modes (`structural_modes`): complex pole pairs λ of A whose continuous-time s = ln(λ)/T has a natural
+frequency |s|/2π ≤ `max_frequency_hz` and a damping ratio −Re s/|s| ≤ `max_damping_ratio` (reference models: x
+15.9 Hz, z 22.8 Hz; y none).
+
+Member at frequency scale f (`moved_model`), in modal form A = V Λ V⁻¹, B_m = V⁻¹ B, C_m = C V:
+    λ → exp(f s T)                    natural frequency × f, damping ratio kept;
+    B_m row × f⁻²                     the mode's response to the motion (a base-excited mode's displacement);
+    C_m column of the 2nd output × f²  acceleration (acc) or spring force (cur) of that displacement;
+    then each input's static gain restored to the identified one (identify.with_dc_gain): the static gains come
+    from the ±v0 runs' means and the slow poles, not from the mode.
+Chosen by measurement (kalman_acc's estimator on one member, mousehole 21 m/min, batch engine, noise on, the
+plant's first bridge mode −3 % / +3 %, max contour µm; the nominal model gives 169.6 / 90.4):
+    residues kept (λ only), f = 0.97:                       146.3 / —
+    B_m × f⁻², f = 0.97:                                    121.2 / —
+    B_m × f⁻², 2nd output × f², f = 0.97 / 1.03:             21.1 / 56.2
+    the same, static gains restored (this module):           18.2 / 16.5
+Damping: scaling ζ (also with the residue rotated as a model identified on a −30 %-damping plant shows) changed
+the −30 % case by < 2 µm either way, so the family has one parameter, f.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from compensator_node.identify import dc_gain, with_dc_gain
+from compensator_node.statespace import StateSpaceModel
+
+MAX_FREQUENCY_HZ = 100.0
+MAX_DAMPING_RATIO = 0.3
+
+
+def continuous_poles(model: StateSpaceModel) -> tuple[np.ndarray, np.ndarray]:
+    """(λ, s = ln(λ)/T) of A, complex."""
+    lam = np.linalg.eigvals(model.A).astype(complex)
+    return lam, np.log(lam) / model.period_s
+
+
+def structural_modes(model: StateSpaceModel, max_frequency_hz: float = MAX_FREQUENCY_HZ,
+                     max_damping_ratio: float = MAX_DAMPING_RATIO) -> list[tuple[float, float]]:
+    """(natural frequency Hz, damping ratio) of each lightly damped pole pair, ascending in frequency."""
+    _, s = continuous_poles(model)
+    modes = [(abs(x) / (2 * np.pi), -x.real / abs(x)) for x in s if x.imag > 0]
+    return sorted((f, z) for f, z in modes if f <= max_frequency_hz and z <= max_damping_ratio)
+
+
+def moved_model(model: StateSpaceModel, frequency_scale: float, max_frequency_hz: float = MAX_FREQUENCY_HZ,
+                max_damping_ratio: float = MAX_DAMPING_RATIO) -> StateSpaceModel:
+    """The family member at frequency scale f (module doc); f = 1 is the model itself."""
+    if frequency_scale == 1.0:
+        return model
+    T, f = model.period_s, frequency_scale
+    lam, V = np.linalg.eig(model.A)
+    V_inv = np.linalg.inv(V)
+    B_m, C_m, lam = V_inv @ model.B, model.C.astype(complex) @ V, lam.astype(complex)
+    second = 1  # the second output: the accelerometer or the current (compensator_node.identify.OUTPUT_NAMES)
+    for i, s in enumerate(np.log(lam) / T):
+        if abs(s.imag) == 0.0 or abs(s) / (2 * np.pi) > max_frequency_hz or -s.real / abs(s) > max_damping_ratio:
+            continue
+        lam[i] = np.exp(f * s * T)
+        B_m[i] *= f**-2
+        C_m[second, i] *= f**2
+    moved = StateSpaceModel((V @ np.diag(lam) @ V_inv).real, (V @ B_m).real, (C_m @ V_inv).real, model.D, T,
+                            model.input_names, model.output_names, dict(model.metadata))
+    for name in model.input_names:
+        moved = with_dc_gain(moved, name, dc_gain(model, name))
+    return moved.with_metadata(frequency_scale=f)
+
+
+def accelerometer_lag_s(model: StateSpaceModel, frequency_hz: float) -> float:
+    """The accelerometer's lag τ the model holds, at one frequency: with u_k = (a*, v*)(t_k+1) and
+    y_acc = sf − a*(t_k), sf(t) = a_tcp(t − τ) = (a* + ë)(t − τ) gives e^(−jωτ) = (1 + G_acc)/(1 − ω² G_err),
+    G the response to a consistent (a*, v* = a*/jω) motion (reference x model at its 15.9 Hz mode: 0.212 ms)."""
+    w = 2 * np.pi * frequency_hz
+    z = np.exp(1j * w * model.period_s)
+    G = model.frequency_response(np.array([frequency_hz]))[0]
+    total = z * (G[:, 0] + G[:, 1] / (1j * w))
+    ratio = (1 + total[model.output_index("acc")]) / (1 - w**2 * total[model.output_index("err")])
+    return float(-np.angle(ratio) / w)
