@@ -83,4 +83,5 @@ def test_an_unknown_strategy_names_the_known_ones() -> None:
         validate(StrategySettings("magic"), CONFIG)
     assert set(STRATEGY_NAMES) >= {"none", "frequency_split", "kalman_acc", "kalman_current"}
     assert set(SETTING_SPECS) == {"strategy", "filter_order", "cutoff_frequency_hz", "model_dir", "max_hold_cycles",
-                                  "scanner_precompensation", "schedule_mode", "timing_file", "schedule_y_m"}
+                                  "scanner_precompensation", "schedule_mode", "timing_file", "schedule_y_m",
+                                  "adaptive_range_percent", "adaptive_step_percent", "adaptive_memory_s"}
