@@ -30,6 +30,15 @@ class CascadeDrives:
     """State (velocity-loop integral and motor current, A) and gains of the three axis drives."""
 
     def __init__(self, drives: Drives, masses_kg: tuple[float, float, float], dt_s: float) -> None:
+        self.set_gains(drives, masses_kg, dt_s)
+        self._applied = [0.0, 0.0, 0.0]
+        self._integral = [0.0, 0.0, 0.0]
+        self._current = [0.0, 0.0, 0.0]
+        self._ref: list[list[float]] = []
+        self._ff: list[list[float]] = []
+
+    def set_gains(self, drives: Drives, masses_kg: tuple[float, float, float], dt_s: float) -> None:
+        """Take the gains of `drives` (feed-forward masses `masses_kg`); the loops' state goes on."""
         axes = drives.axes()
         self.motor_constant_n_a = np.array([d.motor_constant_n_a for d in axes])
         self.current_limit_a = np.array([d.current_limit_a for d in axes])
@@ -48,11 +57,6 @@ class CascadeDrives:
             )
             for d in axes
         ]
-        self._applied = [0.0, 0.0, 0.0]
-        self._integral = [0.0, 0.0, 0.0]
-        self._current = [0.0, 0.0, 0.0]
-        self._ref: list[list[float]] = []
-        self._ff: list[list[float]] = []
 
     @property
     def current_a(self) -> np.ndarray:

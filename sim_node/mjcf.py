@@ -158,7 +158,21 @@ class GantryModel:
             np.array([m.joint(n).id for n in BENDING_JOINTS]) if self.flexible else np.zeros(0, int)
         )
         self.q = float("nan")
+        self._parameters = [n for n in dir(m) if not n.startswith("_")
+                            and isinstance(getattr(m, n), np.ndarray) and getattr(m, n).dtype == np.float64]
         self.set_bridge_position(0.0)
+
+    def set_plant(self, plant: PlantConfig) -> None:
+        """Take the numbers of another plant configuration of the same structure (a `plant_drift` value): every
+        compiled parameter of its MJCF (masses, inertias, stiffness, damping, friction loss, positions, and the
+        constants MuJoCo derives from them), then the bridge modes for the present Y position. The state
+        (data) is untouched."""
+        fresh = mujoco.MjModel.from_xml_string(build_mjcf(plant, float(self.model.opt.timestep)))
+        for name in self._parameters:
+            getattr(self.model, name)[...] = getattr(fresh, name)
+        self.plant = plant
+        self.q = float("nan")
+        self.set_bridge_position(float(self.data.qpos[self.drive_qpos[1]]))
 
     def bending(self, q: float) -> tuple[np.ndarray, np.ndarray]:
         """Masses of (gantry, bend_x, bend_z) and stiffness of (bx, bz) at bending factor Q = q."""

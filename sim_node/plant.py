@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from hybridpos import contract
 from hybridpos.config import MachineConfig
 from hybridpos.errors import RunFailed
 from hybridpos.pva import Pva, PvaSegment
@@ -65,7 +66,10 @@ def _interpolation_matrix(tau_s: np.ndarray, period_s: float) -> np.ndarray:
 class Plant:
     """The gantry plant; `step(command)` integrates one control period and returns the sensors at its end.
 
-    The simulated machine is `config.actual_plant()`: `plant` with the scenario's `plant_actual` merged.
+    The simulated machine is `config.actual_plant()`: `plant` with the scenario's `plant_actual` merged, and
+    under `plant_drift` `config.plant_at(t_k)` from cycle k on: each cycle whose value differs from the last
+    one's takes every MuJoCo parameter of it (GantryModel.set_plant), the drive gains and the friction; the
+    drives' feed-forward masses stay the nominal machine's.
     """
 
     def __init__(self, config: MachineConfig) -> None:
@@ -77,6 +81,7 @@ class Plant:
         # the drives' feed-forward masses are commissioned on the nominal machine (DESIGN §10: plant_actual)
         self.drives = CascadeDrives(actual.drives, config.plant.axis_masses_kg(), self._dt)
         self._drop = StribeckDrop(actual.friction.axes())
+        self.plant_now = actual  # the simulated machine in the present cycle
         self.sensors = SensorModel(config.sensors, timing.control_period_s, self._dt)
         self._interpolation = _interpolation_matrix(
             self._dt * np.arange(self._steps), timing.control_period_s
@@ -84,6 +89,16 @@ class Plant:
         self._fine_time = self._dt * (np.arange(1, self._steps + 1) - self._steps)
         self._bounds = np.array(config.travel.bounds())
         mujoco.mj_forward(self.model, self.data)
+
+    def follow_drift(self, t_s: float) -> None:
+        """The simulated machine at t (`plant_drift`); no-op when it is the present one."""
+        plant = self.config.plant_at(t_s)
+        if plant == self.plant_now:
+            return
+        self.plant_now = plant
+        self.gantry.set_plant(plant)
+        self.drives.set_gains(plant.drives, self.config.plant.axis_masses_kg(), self._dt)
+        self._drop = StribeckDrop(plant.friction.axes())
 
     def set_noise(self, enabled: bool) -> None:
         """Switch the sensor noise on or off (the seeded stream goes on where it was)."""
@@ -144,6 +159,8 @@ class Plant:
     def step(self, command: PvaSegment) -> PlantOutput:
         """Integrate [t_k, t_k+1] under the axis command for that period; sensors at t_k+1."""
         p_cmd, v_cmd, a_cmd = self.sample(command)
+        if self.config.plant_drift:
+            self.follow_drift(contract.ns_to_seconds(command.t0_ns))
         g, model, data, drives, drop = self.gantry, self.model, self.data, self.drives, self._drop
         iq, iv = g.drive_qpos, g.drive_dof
         g.set_bridge_position(float(data.qpos[iq[1]]))
