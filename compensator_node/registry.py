@@ -14,11 +14,13 @@ import numpy as np
 from compensator_node.adaptive import KalmanAccAdaptive, KalmanAdaptive, KalmanCurrentAdaptive, make_adaptive
 from compensator_node.frequency_split import FrequencySplit, NoCompensation
 from compensator_node.kalman_strategy import KalmanAcc, KalmanCurrent
-from compensator_node.model_store import load_axis_models
+from compensator_node.model_store import SCHEDULE_Y_M, load_axis_models, model_dir_for
 from compensator_node.precompensation import Precompensated, ScannerInverse
 from compensator_node.scheduled import KalmanAccScheduled, KalmanCurrentScheduled, make_scheduled
+from compensator_node.statespace import model_stem, read_model_metadata
 from compensator_node.strategy import SettingsError, Strategy, StrategySettings
 from hybridpos.config import MachineConfig
+from hybridpos.contract import AXES
 
 Builder = Callable[[StrategySettings, MachineConfig, np.ndarray], Strategy]
 
@@ -51,6 +53,24 @@ STRATEGIES: dict[str, Builder] = {
     "kalman_current_adaptive": _adaptive(KalmanCurrentAdaptive),
 }
 STRATEGY_NAMES: tuple[str, ...] = tuple(STRATEGIES)
+MODEL_SIGNALS: dict[str, str] = {"kalman_acc": "acc", "kalman_current": "current",
+                                 "kalman_acc_scheduled": "acc", "kalman_current_scheduled": "current",
+                                 "kalman_acc_adaptive": "acc", "kalman_current_adaptive": "current"}
+SCHEDULED = ("kalman_acc_scheduled", "kalman_current_scheduled")
+
+
+def models_metadata(settings: StrategySettings, config: MachineConfig) -> dict[str, str]:
+    """Which models a run's strategy uses (bag metadata, both engines): their directory and the plant
+    configuration(s) they were identified on (each file's `plant_config_hash`); empty without models."""
+    signal = MODEL_SIGNALS.get(settings.strategy)
+    if signal is None:
+        return {}
+    directory = model_dir_for(config, Path(settings.model_dir) if settings.model_dir else None)
+    grid: tuple[float | None, ...] = (tuple(settings.schedule_y_m) or SCHEDULE_Y_M) if settings.strategy in SCHEDULED \
+        else (None,)
+    hashes = {str(read_model_metadata(directory / model_stem(a, signal, y)).get("plant_config_hash", "missing"))
+              for a in AXES for y in grid}
+    return {"models_dir": str(directory), "models_plant_config_hash": ",".join(sorted(hashes))}
 
 
 def validate(settings: StrategySettings, config: MachineConfig) -> StrategySettings:

@@ -9,7 +9,9 @@ matrices and every other metadata entry), so the two files belong together: an .
 axis' or an edited YAML is refused, and since the metadata names axis and signal, a pair renamed to another
 axis fails the axis check. `load_model` refuses a pair without checksum or whose checksum differs, a model
 made for another period, axis, signal or plant configuration, with other input or output names than asked
-for, with non-finite numbers or an unstable A (spectral radius >= 1), naming the file and what is wrong.
+for, with non-finite numbers or an unstable A (spectral radius >= 1), naming the file and what is wrong. A model
+identified on a variation of this plant configuration (`identify --scenario`, DESIGN §10: its
+`nominal_config_hash` is this one) is accepted.
 """
 
 from __future__ import annotations
@@ -179,6 +181,8 @@ def load_model(path: Path, *, period_s: float, axis: str, signal: str, config_ha
     model = read_model(path, identify_hint=hint)
     npz = path.with_suffix(".npz")
     expected = {"axis": axis, "signal": signal, "plant_config_hash": config_hash}
+    if model.metadata.get("nominal_config_hash") == config_hash:  # identified on a variation of this machine
+        expected.pop("plant_config_hash")
     for key, want in expected.items():
         if model.metadata.get(key) != want:
             raise ModelFileError(f"{npz}: model was made for {key} = {model.metadata.get(key)!r}, this run needs "
@@ -196,6 +200,16 @@ def load_model(path: Path, *, period_s: float, axis: str, signal: str, config_ha
             raise ModelFileError(f"{npz}: model {kind} are {', '.join(names)}; a {signal} model for axis {axis} "
                                  f"has {', '.join(want_names)}; {hint}")
     return model
+
+
+def read_model_metadata(path: Path) -> dict[str, Any]:
+    """The metadata of the model file pair `path` (.npz, .yaml or stem); empty when there is none."""
+    meta_path = path.with_suffix(".yaml")
+    try:
+        meta = yaml.safe_load(meta_path.read_text())
+    except (OSError, yaml.YAMLError):
+        return {}
+    return meta if isinstance(meta, dict) else {}
 
 
 def _plain(value: Any) -> Any:

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from compensator_node.registry import make_strategy
+from compensator_node.registry import make_strategy, models_metadata
 from compensator_node.strategy import SensorFrame, StrategySettings, settings_metadata
 from hybridpos import contract
 from hybridpos.config import MachineConfig, node_config
@@ -93,7 +93,8 @@ def run(program: Program | str | Path, settings: StrategySettings, config: Machi
     started = time.perf_counter()
     plant, scanner = Plant(config), Scanner(config)
     frames, views = MachineFrames(plant.gantry), []
-    strategy = make_strategy(settings, node_config(config, contract.COMPENSATOR))
+    controller = node_config(config, contract.COMPENSATOR)
+    strategy = make_strategy(settings, controller)
     logs = {name: _PvaLog(n, 3) for name in ("setpoint", "machine", "scanner")}
     vectors = {name: np.zeros((n, 3)) for name in ("pos", "vel", "acc", "cur", "state", "error")}
     fine_true, fine_actual, fine_t = [], [], []
@@ -125,8 +126,8 @@ def run(program: Program | str | Path, settings: StrategySettings, config: Machi
     times = np.concatenate(fine_t)
     recording = Recording(
         config_yaml=config.to_yaml(), program_name=Path(program.name).name, program_text=program.text,
-        metadata={"engine": "batch", **settings_metadata(settings), "contract_version": str(contract.CONTRACT_VERSION),
-                  "interpreter": interpreter},
+        metadata={"engine": "batch", **settings_metadata(settings), **models_metadata(settings, controller),
+                  "contract_version": str(contract.CONTRACT_VERSION), "interpreter": interpreter},
         control_period_ns=period_ns, setpoint=logs["setpoint"].series(), machine_command=logs["machine"].series(),
         scanner_command=logs["scanner"].series(), scale_position=VectorSeries(stamps, vectors["pos"]),
         scale_velocity=VectorSeries(stamps, vectors["vel"]), specific_force=VectorSeries(stamps, vectors["acc"]),

@@ -158,6 +158,7 @@ def identify_axis(plant: PlantProtocol, config: MachineConfig, axis: int, signal
         progress("  mousehole fit: " + ", ".join(f"{k} {v:.2f} %" for k, v in fits["mousehole"].items()))
     driver.move(axis, 0.0)
     meta = {**extra, "axis": AXES[axis], "signal": signal, "plant_config_hash": config.identification_hash(),
+            "nominal_config_hash": config.config_hash(),
             "at_y_m": at_y_m, "fit_percent": fits,
             "output_means": runs["identification"].y.mean(axis=0).tolist(),
             "input_mean": runs["identification"].u.mean(axis=0).tolist(),

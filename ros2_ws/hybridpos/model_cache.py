@@ -14,6 +14,7 @@ from pathlib import Path
 
 from compensator_node.identify import AxisIdentification, IdentificationSettings
 from compensator_node.model_store import SCHEDULE_Y_M, load_axis_model, model_dir_for, schedule_timing_path
+from compensator_node.registry import MODEL_SIGNALS, SCHEDULED
 from compensator_node.sensor_timing import SensorTiming, save_timings
 from compensator_node.statespace import ModelFileError, model_stem, read_model, save_model
 from hybridpos.config import MachineConfig
@@ -21,10 +22,8 @@ from hybridpos.contract import AXES
 from hybridpos.identification import identify_axis, identify_sensor_timing
 from sim_node.plant import Plant
 
-SIGNAL_OF_STRATEGY = {"kalman_acc": "acc", "kalman_current": "current",
-                      "kalman_acc_scheduled": "acc", "kalman_current_scheduled": "current",
-                      "kalman_acc_adaptive": "acc", "kalman_current_adaptive": "current"}
-SCHEDULED_STRATEGIES = ("kalman_acc_scheduled", "kalman_current_scheduled")
+SIGNAL_OF_STRATEGY = MODEL_SIGNALS
+SCHEDULED_STRATEGIES = SCHEDULED
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,7 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from compensator_node.registry import models_metadata
 from compensator_node.strategy import StrategySettings, settings_metadata
 from hybridpos import contract
 from hybridpos.config import MACHINE_NODES, MachineConfig, node_config
@@ -80,6 +81,7 @@ def plan_graph(program_path: Path, settings: StrategySettings, config: MachineCo
     for node, path in config_files.items():
         params[node] = {"config_file": str(path), **params[node]}
     metadata = {"engine": "ros", **settings_metadata(settings),
+                **models_metadata(settings, node_config(config, contract.COMPENSATOR)),
                 "contract_version": str(contract.CONTRACT_VERSION), "program": program.name,
                 "config_hash": config.config_hash(), "interpreter": interpreter}
     return GraphPlan(params, k_last, config_files[contract.SIM], metadata)

@@ -10,6 +10,9 @@ strategies when the sensor changed after the models were made.
 Every model identified gets its report in --report-dir (default reports/identify/, hybridpos.identify_report):
 measured and modelled frequency response, measured and simulated runs, the fits, and a WARNING line for any
 fit below 80 % with what to do. A progress bar counts the models, with the time left.
+With `--scenario` carrying `plant_actual` (DESIGN §10) the identification measures that actual machine (what a
+calibration run on a real machine does) and stores its models under hash(nominal + variation), never under the
+nominal key; `run` uses the nominal models unless `--model-dir` names these.
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from compensator_node.identify import SIGNALS
-from compensator_node.model_store import SCHEDULE_Y_M
+from compensator_node.model_store import SCHEDULE_Y_M, model_dir_for
 from compensator_node.sensor_timing import save_timings
 from hybridpos.cli_options import add_config_options, config_from_args
 from hybridpos.contract import AXES
@@ -78,6 +81,10 @@ def handle(args: argparse.Namespace) -> int:
         kwargs = {"model_dir": args.model_dir, "progress": bar.write, "done": lambda _row: bar.update()}
         rows = (identify_schedule(config, args.signal, **kwargs) if args.schedule
                 else identify_models(config, args.signal, axes, at_y_m=args.at_y_m, **kwargs))
+    if config.identification_hash() != config.config_hash() and args.model_dir is None:
+        print(f"the scenario's machine differs from the nominal one: its models are stored under "
+              f"{config.identification_hash()} (nominal + variation), not the nominal key {config.config_hash()}; "
+              f"`run` uses them only with --model-dir {model_dir_for(config, None)}")
     for row in rows:
         if row.stribeck is not None:
             print(f"  {row.axis}: Stribeck fit: {row.stribeck}")
