@@ -65,6 +65,8 @@ class ModeScaleTracker:
         band = (0.5 * mode_hz, min(2.0 * mode_hz, 0.9 * nyquist_hz))
         self._sos = butter(2, band, btype="bandpass", fs=1.0 / period_s, output="sos")
         self._zi = np.zeros((len(self._sos), 2, len(offsets)))
+        self._sections = [(tuple(float(c) for c in section), zi) for section, zi in zip(self._sos, self._zi)]
+        self._offsets = [float(d) for d in offsets]
         self._forget = float(np.exp(-period_s / memory_s))
         self._prior = (offsets / PRIOR_STEP) ** 2
         self.cost = np.zeros(len(offsets))
@@ -73,24 +75,37 @@ class ModeScaleTracker:
     def update(self, residual: np.ndarray) -> None:
         """One cycle's normalised residuals (one per member) into J and δ̂."""
         x = residual
-        for (b0, b1, b2, _, a1, a2), zi in zip(self._sos, self._zi):  # direct form II transposed per section
+        for (b0, b1, b2, _, a1, a2), zi in self._sections:  # direct form II transposed per section
             y = b0 * x + zi[0]
             zi[0] = b1 * x - a1 * y + zi[1]
             zi[1] = b2 * x - a2 * y
             x = y
-        self.cost = self._forget * self.cost + (1.0 - self._forget) * (x * x + self._prior)
-        self.offset = self._vertex()
+        self.cost *= self._forget
+        self.cost += (1.0 - self._forget) * (x * x + self._prior)
+        self.offset = self._vertex(self.cost.tolist())
 
-    def _vertex(self) -> float:
-        J, d = self.cost, self.offsets
-        j = int(np.argmin(J))
+    def _vertex(self, J: list[float]) -> float:
+        d = self._offsets
+        j = J.index(min(J))
         if j == 0 or j == len(J) - 1:
-            return float(d[j])
+            return d[j]
         curvature = J[j + 1] - 2.0 * J[j] + J[j - 1]
         if curvature <= 0.0:
-            return float(d[j])
+            return d[j]
         h = d[j + 1] - d[j]
-        return float(d[j] + np.clip(-0.5 * h * (J[j + 1] - J[j - 1]) / curvature, -0.5 * h, 0.5 * h))
+        return d[j] + min(max(-0.5 * h * (J[j + 1] - J[j - 1]) / curvature, -0.5 * h), 0.5 * h)
+
+    def weights(self) -> np.ndarray:
+        """Hat-function weights of the members at δ̂ (scheduled.schedule_weights on the offsets grid)."""
+        d, x = self._offsets, self.offset
+        w = np.zeros(len(d))
+        if len(d) == 1:
+            w[0] = 1.0
+            return w
+        j = min(max(int((x - d[0]) / (d[1] - d[0])), 0), len(d) - 2)
+        s = min(max((x - d[j]) / (d[j + 1] - d[j]), 0.0), 1.0)
+        w[j], w[j + 1] = 1.0 - s, s
+        return w
 
 
 class _AdaptiveAxisFilter:
@@ -123,13 +138,13 @@ class _AdaptiveAxisFilter:
     def kinematic_residual(self, setpoint_m: float, specific_force_m_s2: float, period_s: float,
                            ) -> np.ndarray | None:
         """r_i at t_k−1 (module doc) once four cycles are in, after this cycle's step."""
-        self._tcp = np.roll(self._tcp, -1, axis=0)
-        self._tcp[-1] = setpoint_m + self.estimator.member_outputs[:, 0]
-        self._sf = np.array([self._sf[1], specific_force_m_s2])
+        tcp = self._tcp
+        tcp[:-1] = tcp[1:]
+        tcp[-1] = setpoint_m + self.estimator.member_outputs[:, 0]
+        self._sf[0], self._sf[1] = self._sf[1], specific_force_m_s2
         self._filled = min(self._filled + 1, 4)
         if self._filled < 4:
             return None
-        tcp = self._tcp
         a_prev = (tcp[3] - 2.0 * tcp[2] + tcp[1]) / period_s**2  # at t_k−1
         a_prev2 = (tcp[2] - 2.0 * tcp[1] + tcp[0]) / period_s**2  # at t_k−2
         s = self.lag_s / period_s
@@ -161,7 +176,7 @@ class KalmanAdaptive(KalmanEstimation):
             residual = self._residual(axis, f, setpoint, sensors)
             if residual is not None and np.isfinite(residual).all():
                 f.tracker.update(residual / self._sigma)
-                f.estimator.weights = schedule_weights(f.tracker.offset, f.offsets)
+                f.estimator.weights = f.tracker.weights()
         return out
 
     def _residual(self, axis: int, f: _AdaptiveAxisFilter, setpoint: PvaSegment, sensors: SensorFrame,

@@ -13,6 +13,7 @@ import numpy as np
 
 from compensator_node.adaptive import KalmanAccAdaptive, KalmanAdaptive, KalmanCurrentAdaptive, make_adaptive
 from compensator_node.frequency_split import FrequencySplit, NoCompensation
+from compensator_node.input_shaper import InputShaper, make_input_shaper
 from compensator_node.kalman_strategy import KalmanAcc, KalmanCurrent
 from compensator_node.model_store import SCHEDULE_Y_M, load_axis_models, model_dir_for
 from compensator_node.precompensation import Precompensated, ScannerInverse
@@ -41,6 +42,14 @@ def _adaptive(cls: type[KalmanAdaptive]) -> Builder:
     return build
 
 
+def _shaper(kind: str) -> Builder:
+    def build(settings: StrategySettings, config: MachineConfig, start_m: np.ndarray) -> InputShaper:
+        models = load_axis_models(config, "acc", Path(settings.model_dir) if settings.model_dir else None)
+        return make_input_shaper(kind, models, config.timing.control_period_s)
+
+    return build
+
+
 STRATEGIES: dict[str, Builder] = {
     "none": lambda settings, config, start_m: NoCompensation(),
     "frequency_split": lambda settings, config, start_m: FrequencySplit(settings, start_m),
@@ -51,11 +60,14 @@ STRATEGIES: dict[str, Builder] = {
                                                                                  KalmanCurrentScheduled),
     "kalman_acc_adaptive": _adaptive(KalmanAccAdaptive),
     "kalman_current_adaptive": _adaptive(KalmanCurrentAdaptive),
+    "input_shaper_zv": _shaper("zv"),
+    "input_shaper_ei": _shaper("ei"),
 }
 STRATEGY_NAMES: tuple[str, ...] = tuple(STRATEGIES)
 MODEL_SIGNALS: dict[str, str] = {"kalman_acc": "acc", "kalman_current": "current",
                                  "kalman_acc_scheduled": "acc", "kalman_current_scheduled": "current",
-                                 "kalman_acc_adaptive": "acc", "kalman_current_adaptive": "current"}
+                                 "kalman_acc_adaptive": "acc", "kalman_current_adaptive": "current",
+                                 "input_shaper_zv": "acc", "input_shaper_ei": "acc"}  # shapers: the acc models' mode
 SCHEDULED = ("kalman_acc_scheduled", "kalman_current_scheduled")
 
 

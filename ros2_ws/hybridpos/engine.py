@@ -18,18 +18,20 @@ import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 
 from compensator_node.registry import make_strategy, models_metadata
-from compensator_node.strategy import SensorFrame, StrategySettings, settings_metadata
+from compensator_node.strategy import SensorFrame, Strategy, StrategySettings, settings_metadata
 from hybridpos import contract
 from hybridpos.config import MachineConfig, node_config
 from hybridpos.pva import PvaSegment
 from hybridpos.recording import FineSeries, FrameSeries, PvaSeries, Recording, VectorSeries
 from scanner_node.scanner import Scanner
 from sim_node.frames import FRAME_NAMES, FRAME_PARENTS, FrameSample, MachineFrames
-from sim_node.plant import Plant
+from sim_node.mjcf import GantryModel
+from sim_node.plant import Plant, PlantOutput
 from sim_node.urdf import build_urdf
 from trajectory_node.gcode import Program, load_program
 from trajectory_node.planner import PlannedPath, plan_path
@@ -79,10 +81,22 @@ class _PvaLog:
         return PvaSeries(self.stamps, *self.cols)
 
 
+class PlantLike(Protocol):
+    """What the loop needs of sim_node.plant.Plant (hybridpos.study.shared_plant replays a recorded one): its
+    outputs, and its MuJoCo model and state for the robot frames (`gantry`)."""
+
+    gantry: GantryModel
+
+    def initial_output(self) -> PlantOutput: ...
+
+    def step(self, command: PvaSegment) -> PlantOutput: ...
+
+
 def run(program: Program | str | Path, settings: StrategySettings, config: MachineConfig, *,
-        interpreter: str = "builtin") -> Result:
+        interpreter: str = "builtin", plant: PlantLike | None = None, strategy: Strategy | None = None) -> Result:
     """Run `program` under `settings` on the plant of `config`; the Recording holds every signal. A program file
-    is read by `interpreter` (a Program given is recorded as read by it, so scoring rebuilds the same geometry)."""
+    is read by `interpreter` (a Program given is recorded as read by it, so scoring rebuilds the same geometry).
+    `plant` and `strategy` stand in for the ones `config` and `settings` would build (a study reuses them)."""
     planner = node_config(config, contract.TRAJECTORY)
     if not isinstance(program, Program):
         program = load_program(program, travel=planner.travel, kerf_widths_m=planner.kerf.kerf_width_m,
@@ -91,10 +105,10 @@ def run(program: Program | str | Path, settings: StrategySettings, config: Machi
     period_ns, period_s = config.timing.control_period_ns, config.timing.control_period_s
     n = last_cycle(path, config) + 1
     started = time.perf_counter()
-    plant, scanner = Plant(config), Scanner(config)
+    plant, scanner = Plant(config) if plant is None else plant, Scanner(config)
     frames, views = MachineFrames(plant.gantry), []
     controller = node_config(config, contract.COMPENSATOR)
-    strategy = make_strategy(settings, controller)
+    strategy = make_strategy(settings, controller) if strategy is None else strategy
     logs = {name: _PvaLog(n, 3) for name in ("setpoint", "machine", "scanner")}
     vectors = {name: np.zeros((n, 3)) for name in ("pos", "vel", "acc", "cur", "state", "error")}
     fine_true, fine_actual, fine_t = [], [], []

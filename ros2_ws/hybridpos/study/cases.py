@@ -32,13 +32,16 @@ class Case:
     cutoff_frequency_hz: float = 3.0  # frequency_split
     filter_order: int = 1  # frequency_split
     scanner_precompensation: bool = False  # needs a dynamic scanner in the config
+    variation: str = ""  # the machine's variation (a robustness study's scenario label); "" = as configured
 
     @property
     def key(self) -> str:
         shape = f"corner_r{self.radius_mm:g}" if self.program == "corner" else "mousehole"
         split = (f"_{self.cutoff_frequency_hz:g}hz" + (f"_order{self.filter_order}" if self.filter_order != 1 else "")
                  if self.strategy == "frequency_split" else "")
-        return f"{shape}_f{self.feed_m_min:g}_{self.strategy}{split}{'_pre' if self.scanner_precompensation else ''}"
+        variation = f"_{self.variation}" if self.variation else ""
+        return (f"{shape}_f{self.feed_m_min:g}_{self.strategy}{split}{'_pre' if self.scanner_precompensation else ''}"
+                f"{variation}")
 
     def gcode(self) -> str:
         if self.program == "corner":
@@ -84,6 +87,7 @@ class CaseResult:
     t_s: np.ndarray
     tcp_true_m: np.ndarray
     tcp_actual_m: np.ndarray
+    path_deviation_m: float | None = None  # the axis command's largest distance from the geometry, if asked for
 
 
 @dataclass(frozen=True)
