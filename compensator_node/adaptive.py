@@ -156,7 +156,7 @@ class KalmanAdaptive(KalmanEstimation):
 
     def __init__(self, config: MachineConfig, models: dict[int, StateSpaceModel], max_hold_cycles: int = 5,
                  tuning: KalmanTuning = KalmanTuning(), offsets: Sequence[float] = tuple(bank_offsets(8.0, 2.0)),
-                 memory_s: float = 0.1) -> None:
+                 memory_s: float = 0.03) -> None:
         super().__init__(config, models, max_hold_cycles, tuning)
         self._sigma = measurement_std(config, self.signal)[1]
         self._banks = {a: _AdaptiveAxisFilter(models[a], self.signal, config, tuning, np.asarray(offsets, float),

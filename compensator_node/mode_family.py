@@ -14,14 +14,15 @@ Member at frequency scale f (`moved_model`), in modal form A = V Λ V⁻¹, B_m 
     λ → exp(f s T)                    natural frequency × f, damping ratio kept;
     B_m row × f⁻²                     the mode's response to the motion (a base-excited mode's displacement);
     C_m column of the 2nd output × f²  acceleration (acc) or spring force (cur) of that displacement;
-    then each input's static gain restored to the identified one (identify.with_dc_gain): the static gains come
-    from the ±v0 runs' means and the slow poles, not from the mode.
+    then the velocity input's static gain restored to the identified one (identify.with_dc_gain): it comes from the
+    ±v0 runs' means and the slow poles, not from the mode (the acceleration's static gain moves with the mode).
 Chosen by measurement (kalman_acc's estimator on one member, mousehole 21 m/min, batch engine, noise on, the
 plant's first bridge mode −3 % / +3 %, max contour µm; the nominal model gives 169.6 / 90.4):
     residues kept (λ only), f = 0.97:                       146.3 / —
     B_m × f⁻², f = 0.97:                                    121.2 / —
     B_m × f⁻², 2nd output × f², f = 0.97 / 1.03:             21.1 / 56.2
-    the same, static gains restored (this module):           18.2 / 16.5
+    the same, both inputs' static gains restored:            18.2 / 16.5
+    the same, the velocity's static gain restored (this):    17.1 / 16.3
 Damping: scaling ζ (also with the residue rotated as a model identified on a −30 %-damping plant shows) changed
 the −30 % case by < 2 µm either way, so the family has one parameter, f.
 """
@@ -69,9 +70,8 @@ def moved_model(model: StateSpaceModel, frequency_scale: float, max_frequency_hz
         C_m[second, i] *= f**2
     moved = StateSpaceModel((V @ np.diag(lam) @ V_inv).real, (V @ B_m).real, (C_m @ V_inv).real, model.D, T,
                             model.input_names, model.output_names, dict(model.metadata))
-    for name in model.input_names:
-        moved = with_dc_gain(moved, name, dc_gain(model, name))
-    return moved.with_metadata(frequency_scale=f)
+    velocity = model.input_names[1]
+    return with_dc_gain(moved, velocity, dc_gain(model, velocity)).with_metadata(frequency_scale=f)
 
 
 def accelerometer_lag_s(model: StateSpaceModel, frequency_hz: float) -> float:

@@ -83,7 +83,7 @@ class StrategySettings:
     adaptive_step_percent: float = _setting(2.0, SettingSpec(
         "adaptive Kalman: frequency step between the bank's models (<= adaptive_range_percent)", 0.1, 30.0,
         unit="%"))
-    adaptive_memory_s: float = _setting(0.1, SettingSpec(
+    adaptive_memory_s: float = _setting(0.03, SettingSpec(
         "adaptive Kalman: forgetting time of the cost that picks the models", 0.005, 10.0, unit="s"))
 
     def __post_init__(self) -> None:

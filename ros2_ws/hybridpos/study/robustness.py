@@ -32,6 +32,7 @@ from matplotlib.figure import Figure
 from tqdm import tqdm
 
 from hybridpos.config import MachineConfig, config_from_dict, parse_yaml
+from hybridpos.engine import last_cycle
 from hybridpos.model_cache import ensure_models
 from hybridpos.plots import DPI
 from hybridpos.study.cases import Case, CaseResult, case_program
@@ -93,12 +94,12 @@ def variations() -> list[Variation]:
 
 
 def cut_window_s(case: Case, config: MachineConfig) -> tuple[float, float]:
-    """First and last control stamp with the laser on, s (rounded to the control grid)."""
+    """The cut as scoring sees it (DESIGN §9): the first control stamp with the laser on to the run's last
+    stamp (the program ends at rest at the end of its last cut, so the settle time is inside), s."""
     path = plan_path(case_program(case, config), config.path_limits)
     T = config.timing.control_period_s
-    t = np.arange(int(path.duration_s / T) + 1) * T
-    on = [k for k, tk in enumerate(t) if path.status_at(float(tk)).laser_on]
-    return round(on[0] * T, 9), round(on[-1] * T, 9)
+    first = next(k for k in range(last_cycle(path, config) + 1) if path.status_at(k * T).laser_on)
+    return round(first * T, 9), round(last_cycle(path, config) * T, 9)
 
 
 def with_scenario(config: MachineConfig, scenario: dict[str, Any]) -> MachineConfig:
