@@ -5,7 +5,8 @@ Batch engine, sensor noise on, fixed seeds, max contour error per DESIGN §9:
 - `off_centre`: mousehole and r18 at 50 m/min at y = −0.8 / +0.8 m, fixed vs scheduled Kalman
   (hybridpos.bench.accuracy_scheduled);
 - `dynamic_scanner`: the ideal rows again with a realistic galvo, without and with pre-compensation
-  (hybridpos.bench.accuracy_dynamic).
+  (hybridpos.bench.accuracy_dynamic);
+- `robustness`: the machine differs from its model (issue 12's Targets: hybridpos.bench.accuracy_robust).
 Every row with a required bound is a bound row (hybridpos.bench.bounds): `hybridpos bench accuracy` exits 1 and
 names the rows that miss theirs. A new table joins by adding its rows function to TABLES.
 """
@@ -19,7 +20,8 @@ from typing import Any
 # table name -> (module, rows function); each function returns the table's rows (dicts)
 TABLES = {"ideal": ("hybridpos.bench.accuracy_paper", "accuracy_rows"),
           "off_centre": ("hybridpos.bench.accuracy_scheduled", "accuracy_rows_scheduled"),
-          "dynamic_scanner": ("hybridpos.bench.accuracy_dynamic", "accuracy_rows_dynamic")}
+          "dynamic_scanner": ("hybridpos.bench.accuracy_dynamic", "accuracy_rows_dynamic"),
+          "robustness": ("hybridpos.bench.accuracy_robust", "accuracy_rows_robust")}
 
 
 def bench_accuracy() -> dict[str, Any]:
@@ -59,4 +61,7 @@ def render(result: dict[str, Any]) -> str:
         f"dynamic scanner ({result['dynamic_scanner_wall_s']} s)\n" + _table(
             result["dynamic_scanner"], ("case", "max_um", "max_precompensated_um", "uncompensated_um",
                                         "saturation_s", "required", "met_required", "scanner")),
+        f"robustness: models of the nominal machine, the machine varied ({result['robustness_wall_s']} s)\n"
+        + _table(result["robustness"], ("case", "strategy", "ours_um", "fixed_um", "required", "stretch_um",
+                                        "result", "note")),
     ])

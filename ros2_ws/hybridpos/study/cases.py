@@ -33,6 +33,8 @@ class Case:
     filter_order: int = 1  # frequency_split
     scanner_precompensation: bool = False  # needs a dynamic scanner in the config
     variation: str = ""  # the machine's variation (a robustness study's scenario label); "" = as configured
+    at_mm: tuple[float, float] = (0.0, 0.0)  # placement (hybridpos.programs): the start of the cut at the origin
+    # (mousehole 80,0; corner 100,0) makes it cut from t = 0
 
     @property
     def key(self) -> str:
@@ -40,14 +42,15 @@ class Case:
         split = (f"_{self.cutoff_frequency_hz:g}hz" + (f"_order{self.filter_order}" if self.filter_order != 1 else "")
                  if self.strategy == "frequency_split" else "")
         variation = f"_{self.variation}" if self.variation else ""
+        at = f"_at{self.at_mm[0]:g},{self.at_mm[1]:g}" if self.at_mm != (0.0, 0.0) else ""
         return (f"{shape}_f{self.feed_m_min:g}_{self.strategy}{split}{'_pre' if self.scanner_precompensation else ''}"
-                f"{variation}")
+                f"{variation}{at}")
 
     def gcode(self) -> str:
         if self.program == "corner":
             assert self.radius_mm is not None
-            return programs.corner_gcode(self.radius_mm, feed_m_min=self.feed_m_min)
-        return programs.mousehole_gcode(feed_m_min=self.feed_m_min)
+            return programs.corner_gcode(self.radius_mm, feed_m_min=self.feed_m_min, at_mm=self.at_mm)
+        return programs.mousehole_gcode(feed_m_min=self.feed_m_min, at_mm=self.at_mm)
 
     def settings(self) -> StrategySettings:
         return StrategySettings(self.strategy, filter_order=self.filter_order,
