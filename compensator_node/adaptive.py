@@ -8,23 +8,28 @@ identified model is the member at δ = 0); every member has kalman_strategy's st
 settled start) and all run every cycle as one block-matrix product (compensator_node.kalman_bank). An axis without
 a structural mode (reference y) keeps its one model.
 
-Which member: each cycle a residual r_i per member, band-passed around the mode (2nd-order Butterworth band
-[f_m/2, 2 f_m]) and normalised by the second measurement's noise σ, enters a forgetting cost
+Which member: each cycle a residual r_i per member, in units of its measurement's noise σ, band-passed around the
+mode (2nd-order Butterworth band [f_m/2, 2 f_m]), enters a forgetting cost
     J_i ← λ J_i + (1 − λ) (r_i² + (δ_i / 1 %)²),   λ = exp(−T / adaptive_memory_s),
 whose second term is a weak prior for the identified frequency (it decides only when nothing excites the mode).
 The frequency estimate δ̂ is the vertex of the parabola through the smallest J and its two neighbours; the output
-is the hat-function blend of the two members around δ̂ (scheduled.schedule_weights), which is first-order exact
-between members 2 % apart (measured: the 50/50 blend of δ = ∓2 % on the nominal plant 8.7 µm, the exact member
-8.9 µm). Residuals:
+is the hat-function blend of the two members around δ̂, which is first-order exact between members 2 % apart
+(measured: the 50/50 blend of δ = ∓2 % on the nominal plant 8.7 µm, the exact member 8.9 µm). Residuals:
   acc      kinematic: r_i = â_i(t − τ) − sf(t), â_i the second difference of member i's TCP estimate p* + ê_i
            (posterior), τ the accelerometer lag the identified model holds (mode_family.accelerometer_lag_s, x:
            0.212 ms). The accelerometer measures the TCP's acceleration whatever the model, so the member whose
-           error estimate moves as the accelerometer says is the right one. The models' own acc innovations do
-           not tell it: on a plant with the mode 3 % low their rms is smallest for δ = −1.5 % while the contour
+           error estimate moves as the accelerometer says is the right one. The members' own acc innovations do
+           not tell it: on a plant with the mode 3 % low their rms is smallest for δ ≈ −1.5 % while the contour
            error is smallest at −3 % (f = 0.985: 0.158 m/s², 0.97: 0.229 m/s²; contour 89 vs 18 µm).
-  current  the innovation of the current (no accelerometer): biased the same way, measured in `KalmanTuning`'s
-           way on the mousehole (module bench rows in hybridpos.bench.accuracy_robust).
-Measured choices (mousehole 21 m/min, batch engine, noise on; see hybridpos.study.robustness for the sweep).
+  current  no accelerometer: the innovation of the linear scale (the scale innovation gave, mousehole nominal /
+           mode −3 % / +3 %: 40.3 / 75.6 / 78.0 µm; the current's innovation 51.6 / 52.8 / 124.1 µm; both 51.4 /
+           92.4 / 113.3 µm; fixed kalman_current 43.7 / 304.6 / 204.8 µm). Biased like acc's innovations
+           (δ̂ −1.4 % for −3 %), so the gain is smaller.
+Memory (`adaptive_memory_s`, 0 = these defaults): acc 0.03 s (mousehole, mode −3 % / +3 % / −5 % / ramp −3 %
+over the cut: 19.0 / 15.6 / 31.5 / 24.6 µm; 0.1 s: 21.6 / 16.4 / 36.5 / 44.9 µm), current 0.1 s (0.03 s: 45.6 /
+90.0 / 93.9 µm; 0.3 s: 39.6 / 81.0 / 81.1 µm for nominal / −3 % / +3 %).
+Known limits (hybridpos.bench.accuracy_robust): the family has no damping parameter (bridge damping −30 %: 38 µm as
+the fixed model), and on the corners the residual at −3 % has a slow part the family does not explain (r5: 34 µm).
 """
 
 from __future__ import annotations
@@ -152,13 +157,17 @@ class _AdaptiveAxisFilter:
 
 
 class KalmanAdaptive(KalmanEstimation):
-    """Shared body of the adaptive strategies; `models` maps axis index → the nominal machine's model."""
+    """Shared body of the adaptive strategies; `models` maps axis index → the nominal machine's model; a
+    `memory_s` of 0 takes the class' measured `default_memory_s`."""
+
+    default_memory_s = 0.03
 
     def __init__(self, config: MachineConfig, models: dict[int, StateSpaceModel], max_hold_cycles: int = 5,
                  tuning: KalmanTuning = KalmanTuning(), offsets: Sequence[float] = tuple(bank_offsets(8.0, 2.0)),
-                 memory_s: float = 0.03) -> None:
+                 memory_s: float = 0.0) -> None:
         super().__init__(config, models, max_hold_cycles, tuning)
-        self._sigma = measurement_std(config, self.signal)[1]
+        self._sigma = measurement_std(config, self.signal)
+        memory_s = memory_s or self.default_memory_s
         self._banks = {a: _AdaptiveAxisFilter(models[a], self.signal, config, tuning, np.asarray(offsets, float),
                                               memory_s) for a in self._axes}
         self._filters = self._banks  # type: ignore[assignment]  # KalmanEstimation.step drives the banks
@@ -175,25 +184,29 @@ class KalmanAdaptive(KalmanEstimation):
                 continue
             residual = self._residual(axis, f, setpoint, sensors)
             if residual is not None and np.isfinite(residual).all():
-                f.tracker.update(residual / self._sigma)
+                f.tracker.update(residual)
                 f.estimator.weights = f.tracker.weights()
         return out
 
     def _residual(self, axis: int, f: _AdaptiveAxisFilter, setpoint: PvaSegment, sensors: SensorFrame,
                   ) -> np.ndarray | None:
+        """Each member's residual in units of its measurement's noise σ (module doc)."""
         if self.signal == "acc":
             g = contract.GRAVITY_M_S2 if axis == 2 else 0.0
-            return f.kinematic_residual(float(setpoint.start.p[axis]), float(sensors.specific_force_m_s2[axis]) - g,
-                                        self.period_s)
-        return f.estimator.innovations[:, 1].copy()
+            r = f.kinematic_residual(float(setpoint.start.p[axis]), float(sensors.specific_force_m_s2[axis]) - g,
+                                     self.period_s)
+            return None if r is None else r / self._sigma[1]
+        return f.estimator.innovations[:, 0] / self._sigma[0]
 
 
 class KalmanAccAdaptive(KalmanAdaptive):
     name, signal = "kalman_acc_adaptive", "acc"
+    default_memory_s = 0.03
 
 
 class KalmanCurrentAdaptive(KalmanAdaptive):
     name, signal = "kalman_current_adaptive", "current"
+    default_memory_s = 0.1
 
 
 def make_adaptive(settings: StrategySettings, config: MachineConfig, models: dict[int, StateSpaceModel],

@@ -83,8 +83,9 @@ class StrategySettings:
     adaptive_step_percent: float = _setting(2.0, SettingSpec(
         "adaptive Kalman: frequency step between the bank's models (<= adaptive_range_percent)", 0.1, 30.0,
         unit="%"))
-    adaptive_memory_s: float = _setting(0.03, SettingSpec(
-        "adaptive Kalman: forgetting time of the cost that picks the models", 0.005, 10.0, unit="s"))
+    adaptive_memory_s: float = _setting(0.0, SettingSpec(
+        "adaptive Kalman: forgetting time of the cost that picks the models; 0 = measured default (acc 0.03 s, "
+        "current 0.1 s)", 0.0, 10.0, unit="s"))
 
     def __post_init__(self) -> None:
         for f in fields(self):

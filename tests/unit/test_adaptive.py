@@ -105,5 +105,5 @@ def test_adaptive_and_shaper_strategies_are_registered_with_validated_settings()
     assert {"kalman_acc_adaptive", "kalman_current_adaptive", "input_shaper_zv", "input_shaper_ei"} <= set(
         STRATEGY_NAMES)
     validate(StrategySettings("kalman_acc_adaptive", adaptive_memory_s=0.05), CONFIG)
-    with pytest.raises(SettingsError, match=r"'adaptive_memory_s' = 0.001 is out of range \[0.005, 10\] s"):
-        StrategySettings("kalman_acc_adaptive", adaptive_memory_s=0.001)
+    with pytest.raises(SettingsError, match=r"'adaptive_memory_s' = -0.001 is out of range \[0, 10\] s"):
+        StrategySettings("kalman_acc_adaptive", adaptive_memory_s=-0.001)
