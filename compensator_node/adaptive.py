@@ -26,7 +26,7 @@ is the hat-function blend of the two members around δ̂, which is first-order e
            92.4 / 113.3 µm; fixed kalman_current 43.7 / 304.6 / 204.8 µm). Biased like acc's innovations
            (δ̂ −1.4 % for −3 %), so the gain is smaller.
 Memory (`adaptive_memory_s`, 0 = these defaults): acc 0.03 s (mousehole, mode −3 % / +3 % / −5 % / ramp −3 %
-over the cut: 19.0 / 15.6 / 31.5 / 24.6 µm; 0.1 s: 21.6 / 16.4 / 36.5 / 44.9 µm), current 0.1 s (0.03 s: 45.6 /
+over the cut: 19.0 / 15.6 / 31.5 / 24.6 µm; 0.1 s: 20.4 / 16.4 / 34.4 / 40.3 µm), current 0.1 s (0.03 s: 45.6 /
 90.0 / 93.9 µm; 0.3 s: 39.6 / 81.0 / 81.1 µm for nominal / −3 % / +3 %).
 Known limits (hybridpos.bench.accuracy_robust): the family has no damping parameter (bridge damping −30 %: 38 µm as
 the fixed model), and on the corners the residual at −3 % has a slow part the family does not explain (r5: 34 µm).
