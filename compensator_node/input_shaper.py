@@ -81,32 +81,33 @@ class InputShaper:
         if self._rest is None:
             self._rest = np.asarray(setpoint.start.p, dtype=float)
         self._history.append(setpoint)
-        t0 = setpoint.t0_ns / NS_PER_S
-        axes = PvaSegment(setpoint.t0_ns, setpoint.duration_s, self._shaped(t0, setpoint.start),
-                          self._shaped(t0 + setpoint.duration_s, setpoint.end))
+        end_ns = setpoint.t0_ns + round(setpoint.duration_s * NS_PER_S)
+        axes = PvaSegment(setpoint.t0_ns, setpoint.duration_s, self._shaped(setpoint.t0_ns, setpoint.start),
+                          self._shaped(end_ns, setpoint.end))
         return axes, PvaSegment.hold(setpoint.t0_ns, setpoint.duration_s, np.zeros(3))
 
-    def _shaped(self, t_s: float, now: Pva) -> Pva:
+    def _shaped(self, t_ns: int, now: Pva) -> Pva:
+        """Σ A_i p*(t − T_i) at t (integer ns, so a cycle's end and the next one's start are the same sum)."""
         p, v, a = (np.array(x, dtype=float) for x in (now.p, now.v, now.a))
         for axis, (A, T) in self.shapers.items():
             p[axis] = v[axis] = a[axis] = 0.0
             for weight, delay in zip(A, T):
-                pi, vi, ai = self._path_at(t_s - delay, axis) if delay > 0 else (now.p[axis], now.v[axis],
+                pi, vi, ai = self._path_at(t_ns, delay, axis) if delay > 0 else (now.p[axis], now.v[axis],
                                                                                  now.a[axis])
                 p[axis] += weight * pi
                 v[axis] += weight * vi
                 a[axis] += weight * ai
         return Pva(p, v, a)
 
-    def _path_at(self, t_s: float, axis: int) -> tuple[float, float, float]:
-        """p*, v*, a* of one axis at a past time t (at rest at the start before the first stamp)."""
+    def _path_at(self, t_ns: int, delay_s: float, axis: int) -> tuple[float, float, float]:
+        """p*, v*, a* of one axis at t − delay (at rest at the start before the first stamp)."""
         first = self._history[0]
-        k = math.floor((t_s - first.t0_ns / NS_PER_S) / self.period_s)
+        k = math.floor(((t_ns - first.t0_ns) / NS_PER_S - delay_s) / self.period_s)
         if k < 0:  # the history reaches back the longest delay: only before the run's first stamp
             assert self._rest is not None
             return float(self._rest[axis]), 0.0, 0.0
         segment = self._history[min(k, len(self._history) - 1)]
-        tau = min(max(t_s - segment.t0_ns / NS_PER_S, 0.0), segment.duration_s)
+        tau = min(max((t_ns - segment.t0_ns) / NS_PER_S - delay_s, 0.0), segment.duration_s)
         p, v, a = segment.sample(np.array([tau]))
         return float(p[0, axis]), float(v[0, axis]), float(a[0, axis])
 
