@@ -264,7 +264,8 @@ def test_a_realtime_run_finishes_with_a_complete_readable_bag(tmp_path: Path, co
 
 @pytest.mark.slow
 @pytest.mark.parametrize("strategy", ["kalman_acc", "kalman_current", "kalman_acc_scheduled",
-                                      "kalman_current_scheduled"])
+                                      "kalman_current_scheduled", "kalman_acc_adaptive", "kalman_current_adaptive",
+                                      "input_shaper_ei"])
 def test_ros_and_batch_engines_agree_for_the_model_based_strategies(tmp_path: Path, config, strategy: str) -> None:
     """Slow: needs identified models (the cache, identified first when empty, as `run` does)."""
     from hybridpos.model_cache import ensure_models
@@ -276,3 +277,5 @@ def test_ros_and_batch_engines_agree_for_the_model_based_strategies(tmp_path: Pa
     batch = engine.run(PROGRAM, StrategySettings(strategy), config).recording
     assert np.max(np.abs(ros.tcp_actual.points_m - batch.tcp_actual.points_m)) <= 1e-9
     assert score_recording(ros).to_dict() == score_recording(batch).to_dict()
+    for key in ("models_dir", "models_plant_config_hash"):  # which models were used, said alike by both
+        assert ros.metadata[key] == batch.metadata[key]
