@@ -12,9 +12,15 @@ Which member: each cycle a residual r_i per member, in units of its measurement'
 mode (2nd-order Butterworth band [f_m/2, 2 f_m]), enters a forgetting cost
     J_i ← λ J_i + (1 − λ) (r_i² + (δ_i / 1 %)²),   λ = exp(−T / adaptive_memory_s),
 whose second term is a weak prior for the identified frequency (it decides only when nothing excites the mode).
-The frequency estimate δ̂ is the vertex of the parabola through the smallest J and its two neighbours; the output
-is the hat-function blend of the two members around δ̂, which is first-order exact between members 2 % apart
-(measured: the 50/50 blend of δ = ∓2 % on the nominal plant 8.7 µm, the exact member 8.9 µm). Residuals:
+The frequency estimate δ̂ is the vertex (δ_v, J_v) of the parabola through the smallest J and its two neighbours,
+trusted only when it explains the data clearly better than the identified model: δ̂ = c δ_v, c going from 1 to 0
+as J_v / J(δ = 0) rises from 0.2 to 0.35. Why: a machine that differs in something the family does not move
+(damping) makes δ_v wander for a moment (up to ±2 %) and the blend worse than the identified model (corner r5,
+bridge damping −30 %: 121 µm against 54 µm fixed); measured J_v / J(0) there ≥ 0.37 (5th percentile while
+|δ_v| > 0.5 %), on frequency mismatches ≤ 0.16 (95th percentile; mass +20 %: 0.014); with the gate the damping
+cases are the fixed model's figures. The output is the hat-function blend of the two members around δ̂, which is
+first-order exact between members 2 % apart (measured: the 50/50 blend of δ = ∓2 % on the nominal plant 8.7 µm,
+the exact member 8.9 µm). Residuals:
   acc      kinematic: r_i = â_i(t − τ) − sf(t), â_i the second difference of member i's TCP estimate p* + ê_i
            (posterior), τ the accelerometer lag the identified model holds (mode_family.accelerometer_lag_s, x:
            0.212 ms). The accelerometer measures the TCP's acceleration whatever the model, so the member whose
@@ -28,8 +34,8 @@ is the hat-function blend of the two members around δ̂, which is first-order e
 Memory (`adaptive_memory_s`, 0 = these defaults): acc 0.03 s (mousehole, mode −3 % / +3 % / −5 % / ramp −3 %
 over the cut: 19.0 / 15.6 / 31.5 / 24.6 µm; 0.1 s: 20.4 / 16.4 / 34.4 / 40.3 µm), current 0.1 s (0.03 s: 45.6 /
 90.0 / 93.9 µm; 0.3 s: 39.6 / 81.0 / 81.1 µm for nominal / −3 % / +3 %).
-Known limits (hybridpos.bench.accuracy_robust): the family has no damping parameter (bridge damping −30 %: 38 µm as
-the fixed model), and on the corners the residual at −3 % has a slow part the family does not explain (r5: 34 µm).
+Known limits (hybridpos.bench.accuracy_robust): the family has no damping parameter (bridge damping −30 %: 38 µm, the
+fixed model's), and on the corners the residual at −3 % has a slow part the family does not explain (r5: 34 µm).
 """
 
 from __future__ import annotations
@@ -50,6 +56,7 @@ from hybridpos.config import MachineConfig
 from hybridpos.pva import PvaSegment
 
 PRIOR_STEP = 0.01  # δ of one unit of the prior cost: 1 %
+CONFIDENT_BELOW, CONFIDENT_ABOVE = 0.2, 0.35  # J_min / J(δ = 0): the bank is trusted fully below, not above
 
 
 def bank_offsets(range_percent: float, step_percent: float) -> np.ndarray:
@@ -75,6 +82,8 @@ class ModeScaleTracker:
         self._forget = float(np.exp(-period_s / memory_s))
         self._prior = (offsets / PRIOR_STEP) ** 2
         self.cost = np.zeros(len(offsets))
+        self._identified = int(np.argmin(np.abs(offsets)))
+        self.confidence = 0.0
         self.offset = 0.0
 
     def update(self, residual: np.ndarray) -> None:
@@ -87,18 +96,24 @@ class ModeScaleTracker:
             x = y
         self.cost *= self._forget
         self.cost += (1.0 - self._forget) * (x * x + self._prior)
-        self.offset = self._vertex(self.cost.tolist())
+        J = self.cost.tolist()
+        offset, cost = self._vertex(J)
+        ratio = cost / J[self._identified] if J[self._identified] > 0.0 else 1.0
+        self.confidence = min(max((CONFIDENT_ABOVE - ratio) / (CONFIDENT_ABOVE - CONFIDENT_BELOW), 0.0), 1.0)
+        self.offset = self.confidence * offset
 
-    def _vertex(self, J: list[float]) -> float:
+    def _vertex(self, J: list[float]) -> tuple[float, float]:
+        """(δ, J) at the vertex of the parabola through the smallest cost and its neighbours."""
         d = self._offsets
         j = J.index(min(J))
         if j == 0 or j == len(J) - 1:
-            return d[j]
+            return d[j], J[j]
         curvature = J[j + 1] - 2.0 * J[j] + J[j - 1]
         if curvature <= 0.0:
-            return d[j]
+            return d[j], J[j]
         h = d[j + 1] - d[j]
-        return d[j] + min(max(-0.5 * h * (J[j + 1] - J[j - 1]) / curvature, -0.5 * h), 0.5 * h)
+        s = min(max(-0.5 * (J[j + 1] - J[j - 1]) / curvature, -0.5), 0.5)  # in steps h
+        return d[j] + s * h, J[j] + 0.25 * s * (J[j + 1] - J[j - 1])
 
     def weights(self) -> np.ndarray:
         """Hat-function weights of the members at δ̂ (scheduled.schedule_weights on the offsets grid)."""

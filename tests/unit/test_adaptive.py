@@ -67,6 +67,11 @@ def test_the_tracker_finds_the_minimum_between_members_and_rests_on_the_prior() 
     for _ in range(200):
         quiet.update(np.zeros(len(offsets)))
     assert quiet.offset == 0.0  # nothing excites the mode: the identified frequency
+    unexplained = ModeScaleTracker(offsets, 20.0, T, 0.03)
+    for k in range(2000):  # every member as wrong as the identified one, one a little less: not trusted
+        signal = np.sin(2 * np.pi * 20.0 * k * T)
+        unexplained.update(30.0 * (1.0 + 0.5 * (offsets != -0.04)) * signal)
+    assert unexplained.confidence == 0.0 and unexplained.offset == 0.0
 
 
 def _frames(cycles: int):
