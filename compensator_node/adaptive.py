@@ -144,7 +144,7 @@ class _AdaptiveAxisFilter:
         T = config.timing.control_period_s
         self.tracker = (ModeScaleTracker(self.offsets, modes[0][0], T, memory_s) if modes else None)
         self.lag_s = accelerometer_lag_s(model, modes[0][0]) if modes and signal == "acc" else 0.0
-        self.estimator.weights = schedule_weights(0.0, self.offsets)
+        self.estimator.weights = schedule_weights(0.0, self.offsets.tolist())
         self._tcp = np.zeros((4, len(self.offsets)))  # TCP estimates p* + ê_i at t_k−3 … t_k
         self._sf = np.zeros(2)  # accelerometer at t_k−1, t_k
         self._filled = 0
@@ -168,7 +168,7 @@ class _AdaptiveAxisFilter:
         a_prev = (tcp[3] - 2.0 * tcp[2] + tcp[1]) / period_s**2  # at t_k−1
         a_prev2 = (tcp[2] - 2.0 * tcp[1] + tcp[0]) / period_s**2  # at t_k−2
         s = self.lag_s / period_s
-        return (1.0 - s) * a_prev + s * a_prev2 - self._sf[0]
+        return np.asarray((1.0 - s) * a_prev + s * a_prev2 - self._sf[0])
 
 
 class KalmanAdaptive(KalmanEstimation):

@@ -163,7 +163,7 @@ def constrain_velocity_dc_gain(model: StateSpaceModel, target: np.ndarray, input
 def dc_gain(model: StateSpaceModel, input_name: str) -> np.ndarray:
     """G(1) = C (I − A)⁻¹ b + d of one input column, one value per output."""
     j = model.input_names.index(input_name)
-    return model.C @ np.linalg.solve(np.eye(model.order) - model.A, model.B[:, j]) + model.D[:, j]
+    return np.asarray(model.C @ np.linalg.solve(np.eye(model.order) - model.A, model.B[:, j]) + model.D[:, j])
 
 
 def with_dc_gain(model: StateSpaceModel, input_name: str, target: np.ndarray) -> StateSpaceModel:
