@@ -172,7 +172,7 @@ def write_figures(study: RobustnessResult, out_dir: Path, strategies: Sequence[s
     """One PNG per parameter: max contour error (log) against the mismatch, one panel per program."""
     files = []
     for parameter, points in POINTS.items():
-        fig = Figure(figsize=(11, 4.2), dpi=DPI)
+        fig = Figure(figsize=(12.5, 4.2), dpi=DPI)
         axes = fig.subplots(1, len(PROGRAMS), sharey=True)
         for ax, (program, radius) in zip(axes, PROGRAMS):
             for strategy in strategies:
@@ -192,9 +192,10 @@ def write_figures(study: RobustnessResult, out_dir: Path, strategies: Sequence[s
                           else f"{LABELS[parameter]} mismatch [%]")
             ax.grid(True, which="both", alpha=0.3)
         axes[0].set_ylabel("max contour error [µm]")
-        axes[-1].legend(fontsize=7, loc="best")
+        handles, names = axes[0].get_legend_handles_labels()
+        fig.legend(handles, names, fontsize=7, loc="center right")
         fig.suptitle(f"Robustness: {LABELS[parameter]} (models identified on the nominal machine)", fontsize=10)
-        fig.tight_layout()
+        fig.tight_layout(rect=(0.0, 0.0, 0.84, 1.0))
         path = out_dir / f"robustness_{parameter}.png"
         fig.savefig(path)
         files.append(path)
