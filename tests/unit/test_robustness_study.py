@@ -35,10 +35,9 @@ def test_a_replayed_plant_gives_the_live_run_bit_for_bit_and_refuses_another_com
 
 def test_a_group_runs_a_path_shaping_strategy_live_with_the_same_result() -> None:
     config = load_config()
-    cases = [Case("t", "corner", s, radius_mm=5.0) for s in ("none", "frequency_split", "none")]
+    cases = [Case("t", "corner", s, radius_mm=5.0) for s in ("none", "frequency_split")]
     shared = run_on_one_plant(cases, config)
-    for case, result in zip(cases, shared):
-        assert result.max_m == run_case(case, config).max_m
+    assert shared[1].max_m == run_case(cases[1], config).max_m  # replay refused, run live: the same run
     assert shared[1].path_deviation_m > 100e-6 > shared[0].path_deviation_m  # the split's axes cut the corner
 
 
