@@ -32,9 +32,10 @@ from sim_node.plant import Plant
 
 
 def run_case(case: Case, config: MachineConfig, *, plant: engine.PlantLike | None = None,
-             strategy: Strategy | None = None, samples: bool = True) -> CaseResult:
+             strategy: Strategy | None = None, samples: bool = True, path_deviation: bool = False) -> CaseResult:
     """One case on the batch engine, scored (DESIGN §9); keeps the fine samples of the cutting window unless
-    `samples` is off. `plant` and `strategy` as hybridpos.engine.run takes them."""
+    `samples` is off, and with `path_deviation` the axis command's (`command_contour_max_m`). `plant` and
+    `strategy` as hybridpos.engine.run takes them."""
     started = time.perf_counter()
     rec = engine.run(case_program(case, config), case.settings(), config, plant=plant, strategy=strategy).recording
     score = score_recording(rec)
@@ -43,7 +44,7 @@ def run_case(case: Case, config: MachineConfig, *, plant: engine.PlantLike | Non
     if not samples:
         sel[:] = False
     use = score.scanner.use_pct[:2]
-    deviation = None if samples else command_contour_max_m(rec)
+    deviation = command_contour_max_m(rec) if path_deviation else None
     return CaseResult(case, score.contour.max_m, score.contour.rms_m, score.contour_true.max_m,
                       score.scanner.saturation_time_s, max(u or 0.0 for u in use), time.perf_counter() - started,
                       t_ns[sel] / NS_PER_S, rec.tcp_true.points_m[sel], rec.tcp_actual.points_m[sel], deviation)
@@ -87,12 +88,13 @@ def run_on_one_plant(cases: Sequence[Case], config: MachineConfig) -> list[CaseR
         if recorded is not None:
             try:
                 out.append(run_case(case, config, plant=PlaybackPlant(recorded), strategy=_strategy(case, config),
-                                    samples=False))
+                                    samples=False, path_deviation=True))
                 continue
             except CommandDiffers:
                 pass
         plant = RecordingPlant(Plant(config))
-        out.append(run_case(case, config, plant=plant, strategy=_strategy(case, config), samples=False))
+        out.append(run_case(case, config, plant=plant, strategy=_strategy(case, config), samples=False,
+                            path_deviation=True))
         recorded = recorded or plant
     return out
 
