@@ -28,6 +28,9 @@ def test_a_replayed_plant_gives_the_live_run_bit_for_bit_and_refuses_another_com
     again = engine.run(PROGRAM, StrategySettings("none"), config, plant=PlaybackPlant(recorded)).recording
     np.testing.assert_array_equal(live.tcp_actual.points_m, again.tcp_actual.points_m)
     np.testing.assert_array_equal(live.specific_force.values, again.specific_force.values)
+    assert live.frames is not None and again.frames is not None  # the robot frames from the recorded states
+    np.testing.assert_array_equal(live.frames.translations_m, again.frames.translations_m)
+    np.testing.assert_array_equal(live.frames.rotations_xyzw, again.frames.rotations_xyzw)
     assert score_recording(live).to_dict() == score_recording(again).to_dict()
     with pytest.raises(CommandDiffers, match="cycle 0: the axis command differs"):
         engine.run(PROGRAM, StrategySettings("frequency_split"), config, plant=PlaybackPlant(recorded))
