@@ -11,11 +11,12 @@ laser state, with no dwell between, are blended; others stop at rest as in G61.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Iterator
 
 import numpy as np
 
 from hybridpos.geometry import PLANE_AXES, Arc, Line, Segment
-from trajectory_node.gcode import ZERO_LENGTH_M, Program
+from trajectory_node.gcode import ZERO_LENGTH_M, Move, Program
 
 MAX_BLEND_DEFLECTION_RAD = math.pi - 1e-3  # a near-reversal stops instead
 
@@ -23,36 +24,46 @@ MAX_BLEND_DEFLECTION_RAD = math.pi - 1e-3  # a near-reversal stops instead
 def planned_segments(program: Program) -> tuple[list[Segment], list[int]]:
     """The geometry to drive and, per segment, the index of the move it belongs to (a fillet: the move
     before the corner)."""
-    moves = program.moves
     dwell_before = {d.before_move for d in program.dwells}
-    fillets: dict[int, tuple[Arc, float]] = {}  # after move i: the fillet and its tangent distance l
-    for i in range(len(moves) - 1):
-        a, b = moves[i], moves[i + 1]
-        if (a.blend_tolerance_m is None or a.rapid or b.rapid or a.laser_on != b.laser_on
-                or not isinstance(a.segment, Line) or not isinstance(b.segment, Line) or i + 1 in dwell_before):
-            continue
-        fillet = _fillet(a.segment, b.segment, a.blend_tolerance_m)
-        if fillet is not None:
-            fillets[i] = fillet
-    if not fillets:
-        return [m.segment for m in moves], list(range(len(moves)))
-    segments: list[Segment] = []
-    owners: list[int] = []
-    for i, move in enumerate(moves):
-        seg = move.segment
-        trim_start = fillets[i - 1][1] if i - 1 in fillets else 0.0
-        trim_end = fillets[i][1] if i in fillets else 0.0
-        if trim_start or trim_end:
-            assert isinstance(seg, Line)  # fillets join lines only
-            d = (seg.end - seg.start) / seg.length
-            seg = Line(seg.start + d * trim_start, seg.end - d * trim_end)
-        if seg.length >= ZERO_LENGTH_M:
-            segments.append(seg)
-            owners.append(i)
-        if i in fillets:
-            segments.append(fillets[i][0])
-            owners.append(i)
-    return segments, owners
+    pairs = list(blended_segments((m, i in dwell_before) for i, m in enumerate(program.moves)))
+    return [seg for seg, _ in pairs], [owner for _, owner in pairs]
+
+
+def blended_segments(moves: Iterable[tuple[Move, bool]]) -> Iterator[tuple[Segment, int]]:
+    """(segment, index of its move) of the geometry to drive, for moves given with whether a dwell comes before
+    each; a move's segments come once the next move is known (its fillet depends on it)."""
+    prev: Move | None = None
+    trim_start = 0.0
+    i = -1
+    for i, (move, dwell_before) in enumerate(moves):
+        if prev is not None:
+            fillet = None
+            if (prev.blend_tolerance_m is not None and not prev.rapid and not move.rapid
+                    and prev.laser_on == move.laser_on and isinstance(prev.segment, Line)
+                    and isinstance(move.segment, Line) and not dwell_before):
+                fillet = _fillet(prev.segment, move.segment, prev.blend_tolerance_m)
+            yield from _move_segments(prev, i - 1, trim_start, fillet)
+            trim_start = fillet[1] if fillet is not None else 0.0
+        prev = move
+    if prev is not None:
+        yield from _move_segments(prev, i, trim_start, None)
+
+
+def _move_segments(move: Move, index: int, trim_start: float,
+                   fillet: tuple[Arc, float] | None) -> Iterator[tuple[Segment, int]]:
+    """The move's line (trimmed by the fillets before and after it) and the fillet after it."""
+    seg = move.segment
+    trim_end = fillet[1] if fillet is not None else 0.0
+    if trim_start or trim_end:
+        assert isinstance(seg, Line)  # fillets join lines only
+        d = (seg.end - seg.start) / seg.length
+        seg = Line(seg.start + d * trim_start, seg.end - d * trim_end)
+        if seg.length >= ZERO_LENGTH_M:  # untrimmed moves are at least that long (the parser drops shorter)
+            yield seg, index
+    else:
+        yield seg, index
+    if fillet is not None:
+        yield fillet[0], index
 
 
 def _fillet(a: Line, b: Line, tolerance_m: float) -> tuple[Arc, float] | None:

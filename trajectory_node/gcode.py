@@ -18,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import re
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -34,6 +35,8 @@ ZERO_LENGTH_M = 1e-9  # moves shorter than this are dropped with a note
 ARC_TOLERANCE_M = 2e-6  # |r_end − r_start| allowed, or ARC_TOLERANCE_REL·r if larger
 ARC_TOLERANCE_REL = 1e-4
 TWO_PI = 2.0 * math.pi
+BOM = "\ufeff"
+READ_CHUNK_CHARS = 1 << 20
 
 
 @dataclass(frozen=True, slots=True)
@@ -237,17 +240,18 @@ class _State:
 
 
 class _Parser:
-    def __init__(self, text: str, name: str, travel: Travel | None, rapid_velocity_m_s: float,
-                 kerf_widths_m: tuple[float, ...] = ()) -> None:
-        self.text, self.name = text, name
+    def __init__(self, name: str, travel: Travel | None, rapid_velocity_m_s: float,
+                 kerf_widths_m: tuple[float, ...] = (), every_feed_move_cuts: bool = False) -> None:
+        self.name = name
+        self.every_feed_move_cuts = every_feed_move_cuts
         self.kerf_widths_m = kerf_widths_m
         self.comp = Compensator(self.release)
         self.tool_m = [0.0, 0.0, 0.0]  # where the last released move ends (with kerf compensation, not position_m)
         self.bounds = travel.bounds() if travel is not None else None
         self.rapid_velocity_m_s = rapid_velocity_m_s
         self.state = _State([0.0, 0.0, 0.0])
-        self.moves: list[Move] = []
-        self.dwells: list[Dwell] = []
+        self.n_moves = 0
+        self.out: list[Move | Dwell] = []  # released, not yet handed out by items()
         self.notes: list[str] = []
         self.errors: list[ProgramError] = []
         self.saw_laser_code = False
@@ -259,9 +263,13 @@ class _Parser:
     def note(self, line: int, col: int, message: str) -> None:
         self.notes.append(f"{self.where(line, col)}: {message}")
 
-    def run(self) -> Program | None:
+    def items(self, lines: Iterable[str]) -> Iterator[Move | Dwell]:
+        """The program's moves and dwells in order, as each line is read; none once an error was found (the
+        rest is still read for its errors). Moves carry the laser state as programmed (see Program)."""
         percent_seen = False
-        for lineno, raw in enumerate(self.text.splitlines(), start=1):
+        for lineno, raw in enumerate(lines, start=1):
+            if lineno == 1 and raw.startswith(BOM):  # a UTF-8 byte-order mark, as some editors write it
+                raw = raw[1:]
             if self.state.ended:
                 if raw.strip():
                     self.note(lineno, 1, "lines after the program end are ignored")
@@ -274,8 +282,8 @@ class _Parser:
                 continue
             try:
                 text = raw
-                if "(" in raw or ";" in raw:
-                    text, unclosed = _strip_comments(raw)
+                if "(" in text or ";" in text:
+                    text, unclosed = _strip_comments(text)
                     if unclosed is not None:
                         raise _BlockError(unclosed, "unclosed comment: '(' without ')' on this line")
                 if not text.strip():
@@ -286,19 +294,30 @@ class _Parser:
             except ArithmeticError as exc:  # numbers so large that the geometry overflows
                 self.errors.append(ProgramError(f"{self.where(lineno, 1)}: cannot compute this move ({exc}); "
                                                 "check the magnitude of its numbers"))
+            if self.out:
+                yield from self._hand_out()
         try:
             self.comp.finish()
         except _BlockError as exc:
             self.errors.append(ProgramError(f"{self.where(exc.line or 1, exc.col)}: {exc.message}"))
-        if not self.errors and not self.moves:
+        yield from self._hand_out()
+        if not self.errors and not self.n_moves:
             self.errors.append(ProgramError(f"{self.where(1, 1)}: program without motion: no G0, G1, G2 or "
                                             "G3 move (give at least one move)"))
+
+    def _hand_out(self) -> list[Move | Dwell]:
+        out, self.out = ([] if self.errors else self.out), []
+        return out
+
+    def run(self, text: str) -> Program | None:
+        items = list(self.items(text.splitlines()))
         if self.errors:
             return None
-        moves = self.moves
+        moves = [m for m in items if isinstance(m, Move)]
         if not self.saw_laser_code:
             moves = [m if m.rapid else dataclasses.replace(m, laser_on=True) for m in moves]
-        return Program(self.name, self.text, tuple(moves), tuple(self.notes), tuple(self.dwells))
+        return Program(self.name, text, tuple(moves), tuple(self.notes),
+                       tuple(d for d in items if isinstance(d, Dwell)))
 
     # --- one block --------------------------------------------------------------------------
     def block(self, words: list[tuple[str, str, int]], line: int) -> None:
@@ -471,15 +490,21 @@ class _Parser:
             segment = Line(np.array(start), np.array(end))
             extent = [(min(a, b), max(a, b)) for a, b in zip(start, end)]
         self.check_travel(extent, end, values, motion_col)
-        self.moves.append(dataclasses.replace(move, segment=segment))
+        self.emit(dataclasses.replace(move, segment=segment))
         st.position_m = end
         self.tool_m = end
+
+    def emit(self, move: Move) -> None:
+        if self.every_feed_move_cuts and not move.rapid:
+            move = dataclasses.replace(move, laser_on=True)
+        self.out.append(move)
+        self.n_moves += 1
 
     def release(self, q: Queued) -> None:
         """A compensated move (or a dwell) that kerf compensation has let go: made into the program's."""
         if q.kind == "dwell":
             seconds, line, laser_on = q.payload
-            self.dwells.append(Dwell(len(self.moves), seconds, line, laser_on))
+            self.out.append(Dwell(self.n_moves, seconds, line, laser_on))
             return
         move, col = q.payload
         start, end = self.tool_m, list(q.end)
@@ -496,7 +521,7 @@ class _Parser:
         outside = outside_travel(extent, self.bounds)
         if outside is not None:
             raise _BlockError(col, f"{outside[2]} (kerf-compensated path)", move.line)
-        self.moves.append(dataclasses.replace(move, segment=segment))
+        self.emit(dataclasses.replace(move, segment=segment))
         self.tool_m = end
 
     def cutter(self, code: tuple[int, str, int], values: dict[str, tuple[float, int]]) -> None:
@@ -672,8 +697,8 @@ def check_program(text: str, name: str = "<program>", *, travel: Travel | None =
                   rapid_velocity_m_s: float = math.inf,
                   kerf_widths_m: tuple[float, ...] = ()) -> tuple[Program | None, list[ProgramError]]:
     """Parse `text`; return (program, []) or (None, every error found). `kerf_widths_m`: the D table."""
-    parser = _Parser(text, name, travel, rapid_velocity_m_s, kerf_widths_m)
-    program = parser.run()
+    parser = _Parser(name, travel, rapid_velocity_m_s, kerf_widths_m)
+    program = parser.run(text)
     return program, parser.errors
 
 
@@ -698,6 +723,72 @@ def read_program_text(path: str | Path) -> str:
     except (OSError, UnicodeDecodeError) as exc:
         reason = exc.strerror if isinstance(exc, OSError) else "not a text file"
         raise ProgramError(f"{path}:0:0: cannot read program ({reason}); give the path of a G-code file") from None
+
+
+def read_program_lines(path: str | Path) -> Iterator[str]:
+    """The lines of a program file as str.splitlines() gives them, read in chunks (bounded memory); an unreadable
+    file is a ProgramError."""
+    path = Path(path)
+    try:
+        with path.open() as f:
+            carry = ""
+            while chunk := f.read(READ_CHUNK_CHARS):
+                text = carry + chunk
+                pieces = text.splitlines(keepends=True)
+                last = pieces[-1]  # incomplete unless it ends in a line break that is not a '\r' before '\n'
+                carry = last if last.endswith("\r") or last.splitlines()[0] == last else ""
+                yield from text[:len(text) - len(carry)].splitlines()
+            if carry:
+                yield from carry.splitlines()
+    except (OSError, UnicodeDecodeError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) else "not a text file"
+        raise ProgramError(f"{path}:0:0: cannot read program ({reason}); give the path of a G-code file") from None
+
+
+class ProgramReader:
+    """A program read line by line: iterating gives its moves and dwells in program order as they are read
+    (a Dwell's `before_move` counts the moves handed out before it), with bounded memory; nothing more once an
+    error is found. After the iteration, `errors` holds every error (as check_program) and `notes` the notes.
+
+    The laser state of a move is the programmed one; a program without M3/M4/M5 cuts on every feed move, which
+    only its end tells (`cuts_every_feed_move`), unless `every_feed_move_cuts` (known from an earlier pass)
+    says so from the start. A file that cannot be read is one error, as for check_file.
+    """
+
+    def __init__(self, source: str | Path, name: str | None = None, *, text: str | None = None,
+                 travel: Travel | None = None, rapid_velocity_m_s: float = math.inf,
+                 kerf_widths_m: tuple[float, ...] = (), every_feed_move_cuts: bool = False) -> None:
+        self.name = name or str(source)
+        self._source, self._text = source, text
+        self._parser = _Parser(self.name, travel, rapid_velocity_m_s, kerf_widths_m, every_feed_move_cuts)
+        self.errors: list[ProgramError] = self._parser.errors
+        self.notes: list[str] = self._parser.notes
+
+    @property
+    def cuts_every_feed_move(self) -> bool:
+        """No M3/M4/M5 in the program (read to its end): every feed move cuts (DESIGN §5)."""
+        return not self._parser.saw_laser_code
+
+    def __iter__(self) -> Iterator[Move | Dwell]:
+        lines = self._text.splitlines() if self._text is not None else read_program_lines(self._source)
+        try:
+            yield from self._parser.items(lines)
+        except ProgramError as exc:  # the file became unreadable (e.g. not text further on)
+            self.errors.append(exc)
+
+
+def program_items(program: Program) -> Iterator[Move | Dwell]:
+    """A Program's moves and dwells in the order a ProgramReader gives them."""
+    dwells = iter(program.dwells)
+    dwell = next(dwells, None)
+    for i, move in enumerate(program.moves):
+        while dwell is not None and dwell.before_move <= i:
+            yield dwell
+            dwell = next(dwells, None)
+        yield move
+    while dwell is not None:
+        yield dwell
+        dwell = next(dwells, None)
 
 
 INTERPRETERS = ("builtin", "linuxcnc")  # this parser (fast, embedded) | LinuxCNC's own (trajectory_node.linuxcnc)

@@ -24,7 +24,8 @@ from hybridpos.geometry import PLANE_AXES, Arc, Segment
 class SegmentTable:
     """Segments laid end to end along one arc-length coordinate s (segment n covers [s0[n], s0[n] + L[n]])."""
 
-    def __init__(self, segments: Sequence[Segment]) -> None:
+    def __init__(self, segments: Sequence[Segment], s_start_m: float = 0.0) -> None:
+        """`s_start_m`: s at the start of the first segment (a table of a stretch of a longer path)."""
         n = len(segments)
         self.segments = tuple(segments)
         self.c, self.e1, self.e2, self.d = (np.zeros((n, 3)) for _ in range(4))
@@ -51,8 +52,8 @@ class SegmentTable:
             e1[rows, i], e2[rows, j], d[rows, k] = 1.0, 1.0, (n1 - n0) / length
             self.c[arcs], self.e1[arcs], self.e2[arcs], self.d[arcs] = c, e1, e2, d
             self.r[arcs], self.phi0[arcs], self.omega[arcs], self.length[arcs] = r, phi0, sweep / length, length
-        self.s0 = np.concatenate(([0.0], np.cumsum(self.length)[:-1])) if n else np.zeros(0)
-        self.total_length_m = float(self.s0[-1] + self.length[-1]) if n else 0.0
+        self.s0 = np.cumsum(np.concatenate(([s_start_m], self.length[:-1]))) if n else np.zeros(0)
+        self.s_end_m = float(self.s0[-1] + self.length[-1]) if n else s_start_m
         self.curvature_magnitude = self.r * self.omega**2
         # for the scalar path (a few samples per call): one packed row per segment, plain-float lists
         self._packed = np.hstack((self.c, self.e1, self.e2, self.d, self.r[:, None], self.phi0[:, None],
@@ -90,12 +91,15 @@ class SegmentTable:
     def end_tangents(self) -> np.ndarray:
         return self.evaluate(np.arange(len(self.length)), self.length.copy())[1]
 
-    def points(self, spacing_m: float) -> np.ndarray:
-        """(m, 3) points along all segments, at most `spacing_m` apart, both ends of every segment included."""
+    def points(self, spacing_m: float, with_end: bool = True) -> np.ndarray:
+        """(m, 3) points along all segments, at most `spacing_m` apart, both ends of every segment included
+        (the last one's end only `with_end`)."""
         n = np.maximum(np.ceil(self.length / spacing_m).astype(int), 1)
         seg = np.repeat(np.arange(len(n)), n)
         first = np.repeat(np.cumsum(n) - n, n)
         u = (np.arange(int(n.sum())) - first) * (self.length[seg] / n[seg])
         p = self.evaluate(seg, u)[0]
+        if not with_end:
+            return p
         end = self.evaluate(np.array([len(n) - 1]), self.length[-1:])[0]
         return np.concatenate((p, end))
