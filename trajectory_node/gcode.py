@@ -462,9 +462,10 @@ class _Parser:
         st.arc_not_allowed = False
         if rapid and st.laser_on:
             self.note(line, motion_col, "G0 with the laser on cuts at rapid speed")
-        move = Move(Line(np.zeros(3), np.zeros(3)), rapid, feed_m_s, st.laser_on, line, st.exact_stop,
-                    st.blend_tolerance_m, st.power)  # its segment is set where the move is made
+        laser_on = st.laser_on or (self.every_feed_move_cuts and not rapid)
         if self.comp.active:
+            move = Move(Line(np.zeros(3), np.zeros(3)), rapid, feed_m_s, laser_on, line, st.exact_stop,
+                        st.blend_tolerance_m, st.power)  # its segment is set once compensation releases it
             self.comp.inch = st.unit_m == INCH_M
             try:
                 if is_arc:
@@ -490,13 +491,11 @@ class _Parser:
             segment = Line(np.array(start), np.array(end))
             extent = [(min(a, b), max(a, b)) for a, b in zip(start, end)]
         self.check_travel(extent, end, values, motion_col)
-        self.emit(dataclasses.replace(move, segment=segment))
+        self.emit(Move(segment, rapid, feed_m_s, laser_on, line, st.exact_stop, st.blend_tolerance_m, st.power))
         st.position_m = end
         self.tool_m = end
 
     def emit(self, move: Move) -> None:
-        if self.every_feed_move_cuts and not move.rapid:
-            move = dataclasses.replace(move, laser_on=True)
         self.out.append(move)
         self.n_moves += 1
 
@@ -760,16 +759,39 @@ class ProgramReader:
                  kerf_widths_m: tuple[float, ...] = (), every_feed_move_cuts: bool = False) -> None:
         self.name = name or str(source)
         self._source, self._text = source, text
+        self._options = (travel, rapid_velocity_m_s, kerf_widths_m)
         self._parser = _Parser(self.name, travel, rapid_velocity_m_s, kerf_widths_m, every_feed_move_cuts)
         self.errors: list[ProgramError] = self._parser.errors
         self.notes: list[str] = self._parser.notes
+        self._program: Program | None = None
+
+    @classmethod
+    def of(cls, name: str, program: Program | None, errors: list[ProgramError]) -> ProgramReader:
+        """The same interface over a program read whole (by another interpreter)."""
+        reader = cls(name, name)
+        reader._program = program
+        reader.errors[:] = errors
+        reader.notes[:] = program.notes if program is not None else ()
+        return reader
+
+    def reread(self) -> ProgramReader:
+        """A reader for another pass over the same program, laser states resolved from this (finished) pass."""
+        if self._program is not None:
+            return self
+        travel, rapid_velocity_m_s, kerf_widths_m = self._options
+        return ProgramReader(self._source, self.name, text=self._text, travel=travel,
+                             rapid_velocity_m_s=rapid_velocity_m_s, kerf_widths_m=kerf_widths_m,
+                             every_feed_move_cuts=self.cuts_every_feed_move)
 
     @property
     def cuts_every_feed_move(self) -> bool:
         """No M3/M4/M5 in the program (read to its end): every feed move cuts (DESIGN §5)."""
-        return not self._parser.saw_laser_code
+        return not self._parser.saw_laser_code and self._program is None
 
     def __iter__(self) -> Iterator[Move | Dwell]:
+        if self._program is not None or self.errors:
+            yield from program_items(self._program) if self._program is not None else ()
+            return
         lines = self._text.splitlines() if self._text is not None else read_program_lines(self._source)
         try:
             yield from self._parser.items(lines)
@@ -807,6 +829,18 @@ def check_file(path: str | Path, name: str | None = None, *, travel: Travel | No
         raise ValueError(f"interpreter {interpreter!r} is not one of {', '.join(INTERPRETERS)}")
     return check_program(read_program_text(path), name or str(path), travel=travel,
                          rapid_velocity_m_s=rapid_velocity_m_s, kerf_widths_m=kerf_widths_m)
+
+
+def program_reader(path: str | Path, *, travel: Travel | None = None, rapid_velocity_m_s: float = math.inf,
+                   kerf_widths_m: tuple[float, ...] = (), interpreter: str = "builtin",
+                   every_feed_move_cuts: bool = False) -> ProgramReader:
+    """A ProgramReader of a program file read by `interpreter` (LinuxCNC's reads the whole program first)."""
+    if interpreter == "builtin":
+        return ProgramReader(path, travel=travel, rapid_velocity_m_s=rapid_velocity_m_s, kerf_widths_m=kerf_widths_m,
+                             every_feed_move_cuts=every_feed_move_cuts)
+    program, errors = check_file(path, travel=travel, rapid_velocity_m_s=rapid_velocity_m_s,
+                                 kerf_widths_m=kerf_widths_m, interpreter=interpreter)
+    return ProgramReader.of(str(path), program, errors)
 
 
 def load_program(path: str | Path, *, travel: Travel | None = None, rapid_velocity_m_s: float = math.inf,

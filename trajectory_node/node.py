@@ -1,5 +1,9 @@
 """trajectory_node: streams the planned program as two-point PVA setpoints, running ahead of the clock.
 
+At start it reads and plans the whole program once (its errors end the node with exit 2; the path for viewing);
+then it reads and plans it again as the setpoints go out, holding only the sections around the clock (bounded
+memory on a long program; the consumers give the first setpoint `startup_timeout_s`).
+
 On /clock stamped t_c it publishes /trajectory/setpoint for every cycle up to t_c + `lead_cycles`·T (the path
 is known ahead, so the setpoint never sits on the lockstep's critical path), /trajectory/status whenever the
 program line, move, laser state or completion changes, and /trajectory/path once (latched) for viewing.
@@ -9,6 +13,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
@@ -18,8 +23,9 @@ from hybridpos.config import PROGRAM_DIR
 from hybridpos.lockstep import StampQueue
 from hybridpos.nodebase import ContractNode, run_node
 from hybridpos.rosio import from_time, pva_to_msg, to_time
-from trajectory_node.gcode import INTERPRETERS, load_program
-from trajectory_node.planner import PathStatus, plan_path
+from trajectory_node.gcode import INTERPRETERS, program_reader
+from trajectory_node.planner import PathStatus, PathStream, plan_sections
+from trajectory_node.section import path_points
 from trajectory_node.stream import STATUS_NAME, setpoint_segment, status_report
 
 PATH_SPACING_M = 1e-3
@@ -34,9 +40,14 @@ class TrajectoryNode(ContractNode):
         self.lead_cycles = self.declare("lead_cycles", 5, "setpoints published ahead of /clock", lo=1, hi=90)
         interpreter = self.declare("interpreter", "builtin", "G-code interpreter: builtin (our parser) or linuxcnc "
                                    "(LinuxCNC's rs274, fetched into the cache)", choices=INTERPRETERS)
-        self.program = load_program(program_file, travel=self.config.travel,
-                                    kerf_widths_m=self.config.kerf.kerf_width_m, interpreter=interpreter)
-        self.path = plan_path(self.program, self.config.path_limits)
+        reader = program_reader(program_file, travel=self.config.travel,
+                                kerf_widths_m=self.config.kerf.kerf_width_m, interpreter=interpreter)
+        limits = self.config.path_limits
+        points = path_points(plan_sections(reader, limits), PATH_SPACING_M)  # the first pass: errors, the path
+        if reader.errors:
+            raise reader.errors[0]
+        self.program_name = reader.name
+        self.path = PathStream(plan_sections(reader.reread(), limits))
         self._setpoint = self.contract_publisher(contract.SETPOINT)
         self._status = self.contract_publisher(contract.STATUS)
         self._path_pub = self.contract_publisher(contract.PATH)
@@ -45,12 +56,12 @@ class TrajectoryNode(ContractNode):
         self.next_k = 0
         self._last_status: PathStatus | None = None
         self.subscribe(contract.CLOCK, self._on_clock)
-        self._publish_path()
+        self._publish_path(points)
 
-    def _publish_path(self) -> None:
+    def _publish_path(self, points: np.ndarray) -> None:
         msg = Path()
         msg.header.frame_id = contract.FRAME_ID
-        for p in self.path.path_points(PATH_SPACING_M):
+        for p in points:
             pose = PoseStamped()
             pose.header.frame_id = contract.FRAME_ID
             pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (float(v) for v in p)
@@ -80,7 +91,7 @@ class TrajectoryNode(ContractNode):
     def _publish_status(self, stamp_ns: int, status: PathStatus) -> None:
         msg = DiagnosticArray()
         msg.header.stamp = to_time(stamp_ns)
-        message, values = status_report(self.program.name, status)
+        message, values = status_report(self.program_name, status)
         msg.status = [DiagnosticStatus(level=bytes([0]), name=STATUS_NAME, hardware_id=self.get_name(),
                                        message=message, values=[KeyValue(key=k, value=v) for k, v in values.items()])]
         self._status.publish(msg)

@@ -35,7 +35,7 @@ from trajectory_node.gcode import Dwell, Move, Program, program_items
 from trajectory_node.section import SMALL_SAMPLE, FeedReduction, PathSection, PathStatus, path_points
 from trajectory_node.segtable import SegmentTable
 
-__all__ = ["FeedReduction", "PathStatus", "PlannedPath", "PathStream", "plan_path", "plan_sections"]
+__all__ = ["FeedReduction", "PathStatus", "PathStream", "PlannedPath", "plan_path", "plan_sections"]
 
 TANGENT_TOLERANCE_RAD = 1e-4
 BATCH_SEGMENTS = 4096  # segments measured at once
@@ -59,8 +59,8 @@ class _Planner:
         self.seg_dwells: dict[int, list[tuple[int, Dwell]]] = {}  # by global index of the segment they precede
         self.batch: list[tuple[Segment, int]] = []
         self.open: dict[str, np.ndarray] = {}
-        self.open_segments: list[Segment] = []
-        self.n_segments = 0  # measured so far; the open stretch starts at n_segments − len(open_segments)
+        self.open_tables: list[SegmentTable] = []
+        self.n_segments = 0  # measured so far; the open stretch is the last len(open["length"]) of them
         self.s_end_m = 0.0
         self.t_end_s = 0.0
         self.start_speed: float | None = None  # the open stretch continues a chain, entering at this speed
@@ -135,14 +135,14 @@ class _Planner:
             "curvature": table.curvature_magnitude, "s0": table.s0,
         }
         self.open = {k: np.concatenate((self.open[k], v)) if self.open else v for k, v in columns.items()}
-        self.open_segments += segments
+        self.open_tables.append(table)
         self.n_segments += n
         self.s_end_m = table.s_end_m
         self.prev = (tan_end[-1], bool(rapid[-1]), int(move_idx[-1]))
 
     def _emit(self, final: bool) -> Iterator[PathSection]:
         """The section of the open stretch whose speeds are settled (all of it when `final`)."""
-        n = len(self.open_segments)
+        n = len(self.open["length"]) if self.open else 0
         if n == 0:
             return
         end_speed = None
@@ -161,7 +161,7 @@ class _Planner:
                 return
         yield self._section(cut, end_speed, final)
         self.open = {k: v[cut:] for k, v in self.open.items()}
-        del self.open_segments[:cut]
+        self.open_tables = [SegmentTable.join(self.open_tables, cut)] if n > cut else []
         self.start_speed = end_speed
         self.settle_at = self.settle_segments
 
@@ -180,7 +180,7 @@ class _Planner:
 
     def _section(self, cut: int, end_speed: float | None, final: bool) -> PathSection:
         c = {k: v[:cut] for k, v in self.open.items()}
-        seg0 = self.n_segments - len(self.open_segments)
+        seg0 = self.n_segments - len(self.open["length"])
         runs = profile.plan_runs(c["limit"], c["length"], c["s0"], c["chain_start"], c["accel"], c["jerk"],
                                  start_m_s=self.start_speed, end_m_s=end_speed)
         dwells: dict[int, Dwell] = {}
@@ -205,7 +205,7 @@ class _Planner:
             self.held = None
         if not final and reductions and reductions[-1].move_index == int(c["move"][-1]):
             self.held = reductions.pop()
-        table = SegmentTable(self.open_segments[:cut], float(c["s0"][0]))
+        table = SegmentTable.join(self.open_tables, 0, cut)
         return PathSection(table, rows, c["move"], c["line"], c["laser"], dwells, t_end if final else None,
                            tuple(reductions))
 
@@ -246,9 +246,10 @@ class PlannedPath(PathSection):
     def __init__(self, program: Program, sections: list[PathSection]) -> None:
         offsets = np.cumsum([0] + [len(s.table.length) for s in sections[:-1]])
         rows = np.concatenate([s._rows + np.array([0, 0, 0, 0, 0, off, off, 0]) for s, off in zip(sections, offsets)])
-        table = SegmentTable([seg for s in sections for seg in s.table.segments])
-        super().__init__(table, rows, *(np.concatenate([getattr(s, k) for s in sections])
-                                        for k in ("seg_move", "seg_line", "seg_laser")),
+        table = SegmentTable.join([s.table for s in sections])
+        seg_move, seg_line, seg_laser = (np.concatenate([getattr(s, k) for s in sections])
+                                         for k in ("seg_move", "seg_line", "seg_laser"))
+        super().__init__(table, rows, seg_move, seg_line, seg_laser,
                          {i: d for s in sections for i, d in s.dwells.items()}, sections[-1].duration_s,
                          tuple(r for s in sections for r in s.feed_reductions))
         self.program = program
@@ -301,12 +302,11 @@ class PathStream:
         which = np.maximum(np.searchsorted([s.start_s for s in self._loaded], t, side="right") - 1, 0)
         if which.min() == which.max():
             return self._loaded[int(which[0])].sample(t, small)
-        out = tuple(np.empty((len(t), 3)) for _ in range(3))
+        p, v, a = np.empty((len(t), 3)), np.empty((len(t), 3)), np.empty((len(t), 3))
         for i in np.unique(which).tolist():
             sel = which == i
-            for o, part in zip(out, self._loaded[i].sample(t[sel], small)):
-                o[sel] = part
-        return out
+            p[sel], v[sel], a[sel] = self._loaded[i].sample(t[sel], small)
+        return p, v, a
 
     def status_at(self, t_s: float) -> PathStatus:
         """As PlannedPath.status_at."""

@@ -122,7 +122,8 @@ class PathSection:
 
 def path_points(sections: Iterable[PathSection], spacing_m: float, max_points: int = MAX_PATH_POINTS) -> np.ndarray:
     """(n, 3) points of the whole path, at most spacing_m apart (for /trajectory/path); a path of more than
-    `max_points` keeps every 2^m-th of them (the smallest m that fits) and always its end point."""
+    `max_points` keeps every 2^m-th of them (the smallest m that fits) and always its end point. None for no
+    section."""
     kept: list[np.ndarray] = []
     count, n_kept, stride, last = 0, 0, 1, None
     for section in sections:
@@ -133,6 +134,7 @@ def path_points(sections: Iterable[PathSection], spacing_m: float, max_points: i
         while n_kept > max_points:  # the kept points have indices 0, stride, 2·stride, ...: keep every other
             kept = [np.concatenate(kept)[::2]]
             stride, n_kept = 2 * stride, len(kept[0])
-    assert last is not None, "a path has at least one section"
+    if last is None:
+        return np.zeros((0, 3))
     end = last.table.evaluate(np.array([len(last.table.length) - 1]), last.table.length[-1:])[0]
     return np.concatenate((*kept, end))

@@ -20,6 +20,8 @@ import numpy as np
 
 from hybridpos.geometry import PLANE_AXES, Arc, Segment
 
+_ARRAYS = ("c", "e1", "e2", "d", "r", "phi0", "omega", "length", "s0", "curvature_magnitude")
+
 
 class SegmentTable:
     """Segments laid end to end along one arc-length coordinate s (segment n covers [s0[n], s0[n] + L[n]])."""
@@ -55,11 +57,25 @@ class SegmentTable:
         self.s0 = np.cumsum(np.concatenate(([s_start_m], self.length[:-1]))) if n else np.zeros(0)
         self.s_end_m = float(self.s0[-1] + self.length[-1]) if n else s_start_m
         self.curvature_magnitude = self.r * self.omega**2
+        self._derived()
+
+    def _derived(self) -> None:
         # for the scalar path (a few samples per call): one packed row per segment, plain-float lists
         self._packed = np.hstack((self.c, self.e1, self.e2, self.d, self.r[:, None], self.phi0[:, None],
                                   self.omega[:, None]))
         self.s0_list = self.s0.tolist()
         self.length_list = self.length.tolist()
+
+    @classmethod
+    def join(cls, tables: Sequence[SegmentTable], start: int = 0, stop: int | None = None) -> SegmentTable:
+        """Segments start..stop of consecutive tables as one table (the same numbers); at least one segment."""
+        out = cls.__new__(cls)
+        out.segments = tuple(seg for t in tables for seg in t.segments)[start:stop]
+        for name in _ARRAYS:
+            setattr(out, name, np.concatenate([getattr(t, name) for t in tables])[start:stop])
+        out.s_end_m = float(out.s0[-1] + out.length[-1])
+        out._derived()
+        return out
 
     def evaluate(self, seg: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """p, T, K at arc length u inside segments seg (arrays of equal shape); each (..., 3)."""

@@ -10,12 +10,12 @@ import numpy as np
 
 from hybridpos import contract
 from hybridpos.pva import Pva, PvaSegment
-from trajectory_node.planner import PathStatus, PlannedPath
+from trajectory_node.planner import PathStatus, PathStream, PlannedPath
 
 STATUS_NAME = f"{contract.TRAJECTORY}: status"
 
 
-def setpoint_segment(path: PlannedPath, k: int, period_ns: int) -> PvaSegment:
+def setpoint_segment(path: PlannedPath | PathStream, k: int, period_ns: int) -> PvaSegment:
     """The setpoint for [t_k, t_k+1]: the path's p, v, a at both ends."""
     t0_ns = contract.stamp_ns(k, period_ns)
     p, v, a = path.sample(np.array([t0_ns, t0_ns + period_ns]) / contract.NS_PER_S)

@@ -32,7 +32,7 @@ from sim_node.frames import FRAME_NAMES, FRAME_PARENTS, FrameSample, MachineFram
 from sim_node.plant import Plant
 from sim_node.urdf import build_urdf
 from trajectory_node.gcode import Program, load_program
-from trajectory_node.planner import PlannedPath, plan_path
+from trajectory_node.planner import plan_path
 from trajectory_node.stream import setpoint_segment
 
 
@@ -48,10 +48,11 @@ class Result:
         return self.simulated_time_s / self.wall_time_s
 
 
-def last_cycle(path: PlannedPath, config: MachineConfig) -> int:
-    """Index of the run's last cycle: program end plus `settle_time_s`, rounded up to the control grid."""
+def last_cycle(duration_s: float, config: MachineConfig) -> int:
+    """Index of the run's last cycle: program end (the planned duration) plus `settle_time_s`, rounded up to the
+    control grid."""
     t = config.timing
-    return math.ceil(round((path.duration_s + t.settle_time_s) / t.control_period_s, 9))
+    return math.ceil(round((duration_s + t.settle_time_s) / t.control_period_s, 9))
 
 
 def _frame_series(config: MachineConfig, frames: MachineFrames, views: list[tuple[int, FrameSample]]) -> FrameSeries:
@@ -89,7 +90,7 @@ def run(program: Program | str | Path, settings: StrategySettings, config: Machi
                                interpreter=interpreter)
     path = plan_path(program, planner.path_limits)
     period_ns, period_s = config.timing.control_period_ns, config.timing.control_period_s
-    n = last_cycle(path, config) + 1
+    n = last_cycle(path.duration_s, config) + 1
     started = time.perf_counter()
     plant, scanner = Plant(config), Scanner(config)
     frames, views = MachineFrames(plant.gantry), []

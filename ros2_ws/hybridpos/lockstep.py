@@ -56,10 +56,13 @@ def missing(queues: Iterable[StampQueue], stamp_ns: int) -> list[str]:
 
 
 class Watchdog:
-    """Raises LockstepError when the awaited stamp has not come within `timeout_s` of the last progress."""
+    """Raises LockstepError when the awaited stamp has not come within `timeout_s` of the last progress; for the
+    first stamp (t_0) the limit is `first_timeout_s` (start-up: a node may still be reading a long program)."""
 
-    def __init__(self, timeout_s: float) -> None:
+    def __init__(self, timeout_s: float, first_timeout_s: float | None = None) -> None:
         self.timeout_s = timeout_s
+        self.first_timeout_s = timeout_s if first_timeout_s is None else first_timeout_s
+        self._first_name = "lockstep_timeout_s" if first_timeout_s is None else "startup_timeout_s"
         self._since_s: float | None = None
 
     def progress(self, now_s: float) -> None:
@@ -70,9 +73,11 @@ class Watchdog:
         self._since_s = None
 
     def check(self, now_s: float, waiting_for: list[str], stamp_ns: int) -> None:
-        if self._since_s is None or not waiting_for or now_s - self._since_s <= self.timeout_s:
+        first = stamp_ns == 0
+        timeout_s = self.first_timeout_s if first else self.timeout_s
+        if self._since_s is None or not waiting_for or now_s - self._since_s <= timeout_s:
             return
         raise LockstepError(
             f"lockstep timeout: no message stamped {stamp_ns} ns ({ns_to_seconds(stamp_ns):.6f} s) on "
-            f"{', '.join(waiting_for)} within {self.timeout_s:g} s (lockstep_timeout_s); the publishing node "
-            "is stuck or has died — see its log")
+            f"{', '.join(waiting_for)} within {timeout_s:g} s ({self._first_name if first else 'lockstep_timeout_s'}"
+            "); the publishing node is stuck or has died — see its log")

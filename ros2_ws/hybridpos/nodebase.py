@@ -89,7 +89,7 @@ class ContractNode(Node):
         self._extra = self.declare("extra_subscribers", 0, "subscribers beyond the contract's own to wait "
                                    "for before publishing (1 when the recorder runs)", lo=0, hi=16)
         self._remap = self.declare("remap_outputs", False, "publish outputs under /replay/... (replay)")
-        self.watchdog = Watchdog(self.config.timing.lockstep_timeout_s)
+        self.watchdog = Watchdog(self.config.timing.lockstep_timeout_s, self.config.timing.startup_timeout_s)
         self._startup_deadline_s = time.monotonic() + self.config.timing.startup_timeout_s
         self._diag_pub = self.contract_publisher(contract.DIAGNOSTICS)
         self._last_diag_s = 0.0

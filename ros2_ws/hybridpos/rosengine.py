@@ -19,8 +19,8 @@ from hybridpos.config import MACHINE_NODES, MachineConfig, node_config
 from hybridpos.engine import last_cycle
 from hybridpos.launcher import Graph, LaunchResult
 from hybridpos.output_path import writable_file
-from trajectory_node.gcode import load_program
-from trajectory_node.planner import plan_path
+from trajectory_node.gcode import program_reader
+from trajectory_node.planner import plan_sections
 
 RUN_TIMEOUT_MARGIN_S = 120.0
 
@@ -59,9 +59,14 @@ def plan_graph(program_path: Path, settings: StrategySettings, config: MachineCo
                mode: str | None = None, interpreter: str = "builtin", extra_subscribers: int = 1) -> GraphPlan:
     """Parse and plan the program (bad input fails here, exit 2) and write the nodes' configuration files
     into `run_dir`."""
-    program = load_program(program_path, travel=config.travel, kerf_widths_m=config.kerf.kerf_width_m,
-                           interpreter=interpreter)
-    k_last = last_cycle(plan_path(program, config.path_limits), config)
+    reader = program_reader(program_path, travel=config.travel, kerf_widths_m=config.kerf.kerf_width_m,
+                            interpreter=interpreter)
+    duration_s = 0.0
+    for section in plan_sections(reader, config.path_limits):  # streamed: bounded memory on a long program
+        duration_s = section.duration_s
+    if reader.errors:
+        raise reader.errors[0]
+    k_last = last_cycle(duration_s, config)
     stop_time_s = k_last * config.timing.control_period_s
     config_files = write_node_configs(config, run_dir)
     common = {"stop_time_s": stop_time_s, "extra_subscribers": extra_subscribers}
@@ -80,7 +85,7 @@ def plan_graph(program_path: Path, settings: StrategySettings, config: MachineCo
     for node, path in config_files.items():
         params[node] = {"config_file": str(path), **params[node]}
     metadata = {"engine": "ros", **settings_metadata(settings),
-                "contract_version": str(contract.CONTRACT_VERSION), "program": program.name,
+                "contract_version": str(contract.CONTRACT_VERSION), "program": reader.name,
                 "config_hash": config.config_hash(), "interpreter": interpreter}
     return GraphPlan(params, k_last, config_files[contract.SIM], metadata)
 

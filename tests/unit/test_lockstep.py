@@ -39,3 +39,13 @@ def test_watchdog_fires_only_after_the_timeout_while_waiting() -> None:
     w.check(20.0, [], 5 * P)  # nothing awaited
     with pytest.raises(LockstepError, match=r"no message stamped 5000000 ns \(0.005000 s\) on /a within 2 s"):
         w.check(12.1, ["/a"], 5 * P)
+
+
+def test_watchdog_gives_the_first_stamp_the_start_up_timeout() -> None:
+    w = Watchdog(timeout_s=2.0, first_timeout_s=60.0)
+    w.progress(10.0)
+    w.check(69.9, ["/trajectory/setpoint"], 0)  # t_0: the trajectory node may still be reading a long program
+    with pytest.raises(LockstepError, match=r"stamped 0 ns .* within 60 s \(startup_timeout_s\)"):
+        w.check(70.1, ["/trajectory/setpoint"], 0)
+    with pytest.raises(LockstepError, match=r"within 2 s \(lockstep_timeout_s\)"):
+        w.check(12.1, ["/trajectory/setpoint"], P)
