@@ -47,6 +47,7 @@ from hybridpos.config import config_from_dict, parse_yaml
 from hybridpos.contract import NS_PER_S
 from hybridpos.errors import BagError
 from hybridpos.geometry import Arc, Segment, end_point, start_point
+from hybridpos.nearest import SegmentIndex
 from hybridpos.pva import Pva, PvaSegment
 from hybridpos.recording import FineSeries, PvaSeries, Recording, VectorSeries
 from trajectory_node.gcode import Program, check_file, parse_program
@@ -164,19 +165,23 @@ class _Nearest:
 
 
 def _nearest(segments: Sequence[Segment], points_m: np.ndarray) -> _Nearest:
-    """Nearest cutting segment of every point in the XY plane (running minimum over the segments)."""
-    xy = points_m[:, :2]
+    """Nearest cutting segment of every point in the XY plane (the lowest index among equal distances), found
+    through a spatial index of the segments (hybridpos.nearest: exact, linear in points + segments)."""
     n = len(points_m)
-    best_d, best_i, best_s = np.full(n, np.inf), np.zeros(n, dtype=np.intp), np.zeros(n)
-    for i, seg in enumerate(segments):
-        d, s = seg.nearest_xy(xy)
-        closer = d < best_d
-        best_d[closer], best_i[closer], best_s[closer] = d[closer], i, s[closer]
+    if n == 0:
+        return _Nearest(np.zeros(0), np.zeros(0, dtype=np.intp), np.zeros(0))
+    best_d, best_i, best_s = SegmentIndex(segments).nearest(points_m[:, :2])
     z = np.empty(n)
-    for i in np.unique(best_i):
-        sel = best_i == i
+    for i, sel in _groups(best_i).items():
         z[sel] = segments[i].point(best_s[sel])[:, 2]
     return _Nearest(best_d, best_i, z)
+
+
+def _groups(index: np.ndarray) -> dict[int, np.ndarray]:
+    """Positions of each value of `index`, in order (one sort instead of a mask per value)."""
+    order = np.argsort(index, kind="stable")
+    parts = np.split(order, np.flatnonzero(np.diff(index[order])) + 1)
+    return {int(index[p[0]]): p for p in parts if len(p)}
 
 
 # --- setpoint and cutting time -------------------------------------------------------------------
@@ -390,9 +395,10 @@ def score_recording(recording: Recording, segments: Sequence[Segment] | None = N
         feeds = np.asarray(feeds_m_s, dtype=float)
 
     per_segment = []
+    on_a, on_t, none = _groups(near_a.segment), _groups(near_t.segment), np.zeros(0, dtype=np.intp)
     for i, seg in enumerate(segments):
-        e_a = near_a.distance_m[near_a.segment == i]
-        e_t = near_t.distance_m[near_t.segment == i]
+        e_a = near_a.distance_m[on_a.get(i, none)]
+        e_t = near_t.distance_m[on_t.get(i, none)]
         per_segment.append(SegmentScore(
             index=i,
             kind="arc" if isinstance(seg, Arc) else "line",
