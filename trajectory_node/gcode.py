@@ -193,16 +193,24 @@ def _strip_comments(text: str) -> tuple[str, int | None]:
 def _tokenize(text: str) -> list[tuple[str, str, int]]:
     """(LETTER, number text, 1-based column) for every word of one line (comments already blanked)."""
     words = []
+    written = text
     if text.isascii():  # upper-casing keeps the columns
         text = text.upper()
+    word_end = -1
     for m in _TOKEN.finditer(text):
         letter, number, bad = m.groups()
         if bad is None:
             if letter == "O" or letter == "o":  # the rest of the line is O-word syntax
                 raise _BlockError(m.start(1) + 1, f"{_LETTER_REFUSED['O']} are not supported")
+            if (letter == "E" or letter == "e") and m.start(1) == word_end:  # X1e9: E right after a number
+                _exponent(written, words[-1], number, m.end())
             words.append((letter.upper(), number, m.start(1) + 1))
+            word_end = m.end()
             continue
         col = m.start(3) + 1
+        if bad == BOM:
+            raise _BlockError(col, "a byte-order mark (U+FEFF) is only allowed at the very start of the program "
+                              "(remove it; an editor saving as 'UTF-8 with BOM' writes one there)")
         if bad in _CHAR_REFUSED:
             raise _BlockError(col, f"{_CHAR_REFUSED[bad]} are not supported")
         if bad.isalpha():
@@ -220,6 +228,15 @@ def _tokenize(text: str) -> list[tuple[str, str, int]]:
             raise _BlockError(col, "'%' is only allowed alone on a line (program start/end marker)")
         raise _BlockError(col, f"unexpected character {bad!r} (expected a word: a letter and a number)")
     return words
+
+
+def _exponent(line: str, word: tuple[str, str, int], exponent: str, end: int) -> None:
+    """Refuse `X1e9` as a number on X (LinuxCNC reads X1 and an E word), with its decimal writing."""
+    letter, number, col = word
+    value = float(f"{number}e{exponent}")
+    decimal = f"{value:.12f}".rstrip("0").rstrip(".") if 1e-6 <= abs(value) < 1e12 or value == 0 else None
+    raise _BlockError(col, f"{line[col - 1:end]}: exponent notation is not RS274/NGC; write {letter} as a decimal "
+                      "number" + (f" ({letter}{decimal})" if decimal else ""))
 
 
 @dataclass

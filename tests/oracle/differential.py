@@ -7,7 +7,8 @@ and sweep (turns and direction) within 1e-9 m (angles as arc length: Δφ·r) as
 (gcode.circle_arc) makes of LinuxCNC's canonical arc, and LinuxCNC's own centre within 1e-9 m plus what that
 rule moves a centre: along the chord c, |r1² − r0²| / (2c) for the radius mismatch LinuxCNC allowed.
 With both refusing, our first error on the line LinuxCNC stops at. We may refuse earlier or alone only for
-what we refuse by design (BY_DESIGN).
+what we refuse by design (BY_DESIGN). By design too, we skip a UTF-8 byte-order mark at the start of a program,
+which LinuxCNC calls a bad character: LinuxCNC reads such a program without it.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from hybridpos.geometry import Arc, Line
-from trajectory_node.gcode import ZERO_LENGTH_M, check_program
+from trajectory_node.gcode import BOM, ZERO_LENGTH_M, check_program
 from trajectory_node.linuxcnc import LinuxCnc, canon_segment
 
 TOLERANCE_M = 1e-9
@@ -46,7 +47,7 @@ def compare(text: str, name: str, lc: LinuxCnc, kerf_widths_m: tuple[float, ...]
     ours, errors = check_program(text, name, kerf_widths_m=kerf_widths_m)
     with tempfile.TemporaryDirectory(prefix="oracle-") as tmp:
         path = Path(tmp) / "prog.ngc"
-        path.write_text(text)
+        path.write_text(text.removeprefix(BOM))
         canon = lc.canonical(path)
     if errors:
         first = str(errors[0])

@@ -49,6 +49,10 @@ def test_repository_programs_agree_with_linuxcnc(linuxcnc: LinuxCnc, name: str, 
     assert compare(text, name, linuxcnc, KERF_WIDTHS_M) is None
 
 
+def test_a_program_starting_with_a_byte_order_mark_agrees_with_linuxcnc_reading_it_without(linuxcnc: LinuxCnc) -> None:
+    assert compare("\ufeff" + MOUSEHOLE, "bom.ngc", linuxcnc, KERF_WIDTHS_M) is None
+
+
 def test_every_test_program_agrees_with_linuxcnc(linuxcnc: LinuxCnc) -> None:
     disagreements = [(name, why) for name, text in _test_programs()
                      if (why := compare(text, "prog.ngc", linuxcnc, KERF_WIDTHS_M)) is not None]

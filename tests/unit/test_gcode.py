@@ -10,7 +10,7 @@ import pytest
 from hybridpos.config import load_config
 from hybridpos.errors import ProgramError
 from hybridpos.geometry import Arc, Line, end_point, junction_angle_rad, start_point
-from trajectory_node.gcode import load_program, parse_program
+from trajectory_node.gcode import Move, ProgramReader, load_program, parse_program
 
 MOUSEHOLE = """G21 G90 G17
 G0 X-80 Y0
@@ -58,6 +58,18 @@ def test_comments_line_numbers_and_percent_markers_are_skipped() -> None:
     assert len(prog.moves) == 2
     np.testing.assert_allclose(prog.moves[1].segment.end, [0.003, 0.002, 0], atol=1e-15)
     assert any("after the program end" in n for n in prog.notes)
+
+
+@pytest.mark.parametrize("encoding", ["utf-8-sig", "utf-8"])
+def test_a_byte_order_mark_at_the_start_is_accepted(tmp_path, encoding: str) -> None:
+    """Editors saving 'UTF-8 with BOM' write U+FEFF first; LinuxCNC calls it a bad character, we skip it."""
+    path = tmp_path / "bom.ngc"
+    path.write_text("%\nG21 G0 X1\n%\n", encoding=encoding)
+    program = load_program(path)
+    assert [m.line for m in program.moves] == [2]
+    assert [m.line for m in ProgramReader(path) if isinstance(m, Move)] == [2]  # read as a stream too
+    bom_first = parse_program("\ufeffG21 G0 X1 (c)", "p.ngc")
+    assert [m.line for m in bom_first.moves] == [1]
 
 
 def test_incremental_distance_and_inch_units() -> None:

@@ -12,6 +12,10 @@ from trajectory_node.gcode import check_program, parse_program
 
 ERRORS = [
     ("G1 X1 E5 F100", "1:7: unknown word E"),
+    ("G21\nG1 X1e9 F100", "2:4: X1e9: exponent notation is not RS274/NGC; write X as a decimal number (X1000000000)"),
+    ("G1 x-2.5E-3 F100", "1:4: x-2.5E-3: exponent notation is not RS274/NGC; write X as a decimal number (X-0.0025)"),
+    ("G0 X1\n\ufeffG0 X2", "2:1: a byte-order mark (U+FEFF) is only allowed at the very start of the program"),
+    ("G0 X1\ufeff Y2", "1:6: a byte-order mark (U+FEFF) is only allowed at the very start"),
     ("G12 X1", "1:1: unknown code G12"),
     ("G0 X0\nM123", "2:1: unknown code M123"),
     ("G0 G1 X1 F100", "1:4: G1 and G0 are in the same modal group (motion); give only one per block"),
