@@ -24,3 +24,4 @@ def test_bench_reports_time_memory_and_sampling_cost() -> None:
     assert set(result["peak_memory_mb"]) == {"200", "2000"}
     assert result["memory_ratio_10x_lines"] > 1.0
     assert result["sample_2_times_us"] > 0.0
+    assert set(result["streamed"]["peak_memory_mb"]) == {"200", "2000"} and result["streamed"]["check_s"] > 0.0

@@ -3,7 +3,9 @@
 The program is a sheet of nested parts as CAM output has them: per part a G0 to its start, M3, a contour
 and M5. Even parts are rounded rectangles (20 × 10 mm, r = 2 mm corners: lines and tangent arcs, one
 chain at constant F), odd parts are sharp squares (every corner stops at rest). Memory is the peak of
-tracemalloc during parse + plan, measured at 10 000 and 100 000 lines (a separate, untimed pass).
+tracemalloc during parse + plan, measured at 10 000 and 100 000 lines (a separate, untimed pass). `streamed`:
+the same from the file as `check` reads it (ProgramReader into plan_sections), whose memory does not grow with
+the program.
 With LinuxCNC's interpreter in the cache (trajectory_node.linuxcnc_tree), the same program is also read through it
 (`check --interpreter linuxcnc`: its two processes stream while the moves are built) and planned.
 Required (bound rows, hybridpos.bench.bounds), pro rata for other sizes: parse + plan of 100 000 lines <= 2 s;
@@ -12,15 +14,17 @@ the same through LinuxCNC's interpreter <= 3 s.
 
 from __future__ import annotations
 
+import tempfile
 import time
 import tracemalloc
+from pathlib import Path
 
 import numpy as np
 
 from hybridpos.bench.bounds import judge
 from hybridpos.config import PathLimits, load_config
-from trajectory_node.gcode import parse_program
-from trajectory_node.planner import PlannedPath, plan_path
+from trajectory_node.gcode import parse_program, program_reader
+from trajectory_node.planner import PlannedPath, plan_path, plan_sections
 
 PITCH_X_MM, PITCH_Y_MM = 25.0, 15.0
 
@@ -70,11 +74,42 @@ def _peak_memory_mb(text: str, limits: PathLimits) -> float:
         tracemalloc.stop()
 
 
+def _streamed_check(path: Path, limits: PathLimits) -> tuple[float, float]:
+    """Wall and CPU time of reading the file and planning it as a stream (what `check` does)."""
+    config = load_config()
+    c0, t0 = time.process_time(), time.perf_counter()
+    reader = program_reader(path, travel=config.travel)
+    for _ in plan_sections(reader, limits):
+        pass
+    assert not reader.errors, reader.errors[:1]
+    return time.perf_counter() - t0, time.process_time() - c0
+
+
+def _streamed_peak_memory_mb(path: Path, limits: PathLimits) -> float:
+    tracemalloc.start()
+    try:
+        _streamed_check(path, limits)
+        return tracemalloc.get_traced_memory()[1] / 1e6
+    finally:
+        tracemalloc.stop()
+
+
+def _streamed(text: str, small: str, limits: PathLimits) -> dict:
+    """The streamed check of the program (best of 3) and its peak memory at n/10 and n lines."""
+    with tempfile.TemporaryDirectory() as tmp:
+        big_file, small_file = Path(tmp) / "sheet.ngc", Path(tmp) / "sheet_small.ngc"
+        big_file.write_text(text)
+        small_file.write_text(small)
+        wall_s, cpu_s = min(_streamed_check(big_file, limits) for _ in range(3))
+        mem_small, mem_large = _streamed_peak_memory_mb(small_file, limits), _streamed_peak_memory_mb(big_file, limits)
+    lines = len(text.splitlines())
+    return {"check_s": wall_s, "check_cpu_s": cpu_s,
+            "peak_memory_mb": {str(lines // 10): mem_small, str(lines): mem_large},
+            "memory_ratio_10x_lines": mem_large / mem_small}
+
+
 def _linuxcnc_check_s(text: str, limits: PathLimits) -> dict:
     """Wall time of reading `text` through LinuxCNC's interpreter and planning it, best of 2 (or why not)."""
-    import tempfile
-    from pathlib import Path
-
     from trajectory_node.gcode import check_file
     from trajectory_node.linuxcnc_tree import find_tree
 
@@ -135,6 +170,7 @@ def bench_gcode(n_lines: int = 100_000) -> dict:
         "sample_2_times_us": pair_us,
         "sample_batch_1khz_samples": len(t_run),
         "sample_batch_s": batch_s,
+        "streamed": _streamed(text, small, limits),
         "linuxcnc": _linuxcnc_check_s(text, limits),
     }
 
