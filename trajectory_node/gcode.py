@@ -192,7 +192,7 @@ def _strip_comments(text: str) -> tuple[str, int | None]:
 
 def _tokenize(text: str) -> list[tuple[str, str, int]]:
     """(LETTER, number text, 1-based column) for every word of one line (comments already blanked)."""
-    words = []
+    words: list[tuple[str, str, int]] = []
     written = text
     if text.isascii():  # upper-casing keeps the columns
         text = text.upper()
