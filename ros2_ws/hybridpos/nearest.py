@@ -11,6 +11,7 @@ the points where they do not get a ball query.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 
 import numpy as np
@@ -19,7 +20,7 @@ from scipy.spatial import cKDTree
 from hybridpos.geometry import Segment
 
 SAMPLE_SPACING_M = 1e-3
-NEIGHBOURS = 16
+NEIGHBOURS = 6
 MARGIN_M = 1e-9  # for the rounding of sampled points and distances (far below any tolerance of scoring)
 
 
@@ -36,22 +37,28 @@ class SegmentIndex:
         self.tree = cKDTree(np.concatenate(samples))
 
     def candidates(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(point, segment) index pairs, unique: every segment that can be nearest to each point."""
+        """(point, segment) index pairs, each once: every segment that can be nearest to each point."""
         k = min(NEIGHBOURS, len(self.owner))
         dist, idx = self.tree.query(xy, k=k)
         dist, idx = dist.reshape(len(xy), k), idx.reshape(len(xy), k)
         radius = dist[:, 0] + self.half_spacing_m + MARGIN_M
         within = dist <= radius[:, None]
-        points = [np.repeat(np.arange(len(xy)), k)[within.ravel()]]
-        segs = [self.owner[idx[within]]]
+        n_seg = len(self.segments)
+        owners = np.sort(np.where(within, self.owner[np.minimum(idx, len(self.owner) - 1)], n_seg), axis=1)
+        keep = owners < n_seg
+        keep[:, 1:] &= owners[:, 1:] != owners[:, :-1]  # a segment with several samples in the disc: once
+        points, segs = [np.nonzero(keep)[0]], [owners[keep]]
         open_disc = np.flatnonzero(within[:, -1]) if k < len(self.owner) else np.zeros(0, dtype=int)
-        if len(open_disc):  # the disc holds more than k samples: all of them
+        if len(open_disc):  # the disc holds more than k samples: all of them, instead
+            drop = np.isin(points[0], open_disc)
+            points, segs = [points[0][~drop]], [segs[0][~drop]]
             found = self.tree.query_ball_point(xy[open_disc], radius[open_disc])
-            counts = np.array([len(f) for f in found])
-            points.append(np.repeat(open_disc, counts))
-            segs.append(self.owner[np.concatenate([np.asarray(f, dtype=int) for f in found])])
-        key = np.unique(np.concatenate(points) * len(self.segments) + np.concatenate(segs))
-        return key // len(self.segments), key % len(self.segments)
+            counts = np.fromiter(map(len, found), dtype=int, count=len(found))
+            flat = np.fromiter(itertools.chain.from_iterable(found), dtype=int, count=int(counts.sum()))
+            key = np.unique(np.repeat(open_disc, counts) * n_seg + self.owner[flat])
+            points.append(key // n_seg)
+            segs.append(key % n_seg)
+        return np.concatenate(points), np.concatenate(segs)
 
     def nearest(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """XY distance to the nearest segment, its index and the arc length on it, for points xy (N, 2)."""
