@@ -15,6 +15,7 @@ from hybridpos.programs import mousehole_gcode
 from trajectory_node import gcode
 from trajectory_node.gcode import ProgramReader, parse_program, program_items, read_program_lines
 from trajectory_node.planner import PathStream, PlannedPath, plan_path, plan_sections
+from trajectory_node.section import path_points
 
 LIMITS = load_config().path_limits
 
@@ -54,6 +55,9 @@ def test_sections_of_any_size_give_the_numbers_of_the_whole_path(name: str, batc
     assert [astuple(r) for r in whole.feed_reductions] == [astuple(r) for r in streamed.feed_reductions]
     t = np.linspace(-0.01, whole.duration_s + 0.01, 2001)
     assert _same(whole.sample(t), streamed.sample(t))
+    for cap in (10**9, 57):  # /trajectory/path of the node (sections) and of the batch bag (the whole path)
+        viewed = path_points(sections, 1e-3, cap)
+        assert np.array_equal(viewed, path_points([whole], 1e-3, cap)) and len(viewed) <= cap + 1
     stream = PathStream(plan_sections(program_items(program), LIMITS, batch_segments=batch, settle_segments=settle))
     for t0 in t[::10].tolist():
         pair = np.array([t0, t0 + 1e-3])
