@@ -40,6 +40,14 @@ class TrajectoryNode(ContractNode):
         self.lead_cycles = self.declare("lead_cycles", 5, "setpoints published ahead of /clock", lo=1, hi=90)
         interpreter = self.declare("interpreter", "builtin", "G-code interpreter: builtin (our parser) or linuxcnc "
                                    "(LinuxCNC's rs274, fetched into the cache)", choices=INTERPRETERS)
+        self._setpoint = self.contract_publisher(contract.SETPOINT)  # discovery goes on while the program is read
+        self._status = self.contract_publisher(contract.STATUS)
+        self._path_pub = self.contract_publisher(contract.PATH)
+        self._clock: StampQueue[None] = StampQueue(
+            contract.CLOCK.name, self.period_ns * self.config.timing.clock_every_cycles)
+        self.next_k = 0
+        self._last_status: PathStatus | None = None
+        self.subscribe(contract.CLOCK, self._on_clock)  # no callback runs before the constructor returns
         reader = program_reader(program_file, travel=self.config.travel,
                                 kerf_widths_m=self.config.kerf.kerf_width_m, interpreter=interpreter)
         limits = self.config.path_limits
@@ -48,14 +56,6 @@ class TrajectoryNode(ContractNode):
             raise reader.errors[0]
         self.program_name = reader.name
         self.path = PathStream(plan_sections(reader.reread(), limits))
-        self._setpoint = self.contract_publisher(contract.SETPOINT)
-        self._status = self.contract_publisher(contract.STATUS)
-        self._path_pub = self.contract_publisher(contract.PATH)
-        self._clock: StampQueue[None] = StampQueue(
-            contract.CLOCK.name, self.period_ns * self.config.timing.clock_every_cycles)
-        self.next_k = 0
-        self._last_status: PathStatus | None = None
-        self.subscribe(contract.CLOCK, self._on_clock)
         self._publish_path(points)
 
     def _publish_path(self, points: np.ndarray) -> None:

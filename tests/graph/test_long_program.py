@@ -13,8 +13,8 @@ from hybridpos.bagio import load_recording
 from hybridpos.config import PROGRAM_DIR, load_config
 from hybridpos.rosengine import run_ros
 
-LOCKSTEP_TIMEOUT_S = 0.5
-SLOW_LINES = 120_000  # zero-length rapids at the start: each is read (and noted), none moves
+LOCKSTEP_TIMEOUT_S = 2.0  # the other cycles keep a margin on a loaded machine
+SLOW_LINES = 500_000  # zero-length rapids first: each is read and noted, none moves; seconds per pass
 
 
 def _first_receipt_ns(bag: Path, topic: str) -> int:
