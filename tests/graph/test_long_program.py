@@ -1,5 +1,5 @@
 """A program that takes the trajectory node longer to read than `lockstep_timeout_s`: the first setpoint gets
-`startup_timeout_s` (issue 13: a 50 MB program's run died on the first setpoint's lockstep timeout)."""
+`startup_timeout_s` (a 50 MB program's run used to die on the first setpoint's lockstep timeout)."""
 
 from __future__ import annotations
 

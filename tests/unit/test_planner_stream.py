@@ -1,4 +1,4 @@
-"""Streamed reading and planning (issue 13, long programs): sections give the numbers of the whole path."""
+"""Streamed reading and planning (long programs, bounded memory): sections give the numbers of the whole path."""
 
 from __future__ import annotations
 

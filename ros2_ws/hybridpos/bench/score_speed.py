@@ -3,7 +3,7 @@
 The program is a serpentine cut at 21 m/min: 8 mm lines joined by tangent r = 1.5 mm half circles turning
 left and right in turn, one chain from M3 to M5 (about 27 s). It runs once on the batch engine (strategy
 `none`); `score_recording` then rebuilds the geometry from the attached program and scores every fine sample
-(best of 3 by wall time). The target (issue 14) is 0.2 s of scoring per simulated second, the stretch 0.1 s.
+(best of 3 by wall time). Required: 0.2 s of scoring per simulated second (a bound row); stretch 0.1 s.
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ import time
 
 from compensator_node.strategy import StrategySettings
 from hybridpos import engine
+from hybridpos.bench.bounds import judge
 from hybridpos.config import load_config
 from hybridpos.scoring import score_recording
 from trajectory_node.gcode import parse_program
@@ -55,7 +56,8 @@ def bench_score(n_segments: int = 1500, repeats: int = 3) -> dict:
         "score_s": best[0],
         "score_cpu_s": best[1],
         "score_s_per_simulated_s": best[0] / result.simulated_time_s,
-        "target_s_per_simulated_s": 0.2,
+        "bound": judge(f"score wall per simulated second, {n_segments}-segment serpentine",
+                       best[0] / result.simulated_time_s, upper=0.2, unit="s", digits=3),
         "stretch_s_per_simulated_s": 0.1,
         "contour_max_m": score.contour.max_m,
     }
