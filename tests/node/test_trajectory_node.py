@@ -34,7 +34,7 @@ def test_setpoints_lead_the_clock_by_lead_cycles_and_statuses_follow_the_program
     config = load_config()
     program = load_program(program_file, travel=config.travel)
     path = plan_path(program, config.path_limits)
-    last, period_ns = last_cycle(path, config), config.timing.control_period_ns
+    last, period_ns = last_cycle(path.duration_s, config), config.timing.control_period_ns
     node = TrajectoryNode(context=ros_context, parameter_overrides=[
         Parameter("program_file", value=str(program_file)), Parameter("lead_cycles", value=LEAD),
         Parameter("stop_time_s", value=last * config.timing.control_period_s)])

@@ -98,8 +98,8 @@ def cut_window_s(case: Case, config: MachineConfig) -> tuple[float, float]:
     stamp (the program ends at rest at the end of its last cut, so the settle time is inside), s."""
     path = plan_path(case_program(case, config), config.path_limits)
     T = config.timing.control_period_s
-    first = next(k for k in range(last_cycle(path, config) + 1) if path.status_at(k * T).laser_on)
-    return round(first * T, 9), round(last_cycle(path, config) * T, 9)
+    first = next(k for k in range(last_cycle(path.duration_s, config) + 1) if path.status_at(k * T).laser_on)
+    return round(first * T, 9), round(last_cycle(path.duration_s, config) * T, 9)
 
 
 def with_scenario(config: MachineConfig, scenario: dict[str, Any]) -> MachineConfig:
