@@ -32,6 +32,9 @@ TOLERANCE_CONCAVE_CORNER = 0.05  # rad (LinuxCNC)
 TOLERANCE_EQUAL = 1e-4  # LinuxCNC's test of cos(A) in an entry arc
 ARC_GROWTH_TOLERANCE = (0.0254, 0.001)  # rad, mm / inch programs: LinuxCNC compares a sweep with a length
 RADIUS_BUG_TOLERANCE_M = 1e-5
+# an arc radius equal to the kerf radius in exact arithmetic (G-code's round numbers meet there) is a tie
+# whatever the rounding in metres: it counts as "not less than", as LinuxCNC computing in program units has it
+RADIUS_TIE_M = 1e-13
 
 
 class KerfError(Exception):
@@ -260,7 +263,7 @@ class Compensator:
         self.programmed = [px, py, pz]
 
     def _check_arc_radius(self, arc_radius: float, turn: int) -> None:
-        if _inside(self.side, turn) and arc_radius <= self.radius:
+        if _inside(self.side, turn) and arc_radius <= self.radius + RADIUS_TIE_M:
             raise KerfError(f"Tool radius not less than arc radius with comp (arc radius {arc_radius * 1e3:g} mm, "
                             f"kerf radius {self.radius * 1e3:g} mm)")
 
@@ -308,7 +311,7 @@ class Compensator:
             beta += TWO_PI
         if (side > 0 and ccw) or (side < 0 and not ccw):  # cutting inside the arc
             gamma = math.atan2(centre_y - end_y, centre_x - end_x)
-            if arc_radius <= r:
+            if arc_radius <= r + RADIUS_TIE_M:
                 raise KerfError(f"Tool radius not less than arc radius with comp (arc radius {arc_radius * 1e3:g} "
                                 f"mm, kerf radius {r * 1e3:g} mm)")
         else:

@@ -50,6 +50,9 @@ def test_no_d_or_d0_compensates_nothing() -> None:
      "prog.ngc:7:1: Straight feed in concave corner cannot be reached by the tool without gouging"),
     ("G21 F100\nG0 X-5 Y5\nG41.1 D2\nG1 X0 Y5\nG3 X0 Y5.6 I0 J0.3\nM2",
      "prog.ngc:5:1: Tool radius not less than arc radius with comp (arc radius 0.3 mm, kerf radius 1 mm)"),
+    # a tie: arc radius = kerf radius in exact arithmetic (R0.5 with D1 as diameter), found against LinuxCNC
+    ("G21 G17 G90 F500\nG0 X0 Y-1\nG42.1 D1\nG1 X0 Y0\nG2 X-0.2081 Y0.4546 R0.5\nG40\nG1 X0 Y0\nM2",
+     "prog.ngc:5:1: Tool radius not less than arc radius with comp (arc radius 0.5 mm, kerf radius 0.5 mm)"),
     ("G21 F100\nG41 D3\nG1 X5\nM2", "prog.ngc:2:5: D3: requested tool 3 not found"),
     ("G21 F100\nG41 D1\nG1 X5\nG41 D1\nM2", "prog.ngc:4:1: Cannot turn cutter radius comp on when on"),
     ("G21 F100\nG41 D1\nG1 X5\nG18\nM2", "prog.ngc:4:1: Cannot change planes with cutter radius compensation on"),
