@@ -253,7 +253,8 @@ def test_a_realtime_run_finishes_with_a_complete_readable_bag(tmp_path: Path, co
     bag = tmp_path / "realtime.mcap"
     run_ros(program, StrategySettings("frequency_split"), config, bag_path=bag, mode="realtime")
     info = open_bag(bag)
-    cycles = last_cycle(plan_path(load_program(program, travel=config.travel), config.path_limits).duration_s, config) + 1
+    path = plan_path(load_program(program, travel=config.travel), config.path_limits)
+    cycles = last_cycle(path.duration_s, config) + 1
     assert not info.cut
     assert {t.name: info.topics[t.name].count for t in contract.PER_CYCLE_TOPICS} == {
         t.name: cycles for t in contract.PER_CYCLE_TOPICS}
