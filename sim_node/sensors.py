@@ -4,7 +4,8 @@
   deflects), plus white noise (std σ_s) and quantised to the resolution; velocity is the joint velocity.
 * Accelerometer at the scanner head: specific force (gravity included, machine axes), low-passed at the
   sensor bandwidth f_a (first order, at the physics rate), plus a constant bias and white noise of density
-  ρ over the output band 0 … f_s/2 (the sensor's decimation filter): std ρ √(f_s/2), f_s the control rate.
+  ρ over the output band 0 … f_s/2 (the sensor's decimation filter): std ρ √(f_s/2), f_s the control rate;
+  quantised to the resolution (the ADXL355's 20-bit output).
   Its fine samples are MuJoCo's at the start of each physics step (one step, 0.1 ms, of transport delay).
 * Drive current: the motor current plus white noise (std σ_i), quantised to the ADC resolution.
 """
@@ -65,6 +66,6 @@ class SensorModel:
         return (
             _quantise(pos, s.scale_resolution_m),
             velocity_m_s.copy(),
-            acc,
+            _quantise(acc, s.accelerometer_resolution_m_s2),
             _quantise(cur, s.current_resolution_a),
         )

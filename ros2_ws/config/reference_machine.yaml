@@ -121,6 +121,7 @@ sensors:
   accelerometer_noise_density_m_s2_rthz: 2.2e-4   # 22.5 µg/√Hz: Analog Devices ADXL355 (3-axis MEMS)
   accelerometer_bandwidth_hz: 1000.0  # ADXL355 at 4 kHz ODR, digital low-pass ≈ ODR/4
   accelerometer_bias_m_s2: [0.02, -0.015, 0.01]   # residual zero-g offset after calibration (±25 mg spec)
+  accelerometer_resolution_m_s2: 7.65e-5  # ADXL355 at ±4 g: 20 bits, 7.8 µg/LSB
   current_noise_std_a: 0.05           # drive current measurement noise
   current_resolution_a: 0.0269        # 14-bit ADC over ±220 A (SINAMICS-class power unit)
 

@@ -343,6 +343,7 @@ class Sensors(StrictModel):
     accelerometer_noise_density_m_s2_rthz: Annotated[float, In(0.0, 1.0, "m/s^2/sqrt(Hz)")]
     accelerometer_bandwidth_hz: Annotated[float, In(1.0, 1e5, "Hz")]
     accelerometer_bias_m_s2: Triple[Annotated[float, In(-10.0, 10.0, "m/s^2")]]
+    accelerometer_resolution_m_s2: Annotated[float, In(0.0, 1.0, "m/s^2")]
     current_noise_std_a: Annotated[float, In(0.0, 100.0, "A")]
     current_resolution_a: Annotated[float, In(0.0, 10.0, "A")]
 

@@ -52,7 +52,8 @@ def test_same_seed_gives_bit_identical_sensor_streams() -> None:
 
 
 def test_noise_statistics_match_the_configuration() -> None:
-    overrides = {"sensors": {"scale_resolution_m": 0.0, "current_resolution_a": 0.0}}
+    overrides = {"sensors": {"scale_resolution_m": 0.0, "current_resolution_a": 0.0,
+                             "accelerometer_resolution_m_s2": 0.0}}
     config = load_config(overrides=overrides)
     s, fs = config.sensors, 1.0 / config.timing.control_period_s
     noisy = _stream(_run(overrides, 4000, moving=False))[100:]
@@ -75,14 +76,15 @@ def test_accelerometer_reads_gravity_and_bias_at_rest() -> None:
     config = load_config()
     out = _run({"sensors": {"noise_enabled": False}}, 20, moving=False)[-1]
     expected = np.array(config.sensors.accelerometer_bias_m_s2) + np.array([0.0, 0.0, 9.81])
-    np.testing.assert_allclose(out.specific_force_m_s2, expected, atol=1e-9)
+    np.testing.assert_allclose(out.specific_force_m_s2, expected, atol=config.sensors.accelerometer_resolution_m_s2 / 2)
 
 
-def test_scale_and_current_are_quantised_to_their_resolution() -> None:
+def test_scale_accelerometer_and_current_are_quantised_to_their_resolution() -> None:
     config = load_config()
     for out in _run({}, 50)[1:]:
         for values, step in (
             (out.scale_position_m, config.sensors.scale_resolution_m),
+            (out.specific_force_m_s2, config.sensors.accelerometer_resolution_m_s2),
             (out.drive_current_a, config.sensors.current_resolution_a),
         ):
             np.testing.assert_allclose(values / step, np.round(values / step), atol=1e-6)
@@ -97,7 +99,8 @@ def test_accelerometer_follows_the_head_acceleration_within_its_bandwidth() -> N
     outs = _run(
         {
             "plant": {"structure": "rigid", "friction": {a: no_friction for a in "xyz"}},
-            "sensors": {"noise_enabled": False, "accelerometer_bias_m_s2": [0.0, 0.0, 0.0]},
+            "sensors": {"noise_enabled": False, "accelerometer_bias_m_s2": [0.0, 0.0, 0.0],
+                        "accelerometer_resolution_m_s2": 0.0},
         },
         500,
     )
