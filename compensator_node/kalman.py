@@ -20,6 +20,12 @@ Cycle k, with the measurement y_k stamped t_k and the known input u_k for [t_k, 
 K = P Hᵀ (H P Hᵀ + R)⁻¹ with the prior covariance P from `scipy.linalg.solve_discrete_are(Fᵀ, Hᵀ, Q, R)`,
 and folds update and predictions into one matrix product per cycle. A cycle without a valid measurement
 skips the update (`hold`).
+
+Fewer measurements (a faulty sensor left out, DESIGN §10): `step(y, u, rows)` updates with the listed rows of
+H only, with the steady-state gain of that reduced H (`reduced_gain`): the disturbance states only the left-out
+rows see (their H columns are zero in the kept rows) keep their estimate (gain 0), the others get the DARE gain
+of the reduced system. The innovation ν = y − H z_k|k−1 has the covariance S = H P Hᵀ + R (`innovation`,
+`innovation_covariance`), what compensator_node.fault_monitor tests it against.
 """
 
 from __future__ import annotations
@@ -97,15 +103,34 @@ def steady_state_gain(system: AugmentedSystem) -> tuple[np.ndarray, np.ndarray]:
     return K, P
 
 
+def reduced_gain(system: AugmentedSystem, rows: tuple[int, ...]) -> np.ndarray:
+    """The steady-state gain (dim, p) of an update with the measurement rows `rows` only (zero columns for the
+    others). Disturbance states that the kept rows do not see are left out of the Riccati equation (they are
+    undetectable random walks there) and get gain 0: they keep their last estimate."""
+    gain = np.zeros((system.dim, system.H.shape[0]))
+    if not rows:
+        return gain
+    n, r = system.model_order, list(rows)
+    keep = list(range(n)) + [i for i in range(n, system.dim) if np.any(system.H[r, i] != 0)]
+    ix = np.ix_(keep, keep)
+    reduced = AugmentedSystem(system.F[ix], system.G[keep], system.H[np.ix_(r, keep)], system.H_err[:, keep],
+                              system.Q[ix], system.R[np.ix_(r, r)], n)
+    gain[np.ix_(keep, r)] = steady_state_gain(reduced)[0]
+    return gain
+
+
 class SteadyStateEstimator:
     """Constant-gain filter: one (n+3) × (n+p+m) matrix product per cycle."""
 
     def __init__(self, system: AugmentedSystem, z0: np.ndarray | None = None) -> None:
         self.system = system
         self.gain, self.covariance = steady_state_gain(system)
-        self._W = self.folded(self.gain)
-        self._W_hold = self.folded(np.zeros_like(self.gain))
+        self.innovation_covariance = system.H @ self.covariance @ system.H.T + system.R
         dim, p, m = system.dim, system.H.shape[0], system.G.shape[1]
+        self._all_rows = tuple(range(p))
+        self._gains = {self._all_rows: self.gain, (): np.zeros_like(self.gain)}
+        self._W = {rows: self.folded(K) for rows, K in self._gains.items()}
+        self._W_full, self._W_hold = self._W[self._all_rows], self._W[()]
         self._buf = np.zeros(dim + p + m)
         self._buf[:dim] = np.zeros(dim) if z0 is None else z0
         self._dim, self._p = dim, p
@@ -129,9 +154,24 @@ class SteadyStateEstimator:
         """Set the prior z_k|k−1 (e.g. the disturbance states from a first measurement)."""
         self._buf[: self._dim] = z
 
-    def step(self, y: np.ndarray, u: np.ndarray) -> tuple[float, float, float]:
-        """(ê_k, ê_k+1, ê_k+2) from y_k and u_k; advances to z_k+1|k."""
-        return self._advance(self._W, y, u)
+    def gain_for(self, rows: tuple[int, ...]) -> np.ndarray:
+        """The steady-state gain of an update with the measurement rows `rows` (`reduced_gain`, cached)."""
+        if rows not in self._gains:
+            self._gains[rows] = reduced_gain(self.system, rows)
+        return self._gains[rows]
+
+    def innovation(self, y: np.ndarray) -> np.ndarray:
+        """ν = y_k − H z_k|k−1 (before the update)."""
+        return y - self.system.H @ self._buf[: self._dim]
+
+    def step(self, y: np.ndarray, u: np.ndarray, rows: tuple[int, ...] | None = None) -> tuple[float, float, float]:
+        """(ê_k, ê_k+1, ê_k+2) from y_k and u_k, updating with the measurement rows `rows` (default: all; the
+        others may be NaN); advances to z_k+1|k."""
+        if rows is None or rows == self._all_rows:
+            return self._advance(self._W_full, y, u)
+        if rows not in self._W:
+            self._W[rows] = self.folded(self.gain_for(rows))
+        return self._advance(self._W[rows], np.where(np.isfinite(y), y, 0.0), u)
 
     def hold(self, u: np.ndarray) -> tuple[float, float, float]:
         """As `step` without a measurement (the update is skipped)."""

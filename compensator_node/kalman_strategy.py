@@ -13,8 +13,12 @@ Each cycle gives ê_k|k, ê_k+1|k, ê_k+2|k (+ the identified mean of y_err); th
 −ê at t_k and t_k+1 with velocities and accelerations from central differences of (ê_k−1, …, ê_k+2).
 Every estimator starts settled at the first stamp (`AxisFilter.start`; the machine stands at rest before it,
 DESIGN §5): steady-state covariance, model state at rest, disturbances explaining the first measurement.
-A non-finite measurement skips the update (the prediction is held) for at most `max_hold_cycles` cycles;
-then `SensorFault` names the topic and stamp. The strategy never sees tcp_true.
+Faults (DESIGN §10): before each update compensator_node.fault_monitor tests both measurements of every axis
+(non-finite, flat line, innovation) and names the rows the update may use; a row it leaves out is bridged by the
+update without it (the steady-state gain of the reduced H); when a row is excluded or re-admitted the estimate
+fades to its new source over 20 ms (compensator_node.fade) and `events` holds the fault reports. Any estimator
+with `innovation(y)`, `innovation_covariance` and `step(y, u, rows)` gets this (fixed, scheduled).
+The strategy never sees tcp_true.
 """
 
 from __future__ import annotations
@@ -23,18 +27,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from compensator_node.fade import Fade
+from compensator_node.fault_monitor import FaultEvent, FaultMonitor
 from compensator_node.kalman import NoiseModel, SteadyStateEstimator, augment
 from compensator_node.statespace import StateSpaceModel
 from compensator_node.strategy import SensorFrame
 from compensator_node.stribeck_fit import StribeckParams, stribeck_force_n
 from hybridpos import contract
 from hybridpos.config import MachineConfig
-from hybridpos.errors import RunFailed
 from hybridpos.pva import Pva, PvaSegment
 
-
-class SensorFault(RunFailed):
-    """A sensor gave non-finite values for longer than the estimator may hold its prediction."""
+SECOND_SIGNAL = {"acc": "accelerometer", "current": "drive_current"}
 
 
 @dataclass(frozen=True)
@@ -112,6 +115,15 @@ class AxisFilter:
         self.started = True
 
 
+def second_row_scales(config: MachineConfig, signal: str) -> dict[int, tuple[float, float]]:
+    """Per axis (g, saturation) of the second measurement for the fault monitor: the accelerometer reads a*
+    (1, ∞); the current m a*/K_M up to its limit (m/K_M, 95 % of the limit)."""
+    if signal == "acc":
+        return {a: (1.0, np.inf) for a in range(3)}
+    masses, drives = config.plant.axis_masses_kg(), config.plant.drives.axes()
+    return {a: (masses[a] / d.motor_constant_n_a, 0.95 * d.current_limit_a) for a, d in enumerate(drives)}
+
+
 class KalmanEstimation:
     """Shared body of `kalman_acc` and `kalman_current`; `models` maps axis index → model."""
 
@@ -127,53 +139,66 @@ class KalmanEstimation:
                               float(models[a].metadata["motor_constant_n_a"]))
                           for a in self._axes if self.signal == "current"}
         self.max_hold_cycles = max_hold_cycles
-        self.held_cycles = 0
+        scales = second_row_scales(config, self.signal)
+        self.monitor = FaultMonitor(SECOND_SIGNAL[self.signal], {a: scales[a] for a in self._axes}, self.period_s,
+                                    max_hold_cycles)
+        self._fades = {a: Fade(self.period_s) for a in self._axes}
+        self._excluded = {a: (False, False) for a in self._axes}
+        self._row_names = ("linear_scale", SECOND_SIGNAL[self.signal])
         self.status = "ok"
 
-    def _second(self, axis: int, setpoint: PvaSegment, sensors: SensorFrame) -> tuple[float, str]:
+    @property
+    def events(self) -> list[FaultEvent]:
+        """Fault reports of the monitor not yet taken (the caller clears the list)."""
+        return self.monitor.events
+
+    def _readings(self, axis: int, setpoint: PvaSegment, sensors: SensorFrame) -> tuple[np.ndarray, np.ndarray]:
+        """(raw readings, their known parts) of the two rows: y = raw − known. The friction current uses the
+        scale's velocity, or the commanded one while the scale is out of the estimate."""
+        scale = float(sensors.scale_position_m[axis])
         if self.signal == "acc":
             g = contract.GRAVITY_M_S2 if axis == 2 else 0.0
-            return float(sensors.specific_force_m_s2[axis] - setpoint.start.a[axis] - g), contract.ACCELEROMETER.name
+            return (np.array([scale, sensors.specific_force_m_s2[axis]]),
+                    np.array([setpoint.start.p[axis], setpoint.start.a[axis] + g]))
         params, km = self._stribeck[axis]
-        if not np.isfinite(sensors.scale_velocity_m_s[axis]):
-            return np.nan, contract.LINEAR_SCALE.name
-        friction_a = float(stribeck_force_n(sensors.scale_velocity_m_s[axis], params)) / km
-        return float(sensors.drive_current_a[axis]) - friction_a, contract.DRIVE_CURRENT.name
+        v = float(sensors.scale_velocity_m_s[axis])
+        if not np.isfinite(v) or self._excluded[axis][0]:
+            v = float(setpoint.start.v[axis])
+        friction_a = float(stribeck_force_n(v, params)) / km
+        return np.array([scale, sensors.drive_current_a[axis]]), np.array([setpoint.start.p[axis], friction_a])
 
     def step(self, setpoint: PvaSegment, sensors: SensorFrame) -> tuple[PvaSegment, PvaSegment]:
         T = self.period_s
         e = np.zeros((4, 3))  # rows: ê_k−1, ê_k, ê_k+1, ê_k+2
-        bad = ""
+        left_out = []
         for axis in self._axes:
             f = self._filters[axis]
-            second, topic = self._second(axis, setpoint, sensors)
-            y = np.array([sensors.scale_position_m[axis] - setpoint.start.p[axis], second])
+            readings, known = self._readings(axis, setpoint, sensors)
+            y = readings - known
             u = np.array([setpoint.end.a[axis], setpoint.end.v[axis]]) - f.u_mean
-            if np.isfinite(y).all():
-                if not f.started:
-                    f.start(y, np.array([setpoint.start.a[axis], setpoint.start.v[axis]]))
-                out = f.estimator.step(y - f.meas_mean, u)
-            else:
-                bad = bad or (contract.LINEAR_SCALE.name if not np.isfinite(y[0]) else topic)
-                out = f.estimator.hold(u)
-            e[1:, axis] = np.array(out) + f.err_mean
+            if not f.started and np.isfinite(y).all():
+                f.start(y, np.array([setpoint.start.a[axis], setpoint.start.v[axis]]))
+            rows: tuple[int, ...] = ()
+            if f.started:
+                est = f.estimator
+                nu, S = est.innovation(y - f.meas_mean), est.innovation_covariance
+                speed = abs(float(sensors.scale_velocity_m_s[axis]))
+                rows = self.monitor.check(axis, sensors.stamp_ns, (float(readings[0]), float(readings[1])),
+                                          (float(nu[0]), float(nu[1])), (float(S[0, 0]), float(S[1, 1])),
+                                          float(setpoint.start.p[axis]), float(setpoint.start.a[axis]),
+                                          speed if np.isfinite(speed) else 0.0)
+            out = f.estimator.step(y - f.meas_mean, u, rows)
+            excluded = self.monitor.excluded(axis)
+            switched, self._excluded[axis] = excluded != self._excluded[axis], excluded
+            e[1:, axis] = self._fades[axis].apply(np.array(out) + f.err_mean, switched)
             e[0, axis] = e[1, axis] if f.previous is None else f.previous
             f.previous = e[1, axis]
-        self._check(bad, sensors.stamp_ns)
+            left_out += [f"{name} {contract.AXES[axis]}" for i, name in enumerate(self._row_names) if i not in rows]
+        self.status = "ok" if not left_out else f"estimating without {', '.join(left_out)}"
         v0, v1 = (e[2] - e[0]) / (2 * T), (e[3] - e[1]) / (2 * T)
         a0, a1 = (e[2] - 2 * e[1] + e[0]) / T**2, (e[3] - 2 * e[2] + e[1]) / T**2
         scanner = PvaSegment(setpoint.t0_ns, setpoint.duration_s, Pva(-e[1], -v0, -a0), Pva(-e[2], -v1, -a1))
         return setpoint, scanner
-
-    def _check(self, bad_topic: str, stamp_ns: int) -> None:
-        if not bad_topic:
-            self.held_cycles, self.status = 0, "ok"
-            return
-        self.held_cycles += 1
-        self.status = f"{bad_topic} not finite at {stamp_ns} ns: holding the prediction ({self.held_cycles} cycles)"
-        if self.held_cycles > self.max_hold_cycles:
-            raise SensorFault(f"{bad_topic} stamped {stamp_ns} ns: not finite for {self.held_cycles} cycles "
-                              f"(max_hold_cycles = {self.max_hold_cycles}); scanner to zero, run ended")
 
 
 class KalmanAcc(KalmanEstimation):

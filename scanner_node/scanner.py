@@ -11,20 +11,65 @@ scanner rests at 0). The realised deflection x is clamped to the field as well (
 edge) and interpolated linearly from the h-grid to the fine times of tcp_true.
 Saturation (both modes): time during which, on any axis, the command is beyond the field (or, dynamic, the
 response is); `saturation_onsets` counts the entries into that state.
+
+A stuck axis (an injected `scanner` fault, DESIGN §10) stays where it is from `start_s` for `duration_s`: its
+realised deflection holds the value of the first fine time at or after the start (dynamic: the galvo's state
+rests there too). The head's position-error monitor compares the realised deflection with what the head
+should realise (the ideal or dynamic response to the command); a difference beyond `STUCK_TOLERANCE_M` is a
+`ScannerFault` naming axis, stamp and deflection: the run ends with a controlled stop.
 """
 
 from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from hybridpos.config import MachineConfig
-from hybridpos.contract import NS_PER_S
+from hybridpos.config import Fault, MachineConfig
+from hybridpos.contract import AXES, NS_PER_S, SCANNER_COMMAND, SCANNER_JOINTS, seconds_to_ns
+from hybridpos.errors import RunFailed
 from hybridpos.pva import PvaSegment, positions_from_coefficients
 from scanner_node.galvo import GalvoDynamics
+
+
+STUCK_TOLERANCE_M = 1e-6  # position-error monitor: realised vs expected deflection
+
+
+class ScannerFault(RunFailed):
+    """The scanner cannot realise its command (a non-finite command, a stuck axis): controlled stop.
+    `signal`, `axis`, `kind` and `stamp_ns` say what and when (DESIGN §10 fault reporting)."""
+
+    def __init__(self, message: str, *, axis: str, kind: str, stamp_ns: int) -> None:
+        super().__init__(message)
+        self.signal, self.axis, self.kind, self.stamp_ns = "scanner", axis, kind, stamp_ns
+
+
+class StuckAxes:
+    """The stuck-axis faults of the scanner: hold each axis' deflection while its fault is active."""
+
+    def __init__(self, faults: Sequence[Fault]) -> None:
+        self._faults = [(AXES.index(f.axis), seconds_to_ns(f.start_s),
+                         None if f.duration_s is None else seconds_to_ns(f.start_s + f.duration_s))
+                        for f in faults if f.signal == "scanner"]
+        self._held: dict[int, float] = {}
+
+    def __bool__(self) -> bool:
+        return bool(self._faults)
+
+    def apply(self, times_ns: np.ndarray, deflection_m: np.ndarray) -> np.ndarray:
+        """The deflection (n, 3) at absolute `times_ns` (n,) with the stuck axes held (a new array)."""
+        out = deflection_m.copy()
+        for i, (axis, start, end) in enumerate(self._faults):
+            on = (times_ns >= start) & (times_ns < end if end is not None else True)
+            if not on.any():
+                continue
+            if i not in self._held:
+                self._held[i] = float(out[np.argmax(on), axis])
+            out[on, axis] = self._held[i]
+        return out
 
 
 @dataclass(frozen=True, slots=True)
@@ -44,12 +89,13 @@ class Scanner:
         self.mode = sc.mode
         self.field_half_width_m = np.array(sc.field_half_width_m)
         self.period_s = config.timing.control_period_s
+        self._period_ns = config.timing.control_period_ns
         steps = config.timing.scanner_steps_per_cycle
         self._dt = self.period_s / steps
         self._tau = self._dt * np.arange(1, steps + 1)  # scanner steps in (t_k−1, t_k]
         self._was_saturated = False
+        self._stuck = StuckAxes(config.faults)
         if self.mode == "dynamic":
-            self._period_ns = config.timing.control_period_ns
             self._grid_ns = round(self._dt * NS_PER_S) * np.arange(steps + 1)  # t_k−1 + i h, i = 0 … N
             self._delay_ns = round(sc.delay_s * NS_PER_S)
             self._history: deque[PvaSegment] = deque(maxlen=math.ceil(self._delay_ns / self._period_ns) + 2)
@@ -60,6 +106,11 @@ class Scanner:
         if command is None:
             zero = np.zeros(3)
             return ScannerOutput(zero, tcp_true_m.copy(), 0.0, zero)
+        ends = np.array([command.start.p, command.start.v, command.start.a, command.end.p, command.end.v,
+                         command.end.a])
+        if not np.isfinite(ends).all():
+            raise RunFailed(f"{SCANNER_COMMAND.name} stamped {command.t0_ns} ns is not finite "
+                            f"({command.start.p.tolist()} -> {command.end.p.tolist()}); controlled stop")
         if self.mode == "dynamic":
             return self._step_dynamic(command, tcp_time_s, tcp_true_m)
         limit = self.field_half_width_m
@@ -67,9 +118,25 @@ class Scanner:
         commanded = positions_from_coefficients(c, self._tau)
         saturated = np.any(np.abs(commanded) > limit, axis=1)
         deflection = np.clip(positions_from_coefficients(c, tcp_time_s + self.period_s), -limit, limit)
-        state = np.clip(commanded[-1], -limit, limit)
+        if self._stuck:  # tcp_time_s ends at 0: the last fine sample is the state at t_k
+            times_ns = command.t0_ns + self._period_ns + np.round(tcp_time_s * NS_PER_S).astype(np.int64)
+            deflection = self._realised(times_ns, deflection)
+        state = deflection[-1] if self._stuck else np.clip(commanded[-1], -limit, limit)
         return ScannerOutput(state, tcp_true_m + deflection, float(np.count_nonzero(saturated)) * self._dt,
                              np.max(np.abs(commanded), axis=0), self._onsets(saturated))
+
+    def _realised(self, times_ns: np.ndarray, expected_m: np.ndarray) -> np.ndarray:
+        """The deflection with the stuck axes held; ScannerFault where it leaves the expected one."""
+        realised = self._stuck.apply(times_ns, expected_m)
+        off = np.abs(realised - expected_m) > STUCK_TOLERANCE_M
+        if off.any():
+            i, j = np.argwhere(off)[0]
+            stamp_ns = -(-int(times_ns[i]) // self._period_ns) * self._period_ns
+            raise ScannerFault(
+                f"scanner axis {SCANNER_JOINTS[j]} stuck at {realised[i, j] * 1e3:.4f} mm: it should be at "
+                f"{expected_m[i, j] * 1e3:.4f} mm at {int(times_ns[i])} ns (cycle stamped {stamp_ns} ns); "
+                "controlled stop", axis=AXES[j], kind="stuck", stamp_ns=stamp_ns)
+        return realised
 
     def _onsets(self, saturated: np.ndarray) -> int:
         """Entries into saturation in this period's steps, continuing the previous period's last step."""
@@ -96,6 +163,11 @@ class Scanner:
         x = self._galvo.advance(np.clip(wanted, -limit, limit))
         saturated = np.any((np.abs(wanted[1:]) > limit) | (np.abs(x[1:]) > limit), axis=1)
         realised = np.clip(x, -limit, limit)
+        if self._stuck:
+            held = self._realised(command.t0_ns + self._grid_ns, realised)
+            moved = held[-1] != realised[-1]
+            self._galvo.state[moved] = np.column_stack([held[-1, moved], np.zeros(int(moved.sum()))])
+            realised = held
         grid_s = self._grid_ns / NS_PER_S
         t_s = tcp_time_s + self.period_s
         deflection = np.column_stack([np.interp(t_s, grid_s, realised[:, j]) for j in range(3)])

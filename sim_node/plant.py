@@ -4,8 +4,8 @@
 cascade drives (sim_node.drives) follow the quintic-Hermite sample of the command, the Stribeck drop of
 the friction is applied (sim_node.friction; Coulomb and viscous parts are MuJoCo joint friction and
 damping), and MuJoCo steps. Once per control cycle the bridge modes are set for the Y position
-(c(a) = c0/Q(a), m(a) = m0/Q(a), sim_node.mjcf). The output holds the sensors at t_k+1 (sim_node.sensors)
-and tcp_true at every physics step of (t_k, t_k+1].
+(c(a) = c0/Q(a), m(a) = m0/Q(a), sim_node.mjcf). The output holds the sensors at t_k+1 (sim_node.sensors,
+with the injected faults of sim_node.faults) and tcp_true at every physics step of (t_k, t_k+1].
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ from hybridpos.config import MachineConfig
 from hybridpos.errors import RunFailed
 from hybridpos.pva import Pva, PvaSegment
 from sim_node.drives import CascadeDrives
+from sim_node.faults import SensorFaults, SensorReadings
 from sim_node.friction import StribeckDrop
 from sim_node.mjcf import GantryModel
 from sim_node.sensors import SensorModel
@@ -69,7 +70,8 @@ class Plant:
     The simulated machine is `config.actual_plant()`: `plant` with the scenario's `plant_actual` merged, and
     under `plant_drift` `config.plant_at(t_k)` from cycle k on: each cycle whose value differs from the last
     one's takes every MuJoCo parameter of it (GantryModel.set_plant), the drive gains and the friction; the
-    drives' feed-forward masses stay the nominal machine's.
+    drives' feed-forward masses stay the nominal machine's. Its sensors report the scenario's `faults`
+    (sim_node.faults).
     """
 
     def __init__(self, config: MachineConfig) -> None:
@@ -83,6 +85,7 @@ class Plant:
         self._drop = StribeckDrop(actual.friction.axes())
         self.plant_now = actual  # the simulated machine in the present cycle
         self.sensors = SensorModel(config.sensors, timing.control_period_s, self._dt)
+        self.faults = SensorFaults(config.faults, timing.control_period_ns)
         self._interpolation = _interpolation_matrix(
             self._dt * np.arange(self._steps), timing.control_period_s
         )
@@ -108,18 +111,18 @@ class Plant:
         """Set the bridge modes for Y slide position y (done every cycle by `step`); returns Q(a)."""
         return self.gantry.set_bridge_position(y_m)
 
-    def _output(self, tcp_true_m: np.ndarray, specific_force_m_s2: np.ndarray) -> PlantOutput:
+    def _output(self, stamp_ns: int, tcp_true_m: np.ndarray, specific_force_m_s2: np.ndarray) -> PlantOutput:
         g, data = self.gantry, self.data
-        pos, vel, acc, cur = self.sensors.measure(
-            data.qpos[g.drive_qpos], data.qvel[g.drive_dof], specific_force_m_s2, self.drives.current_a
-        )
-        return PlantOutput(pos, vel, acc, cur, self._fine_time, tcp_true_m)
+        r = self.faults.apply(stamp_ns, SensorReadings(*self.sensors.measure(
+            data.qpos[g.drive_qpos], data.qvel[g.drive_dof], specific_force_m_s2, self.drives.current_a)))
+        return PlantOutput(r.scale_position_m, r.scale_velocity_m_s, r.specific_force_m_s2, r.drive_current_a,
+                           self._fine_time, tcp_true_m)
 
     def initial_output(self) -> PlantOutput:
         """Sensors at t_0: the machine has been at rest at its start position."""
         n = self._steps
         tcp = np.repeat(self.data.site_xpos[self.gantry.tcp_site][None, :], n, axis=0)
-        return self._output(tcp, np.repeat(self.data.sensordata[None, :3], n, axis=0))
+        return self._output(0, tcp, np.repeat(self.data.sensordata[None, :3], n, axis=0))
 
     def sample(self, command: PvaSegment) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """p, v, a of the command's quintic at the start of every physics step, each (n, 3); checked."""
@@ -187,4 +190,4 @@ class Plant:
             raise PlantFault(
                 f"plant state diverged in the period starting {command.t0_ns} ns; controlled stop"
             )
-        return self._output(tcp, acc)
+        return self._output(command.t0_ns + self.config.timing.control_period_ns, tcp, acc)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from compensator_node.kalman_strategy import KalmanAcc, KalmanCurrent, SensorFault
+from compensator_node.kalman_strategy import KalmanAcc, KalmanCurrent
 from compensator_node.statespace import StateSpaceModel
 from compensator_node.strategy import SensorFrame
 from compensator_node.stribeck_fit import StribeckParams, stribeck_force_n
@@ -86,19 +86,19 @@ def test_current_strategy_subtracts_the_stribeck_current() -> None:
         np.testing.assert_allclose(-scanner.end.p, err_next, atol=1e-9)
 
 
-def test_non_finite_measurement_holds_the_prediction_then_ends_the_run_naming_topic_and_stamp() -> None:
+def test_non_finite_measurement_is_bridged_then_left_out_and_the_commands_stay_finite() -> None:
+    """DESIGN §10: bridged for max_hold_cycles (WARN), then out of the estimate (ERROR), never an exception."""
     model = _model("acc")
     strategy = KalmanAcc(CONFIG, {a: model for a in range(3)}, max_hold_cycles=3)
     sp = _setpoint(0)
     good = SensorFrame(0, sp.start.p, sp.start.v, sp.start.a + np.array([0, 0, GRAVITY_M_S2]), np.zeros(3))
     strategy.step(sp, good)
-    for k in range(1, 4):
-        bad = SensorFrame(k * 1_000_000, good.scale_position_m, good.scale_velocity_m_s,
-                          np.array([np.nan, 0.0, GRAVITY_M_S2]), np.zeros(3))
-        _, scanner = strategy.step(_setpoint(k), bad)
-        assert np.isfinite(scanner.end.p).all()
-        assert "/machine/accelerometer" in strategy.status
-    last = SensorFrame(4_000_000, bad.scale_position_m, bad.scale_velocity_m_s, bad.specific_force_m_s2,
-                       bad.drive_current_a)
-    with pytest.raises(SensorFault, match="/machine/accelerometer stamped 4000000 ns: not finite for 4 cycles"):
-        strategy.step(_setpoint(4), last)
+    for k in range(1, 6):
+        sp = _setpoint(k)
+        bad = SensorFrame(k * 1_000_000, sp.start.p, sp.start.v, sp.start.a + np.array([np.nan, 0, GRAVITY_M_S2]),
+                          np.zeros(3))
+        _, scanner = strategy.step(sp, bad)
+        assert np.isfinite(scanner.start.p).all() and np.isfinite(scanner.end.p).all()
+        assert strategy.status == "estimating without accelerometer x"
+    events = [(e.stamp_ns, e.signal, e.axis, e.kind, e.level) for e in strategy.events]
+    assert events == [(1_000_000, "accelerometer", "x", "nan", 1), (4_000_000, "accelerometer", "x", "nan", 2)]

@@ -1,0 +1,245 @@
+"""Sensor fault detection for the Kalman strategies (DESIGN §10), ROS-free.
+
+Each axis' estimator has two measurement rows: 0 the linear scale, 1 the accelerometer (kalman_acc) or the drive
+current (kalman_current). `FaultMonitor.check` tests both rows every cycle, before the estimator's update, and
+says which rows the update may use. Three tests:
+
+1. Non-finite. A NaN/inf reading is left out of the update (bridged by the prediction; WARN, kind nan) for at
+   most `max_hold_cycles` cycles; then the row is excluded (ERROR, kind nan) until it has been finite for
+   `readmit_cycles` cycles.
+2. Flat line (stuck). m_k = |r_k − r_k−1| is the change of the reading, c_k the change the commanded motion
+   implies: linear scale |Δp*|; accelerometer |Δa*_f|, a*_f the commanded acceleration low-passed at
+   `command_lowpass_hz` (the machine answers a step of a* within its drive bandwidth), counted only while the
+   carriage moves (|v| > `moving_speed_m_s`: in stiction nothing accelerates); drive current g |Δa*_f| with
+   g = m / K_M (the axis' rigid mass over its motor constant), counted only below 95 % of the current limit
+   (a current at its limit is flat). Page's CUSUM
+       S_k = max(0, S_k−1 + c_k − m_k / ρ),   ρ = `flat_ratio`
+   grows while the reading changes by less than ρ times what the motion implies and stays 0 while it follows.
+   The row is stuck when S_k >= E (`flat_scale_m`, `flat_accelerometer_m_s2`, g `flat_current_m_s2`) after at
+   least `flat_run_cycles` cycles of S > 0 (one flat sample at an extremum of a reading is no stuck sensor).
+   It needs no exactly repeated values: a stuck reading with noise below ρ c_k trips it as well.
+3. Innovation. ν = y_k − H z_k|k−1 against the filter's S = H P Hᵀ + R plus an allowance for model error
+   σ_m = ε (A_k + a_0), A_k the envelope of the commanded |a*| (peak held, decaying over `envelope_s`): the
+   identified models miss most where the machine accelerates, and for a while after. Per row,
+       q_k = ν² / (S + σ_m²)  ~ χ²(1),      T_k = Σ of q over the last `window_cycles` cycles  ~ χ²(W).
+   q_k above the χ²(1) bound at `false_alarm_probability` leaves that sample out (WARN, kind spike: bridged); a
+   second such sample in a row, or T_k of the accepted samples above the χ²(W) bound, excludes the row (ERROR,
+   kind bias — a guess: one window cannot tell bias, drift, gain and delay apart). ε per kind of row (`MonitorSettings`) is the largest |ν| / (A + a_0) measured on
+   fault-free runs of the issue-12 variation study, so a fault is flagged only beyond the worst model mismatch
+   seen; smaller ones are absorbed by the filter's disturbance and bias states.
+An excluded row stays out for the rest of the run (a non-finite one until re-admitted); the strategy fades its
+output to the estimate without it (compensator_node.fade). Model mismatch is model health, not a fault: the mean
+of q per row over the run goes to the separate health report (`health`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+from scipy.stats import chi2
+
+from hybridpos.contract import AXES
+
+SCALE = "linear_scale"
+
+
+@dataclass(frozen=True)
+class MonitorSettings:
+    """Thresholds of the three tests (module docstring). The allowances ε were measured: the largest |ν|/(A + a_0)
+    over fault-free runs of the mousehole, corner r2 and r18 at 50 m/min on the nominal plant, with noise off, first
+    mode ±5 %, Z slide mass +30 %, bridge damping ±50 % and friction ±30 % (both Kalman strategies, all axes):
+    scale 1.5e-5 m (z, kalman_current), accelerometer 2.9 (y), current 47 A (z) per m/s²."""
+
+    false_alarm_probability: float = 1e-9
+    window_cycles: int = 5
+    flat_ratio: float = 0.1
+    flat_run_cycles: int = 5
+    flat_scale_m: float = 1e-4  # above the following error in stiction (tens of µm)
+    flat_accelerometer_m_s2: float = 0.5  # the study's fault-free maximum of S after 5 cycles: 0.16 m/s²
+    flat_current_m_s2: float = 4.0  # × g; fault-free maximum 2.0 m/s² (the current follows a* without lag)
+    command_lowpass_hz: float = 20.0
+    moving_speed_m_s: float = 1e-3
+    envelope_s: float = 0.3
+    envelope_floor_m_s2: float = 1.0  # a_0
+    allowance_scale_m: float = 1.5e-5  # ε per m/s² of the envelope
+    allowance_accelerometer: float = 2.9
+    allowance_current_a: float = 47.0
+    readmit_cycles: int = 20
+
+
+@dataclass(frozen=True)
+class FaultEvent:
+    """One detection (or a re-admission, `kind` None) of one row of one axis, stamped with its cycle."""
+
+    stamp_ns: int
+    signal: str
+    axis: str
+    kind: str | None
+    level: int  # 1 WARN (bridged), 2 ERROR (left out: degraded), 0 re-admitted
+    message: str
+    test: str
+
+
+@dataclass
+class _Row:
+    """The state of the tests of one measurement row."""
+
+    signal: str
+    allowance: float  # ε
+    flat_limit: float  # E
+    gain: float = 1.0  # g: change of the reading per m/s² of commanded acceleration (second row)
+    saturation: float = math.inf  # |reading| at which it is flat by design (95 % of the current limit)
+    previous: float = math.nan
+    cusum: float = 0.0
+    flat_run: int = 0
+    q_window: deque[float] = field(default_factory=deque)
+    outlier: bool = False  # the previous sample was an isolated outlier
+    nonfinite: int = 0
+    finite_again: int = 0
+    excluded: str = ""  # the test that excluded the row, "" while it is in use
+    q_sum: float = 0.0
+    q_count: int = 0
+
+
+@dataclass
+class _Axis:
+    rows: tuple[_Row, _Row]
+    a_filtered: float = math.nan  # a*_f
+    p_previous: float = math.nan
+    envelope: float = 0.0  # A
+
+
+class FaultMonitor:
+    """The tests of every measurement row of every axis; `events` collects what `check` detected."""
+
+    def __init__(self, second_signal: str, axes: dict[int, tuple[float, float]], period_s: float,
+                 max_hold_cycles: int, settings: MonitorSettings = MonitorSettings()) -> None:
+        """`second_signal`: accelerometer or drive_current; `axes`: per axis index (g, saturation) of the second
+        row — for the accelerometer (1, inf), for the current (m/K_M in A per m/s², 95 % of the current limit)."""
+        s = self.settings = settings
+        self.max_hold_cycles = max_hold_cycles
+        current = second_signal == "drive_current"
+        epsilon = s.allowance_current_a if current else s.allowance_accelerometer
+        flat = s.flat_current_m_s2 if current else s.flat_accelerometer_m_s2
+        self._axes = {a: _Axis((_Row(SCALE, s.allowance_scale_m, s.flat_scale_m),
+                                _Row(second_signal, epsilon, flat * g, g, saturation)))
+                      for a, (g, saturation) in axes.items()}
+        self._lowpass = math.exp(-2.0 * math.pi * s.command_lowpass_hz * period_s)
+        self._envelope_decay = math.exp(-period_s / s.envelope_s)
+        self._q_bound = float(chi2.isf(s.false_alarm_probability, 1))
+        self._t_bound = float(chi2.isf(s.false_alarm_probability, s.window_cycles))
+        self.events: list[FaultEvent] = []
+
+    def excluded(self, axis: int) -> tuple[bool, bool]:
+        """Which rows of `axis` are out of the estimate (a detected fault that is not bridged)."""
+        r0, r1 = self._axes[axis].rows
+        return bool(r0.excluded), bool(r1.excluded)
+
+    def health(self) -> dict[str, float]:
+        """Model health: the mean normalised innovation q per row and axis so far (1 for a consistent filter
+        whose allowance is right; far below 1 where the allowance is generous)."""
+        return {f"{row.signal}_{AXES[a]}": row.q_sum / row.q_count
+                for a, ax in self._axes.items() for row in ax.rows if row.q_count}
+
+    def check(self, axis: int, stamp_ns: int, readings: tuple[float, float], innovation: tuple[float, float],
+              innovation_variance: tuple[float, float], p_cmd_m: float, a_cmd_m_s2: float,
+              speed_m_s: float) -> tuple[int, ...]:
+        """The rows the update of `axis` may use at t_k, after testing the raw sensor `readings`, the `innovation`
+        and its filter variance (diagonal of S), given the commanded p*, a* and the measured carriage speed."""
+        ax, s = self._axes[axis], self.settings
+        a_previous, p_previous = ax.a_filtered, ax.p_previous
+        ax.a_filtered = (a_cmd_m_s2 if math.isnan(a_previous)
+                         else self._lowpass * a_previous + (1.0 - self._lowpass) * a_cmd_m_s2)
+        ax.p_previous = p_cmd_m
+        ax.envelope = max(abs(a_cmd_m_s2), ax.envelope * self._envelope_decay)
+        second = ax.rows[1]
+        counted = (speed_m_s > s.moving_speed_m_s and not math.isnan(a_previous)
+                   and abs(readings[1]) < second.saturation)
+        implied = (0.0 if math.isnan(p_previous) else abs(p_cmd_m - p_previous),
+                   second.gain * abs(ax.a_filtered - a_previous) if counted else 0.0)
+        allowance = ax.envelope + s.envelope_floor_m_s2
+        return tuple(i for i, row in enumerate(ax.rows)
+                     if self._row_usable(row, AXES[axis], stamp_ns, readings[i], implied[i], innovation[i],
+                                         innovation_variance[i] + (row.allowance * allowance) ** 2))
+
+    def _report(self, row: _Row, axis: str, stamp_ns: int, kind: str | None, level: int, test: str,
+                what: str) -> None:
+        self.events.append(FaultEvent(stamp_ns, row.signal, axis, kind, level, f"{row.signal} {axis}: {what}", test))
+
+    def _row_usable(self, row: _Row, axis: str, stamp_ns: int, reading: float, implied: float, nu: float,
+                    variance: float) -> bool:
+        previous, row.previous = row.previous, reading
+        if not math.isfinite(reading):
+            return self._nonfinite(row, axis, stamp_ns)
+        if row.excluded:
+            if row.excluded == "non-finite":
+                row.finite_again += 1
+                if row.finite_again >= self.settings.readmit_cycles:
+                    row.excluded, row.nonfinite = "", 0
+                    self._report(row, axis, stamp_ns, None, 0, "non-finite",
+                                 f"finite for {row.finite_again} cycles: back in the estimate")
+                    return True
+            return False
+        row.nonfinite = 0
+        if math.isfinite(previous) and self._flat(row, abs(reading - previous), implied):
+            row.excluded = "flat line"
+            self._report(row, axis, stamp_ns, "stuck", 2, row.excluded,
+                         f"stuck: changed by less than {self.settings.flat_ratio:g} of what the commanded motion "
+                         f"implies for {row.flat_run} cycles (CUSUM {row.cusum:.3g}); left out of the estimate")
+            return False
+        return self._innovation_ok(row, axis, stamp_ns, nu, variance)
+
+    def _nonfinite(self, row: _Row, axis: str, stamp_ns: int) -> bool:
+        row.finite_again = 0
+        if row.excluded:
+            return False
+        row.nonfinite += 1
+        if row.nonfinite == 1:
+            self._report(row, axis, stamp_ns, "nan", 1, "non-finite", "not finite: bridged by the prediction")
+        if row.nonfinite > self.max_hold_cycles:
+            row.excluded = "non-finite"
+            self._report(row, axis, stamp_ns, "nan", 2, row.excluded,
+                         f"not finite for {row.nonfinite} cycles (max_hold_cycles = {self.max_hold_cycles}): left "
+                         "out of the estimate until it is finite again")
+        return False
+
+    def _flat(self, row: _Row, change: float, implied: float) -> bool:
+        s = self.settings
+        row.cusum = max(0.0, row.cusum + implied - change / s.flat_ratio)
+        row.flat_run = row.flat_run + 1 if row.cusum > 0.0 else 0
+        return row.flat_run >= s.flat_run_cycles and row.cusum >= row.flat_limit > 0.0
+
+    def _innovation_ok(self, row: _Row, axis: str, stamp_ns: int, nu: float, variance: float) -> bool:
+        """An isolated outlier is left out (bridged); a second one in a row, or a window of accepted samples
+        above the χ²(W) bound, excludes the row."""
+        q = nu * nu / variance
+        row.q_sum += q
+        row.q_count += 1
+        if q > self._q_bound:
+            if not row.outlier:
+                row.outlier = True
+                self._report(row, axis, stamp_ns, "spike", 1, "innovation",
+                             f"outlier: NIS {q:.3g} above the χ²(1) bound {self._q_bound:.3g} (model-error "
+                             "allowance included); sample left out")
+                return False
+            row.excluded = "innovation"
+            self._report(row, axis, stamp_ns, "bias", 2, row.excluded,
+                         f"two outliers in a row (NIS {q:.3g} above the χ²(1) bound {self._q_bound:.3g}, model-error "
+                         "allowance included); left out of the estimate")
+            return False
+        row.outlier = False
+        window = row.q_window
+        window.append(q)
+        if len(window) > self.settings.window_cycles:
+            window.popleft()
+        total = sum(window)
+        if total > self._t_bound:
+            row.excluded = "innovation"
+            self._report(row, axis, stamp_ns, "bias", 2, row.excluded,
+                         f"innovation inconsistent: NIS {total:.3g} over {len(window)} cycles above the χ²"
+                         f"({self.settings.window_cycles}) bound {self._t_bound:.3g} (model-error allowance "
+                         "included); left out of the estimate")
+            return False
+        return True
