@@ -4,22 +4,34 @@ from __future__ import annotations
 
 import numpy as np
 
+from compensator_node.fault_monitor import FaultEvent
 from compensator_node.lowpass import LowPass
 from compensator_node.strategy import SensorFrame, StrategySettings
 from hybridpos.pva import PvaSegment
 
 
-class NoCompensation:
+class PathOnly:
+    """A strategy that reads no sensor: nothing to detect, no model to be healthy."""
+
+    status = "ok"
+
+    def take_events(self) -> list[FaultEvent]:
+        return []
+
+    def health(self) -> dict[str, float]:
+        return {}
+
+
+class NoCompensation(PathOnly):
     """`none`: the axes get the path, the scanner stays at zero."""
 
     name = "none"
-    status = "ok"
 
     def step(self, setpoint: PvaSegment, sensors: SensorFrame) -> tuple[PvaSegment, PvaSegment]:
         return setpoint, PvaSegment.hold(setpoint.t0_ns, setpoint.duration_s, np.zeros(3))
 
 
-class FrequencySplit:
+class FrequencySplit(PathOnly):
     """`frequency_split`: causal per-axis low-pass of the path to the axes, path − filtered to the scanner.
 
     The filter integrates the path's quintic Hermite exactly over each period (compensator_node.lowpass), so
@@ -27,7 +39,6 @@ class FrequencySplit:
     """
 
     name = "frequency_split"
-    status = "ok"
 
     def __init__(self, settings: StrategySettings, start_position_m: np.ndarray) -> None:
         self._filter = LowPass(settings.filter_order, settings.cutoff_frequency_hz, start_position_m)

@@ -16,7 +16,7 @@ DESIGN §5): steady-state covariance, model state at rest, disturbances explaini
 Faults (DESIGN §10): before each update compensator_node.fault_monitor tests both measurements of every axis
 (non-finite, flat line, innovation) and names the rows the update may use; a row it leaves out is bridged by the
 update without it (the steady-state gain of the reduced H); when a row is excluded or re-admitted the estimate
-fades to its new source over 20 ms (compensator_node.fade) and `events` holds the fault reports. Any estimator
+fades to its new source over 20 ms (compensator_node.fade); `take_events` hands over the fault reports. Any estimator
 with `innovation(y)`, `innovation_covariance` and `step(y, u, rows)` gets this (fixed, scheduled).
 The strategy never sees tcp_true.
 """
@@ -147,10 +147,13 @@ class KalmanEstimation:
         self._row_names = ("linear_scale", SECOND_SIGNAL[self.signal])
         self.status = "ok"
 
-    @property
-    def events(self) -> list[FaultEvent]:
-        """Fault reports of the monitor not yet taken (the caller clears the list)."""
-        return self.monitor.events
+    def take_events(self) -> list[FaultEvent]:
+        """The fault reports of the monitor since the last call."""
+        events, self.monitor.events = self.monitor.events, []
+        return events
+
+    def health(self) -> dict[str, float]:
+        return self.monitor.health()
 
     def _readings(self, axis: int, setpoint: PvaSegment, sensors: SensorFrame) -> tuple[np.ndarray, np.ndarray]:
         """(raw readings, their known parts) of the two rows: y = raw − known. The friction current uses the

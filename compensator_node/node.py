@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from compensator_node.registry import STRATEGY_NAMES, make_strategy
+from compensator_node.reports import cycle_reports
 from compensator_node.strategy import DEFAULTS, SETTING_SPECS, SensorFrame, StrategySettings, check_setting
 from hybridpos import contract
 from hybridpos.errors import HybridposError
@@ -75,14 +76,14 @@ class CompensatorNode(ContractNode):
                            q[contract.DRIVE_CURRENT.name].pop(t_ns))
             try:
                 axes, scanner = self.strategy.step(setpoint, frame)
-            except HybridposError as exc:  # e.g. a sensor not finite beyond max_hold_cycles
+            except HybridposError as exc:  # a strategy that cannot go on: scanner to zero, controlled stop
                 self._scanner.publish(pva_to_msg(PvaSegment.hold(t_ns, self.period_s, np.zeros(3)),
                                                  contract.SCANNER_JOINTS))
                 self.fail(t_ns, exc)
+            for status in cycle_reports(self.strategy, t_ns, self.status_log):  # fault statuses at once
+                self.publish_status(status)
             self._machine.publish(pva_to_msg(axes, contract.AXES))
             self._scanner.publish(pva_to_msg(scanner, contract.SCANNER_JOINTS))
-            if self.strategy.status != "ok":
-                self.diagnose(t_ns, 1, "estimator", self.strategy.status)
             self.k += 1
 
     def waiting_for(self) -> tuple[list[str], int]:

@@ -21,6 +21,7 @@ import math
 
 import numpy as np
 
+from compensator_node.fault_monitor import FaultEvent
 from compensator_node.strategy import SensorFrame, Strategy
 from hybridpos.config import ScannerConfig
 from hybridpos.errors import BadInputError
@@ -62,6 +63,12 @@ class Precompensated:
     @property
     def status(self) -> str:
         return self.inner.status
+
+    def take_events(self) -> list[FaultEvent]:
+        return self.inner.take_events()
+
+    def health(self) -> dict[str, float]:
+        return self.inner.health()
 
     def step(self, setpoint: PvaSegment, sensors: SensorFrame) -> tuple[PvaSegment, PvaSegment]:
         axes, scanner = self.inner.step(setpoint, sensors)

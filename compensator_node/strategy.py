@@ -17,6 +17,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from compensator_node.fault_monitor import FaultEvent
 from hybridpos.errors import BadInputError
 from hybridpos.pva import PvaSegment
 

@@ -2,7 +2,8 @@
 
 Cycle k: with /machine/tcp_true and /trajectory/setpoint stamped t_k and /scanner/command stamped t_k−1
 (covering (t_k−1, t_k]; none at k = 0), it publishes /scanner/state, /tcp/actual and /tcp/error stamped t_k.
-Saturation (time at the field limit and the number of entries into it, cumulative) goes to /diagnostics.
+Saturation (time at the field limit and the number of entries into it, cumulative) goes to /diagnostics; a stuck
+axis is a fault status and a controlled stop (exit 1).
 """
 
 from __future__ import annotations
@@ -14,10 +15,11 @@ import numpy as np
 from geometry_msgs.msg import Vector3Stamped
 
 from hybridpos import contract
+from hybridpos.errors import HybridposError
 from hybridpos.lockstep import StampQueue
 from hybridpos.nodebase import ContractNode, run_node
 from hybridpos.rosio import fine_to_msg, from_time, msg_to_fine, msg_to_pva, to_time
-from scanner_node.scanner import Scanner
+from scanner_node.scanner import Scanner, ScannerFault
 
 
 def _vector(stamp_ns: int, v: np.ndarray) -> Vector3Stamped:
@@ -40,8 +42,6 @@ class ScannerNode(ContractNode):
         inputs = (contract.TCP_TRUE, contract.SETPOINT, contract.SCANNER_COMMAND)
         self._queues = {t.name: StampQueue(t.name, self.period_ns) for t in inputs}
         self.k = 0
-        self.saturated_s = 0.0
-        self.saturation_onsets = 0
         for topic in inputs:
             self.subscribe(topic, lambda msg, name=topic.name: self._on_input(name, msg))
 
@@ -65,17 +65,18 @@ class ScannerNode(ContractNode):
         tcp_time_s, tcp_true_m = msg_to_fine(q[contract.TCP_TRUE.name].pop(t_ns))
         setpoint = msg_to_pva(q[contract.SETPOINT.name].pop(t_ns))
         command = msg_to_pva(q[contract.SCANNER_COMMAND.name].pop(t_ns - self.period_ns)) if k > 0 else None
-        out = self.scanner.step(command, tcp_time_s, tcp_true_m)
+        try:
+            out = self.scanner.step(command, tcp_time_s, tcp_true_m)
+        except ScannerFault as exc:
+            self.publish_status(exc.status(self.status_log))
+            self.fail(t_ns, exc)
+        except HybridposError as exc:
+            self.fail(t_ns, exc)
         self._state.publish(_vector(t_ns, out.state_m))
         self._actual.publish(fine_to_msg(t_ns, tcp_time_s, out.tcp_actual_m))
         self._error.publish(_vector(t_ns, out.tcp_actual_m[-1] - setpoint.start.p))
-        self.saturated_s += out.saturated_time_s
-        self.saturation_onsets += out.saturation_onsets
-        if out.saturated_time_s > 0:
-            self.diagnose(t_ns, 1, "saturation", "scanner command beyond the field",
-                          {"saturated_time_s": f"{self.saturated_s:.6f}",
-                           "saturation_onsets": str(self.saturation_onsets),
-                           "commanded_peak_m": " ".join(f"{v:.6f}" for v in out.commanded_peak_m)})
+        for status in self.scanner.reports(out, t_ns, self.status_log):
+            self.publish_status(status)
 
     def waiting_for(self) -> tuple[list[str], int]:
         if self.finished(self.k):

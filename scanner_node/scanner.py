@@ -30,7 +30,9 @@ import numpy as np
 
 from hybridpos.config import Fault, MachineConfig
 from hybridpos.contract import AXES, NS_PER_S, SCANNER_COMMAND, SCANNER_JOINTS, seconds_to_ns
+from hybridpos.diagnostics import ERROR, WARN, StatusLog
 from hybridpos.errors import RunFailed
+from hybridpos.recording import Diagnostic
 from hybridpos.pva import PvaSegment, positions_from_coefficients
 from scanner_node.galvo import GalvoDynamics
 
@@ -39,12 +41,15 @@ STUCK_TOLERANCE_M = 1e-6  # position-error monitor: realised vs expected deflect
 
 
 class ScannerFault(RunFailed):
-    """The scanner cannot realise its command (a non-finite command, a stuck axis): controlled stop.
-    `signal`, `axis`, `kind` and `stamp_ns` say what and when (DESIGN §10 fault reporting)."""
+    """A stuck scanner axis: controlled stop. `axis`, `kind` and `stamp_ns` say what and when."""
 
     def __init__(self, message: str, *, axis: str, kind: str, stamp_ns: int) -> None:
         super().__init__(message)
-        self.signal, self.axis, self.kind, self.stamp_ns = "scanner", axis, kind, stamp_ns
+        self.axis, self.kind, self.stamp_ns = axis, kind, stamp_ns
+
+    def status(self, log: StatusLog) -> Diagnostic:
+        """The fault status (DESIGN §10) scanner_node publishes before it stops."""
+        return log.fault(self.stamp_ns, ERROR, "scanner", self.axis, self.kind, str(self), "position error")
 
 
 class StuckAxes:
@@ -94,6 +99,8 @@ class Scanner:
         self._dt = self.period_s / steps
         self._tau = self._dt * np.arange(1, steps + 1)  # scanner steps in (t_k−1, t_k]
         self._was_saturated = False
+        self.saturated_s = 0.0  # cumulative, reported on /diagnostics
+        self.saturation_onsets = 0
         self._stuck = StuckAxes(config.faults)
         if self.mode == "dynamic":
             self._grid_ns = round(self._dt * NS_PER_S) * np.arange(steps + 1)  # t_k−1 + i h, i = 0 … N
@@ -103,6 +110,22 @@ class Scanner:
 
     def step(self, command: PvaSegment | None, tcp_time_s: np.ndarray, tcp_true_m: np.ndarray) -> ScannerOutput:
         """`tcp_time_s` are the fine times relative to t_k, in (−T, 0]."""
+        out = self._step(command, tcp_time_s, tcp_true_m)
+        self.saturated_s += out.saturated_time_s
+        self.saturation_onsets += out.saturation_onsets
+        return out
+
+    def reports(self, out: ScannerOutput, stamp_ns: int, log: StatusLog) -> list[Diagnostic]:
+        """The /diagnostics statuses of the cycle stamped t_k (the node and the batch engine alike)."""
+        if out.saturated_time_s <= 0:
+            return []
+        status = log.report(stamp_ns, WARN, "saturation", "scanner command beyond the field",
+                            {"saturated_time_s": f"{self.saturated_s:.6f}",
+                             "saturation_onsets": str(self.saturation_onsets),
+                             "commanded_peak_m": " ".join(f"{v:.6f}" for v in out.commanded_peak_m)})
+        return [] if status is None else [status]
+
+    def _step(self, command: PvaSegment | None, tcp_time_s: np.ndarray, tcp_true_m: np.ndarray) -> ScannerOutput:
         if command is None:
             zero = np.zeros(3)
             return ScannerOutput(zero, tcp_true_m.copy(), 0.0, zero)

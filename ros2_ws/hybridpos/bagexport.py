@@ -6,8 +6,8 @@ publish (hybridpos.cdrwrite, vectorised): sim_node's /clock (every `clock_every_
 cycle), sensors and tcp_true; trajectory_node's path (once, stamp 0), setpoints and status (on every
 change); compensator_node's commands; scanner_node's state, TCP and error; sim_node's view of the machine
 (robot_description and /tf_static at stamp 0, /tf and /joint_states at the view cycles) from the recording's
-frames. /diagnostics is registered but stays empty: the nodes rate-limit it on wall time, which a batch run
-does not have.
+frames; /diagnostics, one status per message as the nodes publish them (hybridpos.diagnostics: the same
+statuses, rate-limited by stamp).
 
 Stamps are the cycles' t_k; publish_time (the recorder's receive time) is the stamp as well, so an export
 is deterministic. The CDR padding bytes are zero, where rmw leaves them unset: decoded messages are equal.
@@ -118,6 +118,9 @@ def bag_messages(recording: Recording, path: PlannedPath, program_name: str,
         (c.TCP_ACTUAL, stamps, _fine_rows(stamps, r.tcp_actual, timing)),
         (c.TCP_ERROR, stamps, cdrwrite.vector3_stamped_rows(stamps, r.tcp_error.values)),
         *(_view_streams(r.frames) if r.frames is not None else ()),
+        (c.DIAGNOSTICS, np.array([d.stamp_ns for d in r.diagnostics], dtype=np.int64),
+         [cdrwrite.diagnostic_array(d.stamp_ns, [(d.level, d.name, d.message, d.node, d.values)])
+          for d in r.diagnostics]),
     ]
     all_stamps = np.concatenate([s for _, s, _ in streams])
     which = np.concatenate([np.full(len(s), i) for i, (_, s, _) in enumerate(streams)])

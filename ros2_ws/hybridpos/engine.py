@@ -9,7 +9,10 @@ Cycle k, exactly as in the ROS graph (DESIGN §3):
 At the view cycles it samples the machine's frames for /tf and /joint_states, as sim_node does.
 Same cores and the same float operations as the nodes, so both engines give the same numbers, and each core
 gets the configuration its node gets (hybridpos.config.node_config): the plant and the scanner all of it, the
-planner and the strategy the controller's view, without the scenario's variations and faults.
+planner and the strategy the controller's view, without the scenario's variations and faults. Each core's
+/diagnostics statuses go through a StatusLog as in its node (hybridpos.diagnostics): the same statuses, stamps and
+rate limit. A core that stops the run (a stuck scanner axis, a command the plant refuses) ends it as its node ends
+the graph: the recording keeps every completed cycle, the outcome is `failed` and `StoppedRun` carries both.
 """
 
 from __future__ import annotations
@@ -23,12 +26,17 @@ from typing import Protocol
 import numpy as np
 
 from compensator_node.registry import make_strategy, models_metadata
+from compensator_node.reports import cycle_reports
 from compensator_node.strategy import SensorFrame, Strategy, StrategySettings, settings_metadata
 from hybridpos import contract
+from hybridpos.bagwriter import END_STAMP_KEY
 from hybridpos.config import MachineConfig, node_config
+from hybridpos.diagnostics import ERROR, OK, StatusLog
+from hybridpos.errors import HybridposError, RunFailed
+from hybridpos.outcome import OUTCOME_KEY, OUTCOME_MESSAGE_KEY, run_outcome
 from hybridpos.pva import PvaSegment
-from hybridpos.recording import FineSeries, FrameSeries, PvaSeries, Recording, VectorSeries
-from scanner_node.scanner import Scanner
+from hybridpos.recording import Diagnostic, FineSeries, FrameSeries, PvaSeries, Recording, VectorSeries
+from scanner_node.scanner import Scanner, ScannerFault
 from sim_node.frames import FRAME_NAMES, FRAME_PARENTS, FrameSample, MachineFrames
 from sim_node.mjcf import GantryModel
 from sim_node.plant import Plant, PlantOutput
@@ -48,6 +56,14 @@ class Result:
     @property
     def realtime_factor(self) -> float:
         return self.simulated_time_s / self.wall_time_s
+
+
+class StoppedRun(RunFailed):
+    """A run that a core ended with a controlled stop (exit 1); `result` holds the cycles up to the stop."""
+
+    def __init__(self, message: str, result: Result) -> None:
+        super().__init__(message)
+        self.result = result
 
 
 def last_cycle(duration_s: float, config: MachineConfig) -> int:
@@ -78,8 +94,8 @@ class _PvaLog:
         for col, v in zip(self.cols, (seg.start.p, seg.start.v, seg.start.a, seg.end.p, seg.end.v, seg.end.a)):
             col[k] = v
 
-    def series(self) -> PvaSeries:
-        return PvaSeries(self.stamps, *self.cols)
+    def series(self, cycles: int) -> PvaSeries:
+        return PvaSeries(self.stamps[:cycles], *(c[:cycles] for c in self.cols))
 
 
 class PlantLike(Protocol):
@@ -97,7 +113,8 @@ def run(program: Program | str | Path, settings: StrategySettings, config: Machi
         interpreter: str = "builtin", plant: PlantLike | None = None, strategy: Strategy | None = None) -> Result:
     """Run `program` under `settings` on the plant of `config`; the Recording holds every signal. A program file
     is read by `interpreter` (a Program given is recorded as read by it, so scoring rebuilds the same geometry).
-    `plant` and `strategy` stand in for the ones `config` and `settings` would build (a study reuses them)."""
+    `plant` and `strategy` stand in for the ones `config` and `settings` would build (a study reuses them).
+    Raises StoppedRun (with the recording up to the stop) when a core ends the run."""
     planner = node_config(config, contract.TRAJECTORY)
     if not isinstance(program, Program):
         program = load_program(program, travel=planner.travel, kerf_widths_m=planner.kerf.kerf_width_m,
@@ -110,18 +127,34 @@ def run(program: Program | str | Path, settings: StrategySettings, config: Machi
     frames, views = MachineFrames(plant.gantry), []
     controller = node_config(config, contract.COMPENSATOR)
     strategy = make_strategy(settings, controller) if strategy is None else strategy
+    status_logs = {node: StatusLog(node, period_ns) for node in contract.NODES}
+    statuses: list[Diagnostic] = []
     logs = {name: _PvaLog(n, 3) for name in ("setpoint", "machine", "scanner")}
     vectors = {name: np.zeros((n, 3)) for name in ("pos", "vel", "acc", "cur", "state", "error")}
     fine_true, fine_actual, fine_t = [], [], []
     out = plant.initial_output()
     previous_scan: PvaSegment | None = None
+    stop: tuple[str, int, HybridposError] | None = None  # (node, stamp, error) of a controlled stop
+    cycles = 0  # cycles recorded completely
     for k in range(n):
         t_ns = contract.stamp_ns(k, period_ns)
         frame = SensorFrame(t_ns, out.scale_position_m, out.scale_velocity_m_s, out.specific_force_m_s2,
                             out.drive_current_a)
         setpoint = setpoint_segment(path, k, period_ns)
-        axes, scan = strategy.step(setpoint, frame)
-        scanned = scanner.step(previous_scan, out.tcp_time_s, out.tcp_true_m)
+        try:
+            node = contract.COMPENSATOR
+            axes, scan = strategy.step(setpoint, frame)
+            statuses += cycle_reports(strategy, t_ns, status_logs[node])
+            node = contract.SCANNER
+            try:
+                scanned = scanner.step(previous_scan, out.tcp_time_s, out.tcp_true_m)
+            except ScannerFault as exc:
+                statuses.append(exc.status(status_logs[node]))
+                raise
+            statuses += scanner.reports(scanned, t_ns, status_logs[node])
+        except HybridposError as exc:
+            stop = (node, t_ns, exc)
+            break
         for name, seg in (("setpoint", setpoint), ("machine", axes), ("scanner", scan)):
             logs[name].put(k, seg)
         for name, v in (("pos", out.scale_position_m), ("vel", out.scale_velocity_m_s),
@@ -134,19 +167,40 @@ def run(program: Program | str | Path, settings: StrategySettings, config: Machi
         previous_scan = scan
         if contract.is_view_cycle(k, n - 1):
             views.append((t_ns, frames.sample()))
+        cycles = k + 1
         if k < n - 1:
-            out = plant.step(axes)
+            try:
+                out = plant.step(axes)
+            except HybridposError as exc:
+                stop = (contract.SIM, t_ns, exc)
+                break
+    if stop is None:
+        statuses.append(status_logs[contract.SIM].report(contract.stamp_ns(n - 1, period_ns), OK, "run",
+                                                         "last cycle published", force=True))
+    else:
+        statuses.append(status_logs[stop[0]].report(stop[1], ERROR, "error", str(stop[2]), force=True))
     wall = time.perf_counter() - started
-    stamps = logs["setpoint"].stamps
-    times = np.concatenate(fine_t)
+    outcome, why = run_outcome(statuses, stop is None)
+    stamps = logs["setpoint"].stamps[:cycles]
+    times = np.concatenate(fine_t) if fine_t else np.zeros(0, dtype=np.int64)
+    empty = np.zeros((0, 3))
+
+    def vec(name: str) -> VectorSeries:
+        return VectorSeries(stamps, vectors[name][:cycles])
+
     recording = Recording(
         config_yaml=config.to_yaml(), program_name=Path(program.name).name, program_text=program.text,
         metadata={"engine": "batch", **settings_metadata(settings), **models_metadata(settings, controller),
-                  "contract_version": str(contract.CONTRACT_VERSION), "interpreter": interpreter},
-        control_period_ns=period_ns, setpoint=logs["setpoint"].series(), machine_command=logs["machine"].series(),
-        scanner_command=logs["scanner"].series(), scale_position=VectorSeries(stamps, vectors["pos"]),
-        scale_velocity=VectorSeries(stamps, vectors["vel"]), specific_force=VectorSeries(stamps, vectors["acc"]),
-        drive_current=VectorSeries(stamps, vectors["cur"]), tcp_true=FineSeries(times, np.concatenate(fine_true)),
-        tcp_actual=FineSeries(times, np.concatenate(fine_actual)), scanner_state=VectorSeries(stamps, vectors["state"]),
-        tcp_error=VectorSeries(stamps, vectors["error"]), frames=_frame_series(config, frames, views))
-    return Result(recording, wall, n, (n - 1) * period_s)
+                  "contract_version": str(contract.CONTRACT_VERSION), "interpreter": interpreter, END_STAMP_KEY: str(contract.stamp_ns(n - 1, period_ns)),
+                  OUTCOME_KEY: outcome, **({OUTCOME_MESSAGE_KEY: why} if why else {})},
+        control_period_ns=period_ns, setpoint=logs["setpoint"].series(cycles),
+        machine_command=logs["machine"].series(cycles), scanner_command=logs["scanner"].series(cycles),
+        scale_position=vec("pos"), scale_velocity=vec("vel"), specific_force=vec("acc"), drive_current=vec("cur"),
+        tcp_true=FineSeries(times, np.concatenate(fine_true) if fine_true else empty),
+        tcp_actual=FineSeries(times, np.concatenate(fine_actual) if fine_actual else empty),
+        scanner_state=vec("state"), tcp_error=vec("error"),
+        diagnostics=tuple(sorted(statuses, key=lambda d: d.stamp_ns)), frames=_frame_series(config, frames, views))
+    result = Result(recording, wall, cycles, max(cycles - 1, 0) * period_s)
+    if stop is not None:
+        raise StoppedRun(f"{stop[0]}: {stop[2]}", result)
+    return result

@@ -25,12 +25,13 @@ from rclpy.task import Future
 from hybridpos import contract
 from hybridpos.config import DEFAULT_CONFIG, MachineConfig, load_config
 from hybridpos.contract import Topic
+from hybridpos.diagnostics import ERROR, StatusLog
 from hybridpos.errors import BadInputError, HybridposError, LockstepError
 from hybridpos.lockstep import Watchdog
+from hybridpos.recording import Diagnostic
 from hybridpos.rosio import qos_profile, to_time, topic_class
 
 WATCHDOG_PERIOD_S = 0.05
-DIAGNOSTICS_PERIOD_S = 0.1
 
 
 class ContractPublisher:
@@ -92,7 +93,7 @@ class ContractNode(Node):
         self.watchdog = Watchdog(self.config.timing.lockstep_timeout_s, self.config.timing.startup_timeout_s)
         self._startup_deadline_s = time.monotonic() + self.config.timing.startup_timeout_s
         self._diag_pub = self.contract_publisher(contract.DIAGNOSTICS)
-        self._last_diag_s = 0.0
+        self.status_log = StatusLog(self.get_name(), self.period_ns)
         self.stopped = Future()  # completes with the error that ends the node (see guarded)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_timer(WATCHDOG_PERIOD_S, self.guarded(self._on_watchdog))
@@ -149,7 +150,9 @@ class ContractNode(Node):
     # --- topics -------------------------------------------------------------------------------------
 
     def contract_publisher(self, topic: Topic) -> ContractPublisher:
-        name = contract.replay_name(topic) if self._remap and topic.per_cycle else topic.name
+        """Under replay (`remap_outputs`) the per-cycle outputs and /diagnostics go to /replay/..."""
+        remapped = self._remap and (topic.per_cycle or topic is contract.DIAGNOSTICS)
+        name = contract.replay_name(topic) if remapped else topic.name
         required = len(topic.consumers) + self._extra if topic.per_cycle else 0
         pub = ContractPublisher(self, topic, name, 0 if self._remap else required)
         self._contract_pubs.append(pub)
@@ -188,37 +191,24 @@ class ContractNode(Node):
 
     def diagnose(self, stamp_ns: int, level: int, name: str, message: str, values: dict[str, str] | None = None,
                  *, force: bool = False) -> None:
-        """Publish one DiagnosticStatus (rate-limited to ~10 Hz of wall time unless `force`)."""
-        now = time.monotonic()
-        if not force and now - self._last_diag_s < DIAGNOSTICS_PERIOD_S:
-            return
-        self._last_diag_s = now
+        """Report one status through the node's StatusLog (rate-limited by stamp unless `force`)."""
+        status = self.status_log.report(stamp_ns, level, name, message, values, force=force)
+        if status is not None:
+            self.publish_status(status)
+
+    def publish_status(self, status: Diagnostic) -> None:
+        """Publish one status (e.g. a fault status, hybridpos.diagnostics) as a DiagnosticArray, at once."""
         msg = DiagnosticArray()
-        msg.header.stamp = to_time(stamp_ns)
-        msg.status = [DiagnosticStatus(level=bytes([level]), name=f"{self.get_name()}: {name}", message=message,
+        msg.header.stamp = to_time(status.stamp_ns)
+        msg.status = [DiagnosticStatus(level=bytes([status.level]), name=status.name, message=status.message,
                                        hardware_id=self.get_name(),
-                                       values=[KeyValue(key=k, value=v) for k, v in (values or {}).items()])]
+                                       values=[KeyValue(key=k, value=v) for k, v in status.values.items()])]
         self._diag_pub.publish(msg)
 
     def fail(self, stamp_ns: int, error: HybridposError) -> None:
         """Report an error on /diagnostics and end the node (exit code from the error)."""
-        self.diagnose(stamp_ns, 2, "error", str(error), force=True)
+        self.diagnose(stamp_ns, ERROR, "error", str(error), force=True)
         raise error
-
-
-def check_parameter(name: str, value: Any, default: Any, lo: float | None, hi: float | None,
-                    choices: tuple[str, ...]) -> Any:
-    """`value` as the type of `default` (an integer is a valid float), within [lo, hi] and `choices`."""
-    kind = type(default)
-    if kind is float and isinstance(value, int) and not isinstance(value, bool):
-        value = float(value)
-    if type(value) is not kind:
-        raise BadInputError(f"'{name}' must be of type {kind.__name__}, got {value!r}")
-    if choices and value not in choices:
-        raise BadInputError(f"'{name}' = {value!r} is not one of {', '.join(choices)}")
-    if lo is not None and hi is not None and not lo <= value <= hi:
-        raise BadInputError(f"'{name}' = {value!r} is out of range [{lo:g}, {hi:g}]")
-    return value
 
 
 SPIN_SLICE_S = 0.2

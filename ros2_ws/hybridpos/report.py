@@ -35,12 +35,34 @@ def _error_row(name: str, e: ErrorStats) -> str:
             f"{_f(e.at_s, 1.0, 4)} |")
 
 
+def verdict(score: Score) -> str:
+    """One line: incomplete (and why) first, else the outcome."""
+    if not score.run_complete:
+        return (f"**INCOMPLETE RUN, outcome {score.outcome}**: {score.incomplete_reason}; the score covers only what "
+                "was recorded." + (f" {score.outcome_message}" if score.outcome_message else ""))
+    return f"Outcome: **{score.outcome}**" + (f" ({score.outcome_message})" if score.outcome_message else "") + "."
+
+
+def _fault_lines(score: Score) -> list[str]:
+    out = ["## Faults", ""]
+    if score.faults_injected:
+        out += ["| injected | value | start s | detected | latency ms |", "|---|---:|---:|---|---:|"]
+        out += [f"| {f.signal} {f.axis} {f.kind} | {_f(f.value, 1.0, 4)} | {f.start_s:.4f} | "
+                f"{'yes' if f.detected else 'no'} | {_f(f.latency_s, 1e3, 1)} |" for f in score.faults_injected]
+        out.append("")
+    if score.faults:
+        out += ["| detected at s | node | signal | axis | kind | level | message |", "|---:|---|---|---|---|---|---|"]
+        out += [f"| {f.stamp_s:.4f} | {f.node} | {f.signal} | {f.axis} | {f.kind} | "
+                f"{'ERROR' if f.level >= 2 else 'WARN'} | {f.message} |" for f in score.faults]
+    else:
+        out.append("No fault detected.")
+    return [*out, ""]
+
+
 def render_markdown(score: Score) -> str:
-    """The full report: summary tables, the per-segment table and the definitions used."""
-    sp, sc = score.speed, score.scanner
-    out = [f"# Score: {score.program_name or 'unnamed program'}", ""]
-    if score.bag_cut:
-        out += ["**The bag was cut** (recovered up to its last complete chunk): the score covers what was kept.", ""]
+    """The full report: verdict first, summary tables, faults, the per-segment table and the definitions used."""
+    sp, sc, lag = score.speed, score.scanner, score.path_lag
+    out = [verdict(score), "", f"# Score: {score.program_name or 'unnamed program'}", ""]
     out += [
         (f"Cutting window {score.window_start_s:.4f} s – {score.window_end_s:.4f} s; cutting time "
         f"{score.cutting_time_s * 1e3:.1f} ms ({score.contour.n_samples} fine samples of "
@@ -69,6 +91,13 @@ def render_markdown(score: Score) -> str:
         f"{_f(sp.rms_deviation_pct, 1.0, 3)} | {_f(sp.max_deviation_pct, 1.0, 3, True)} | "
         f"{_f(sp.at_feed_fraction, 100.0, 1)} |"),
         "",
+        "## Path lag of the TCP behind the setpoint (along the programmed path)",
+        "",
+        "| max mm | RMS mm | max ms | RMS ms |",
+        "|---:|---:|---:|---:|",
+        (f"| {_f(lag.max_distance_m, MM_PER_M, 3)} | {_f(lag.rms_distance_m, MM_PER_M, 3)} | "
+         f"{_f(lag.max_time_s, 1e3, 2)} | {_f(lag.rms_time_s, 1e3, 2)} |"),
+        "",
         "## Scanner",
         "",
         "| axis | field ± mm | max abs mm | use % | saturation ms |",
@@ -78,6 +107,7 @@ def render_markdown(score: Score) -> str:
         "",
         f"Saturation time (any axis): {sc.saturation_time_s * 1e3:.1f} ms.",
         "",
+        *_fault_lines(score),
         "## Per cutting segment (samples assigned to their nearest segment)",
         "",
         "| # | line | kind | length mm | radius mm | feed m/min | samples | max µm | RMS µm | max true µm | RMS true µm |",
@@ -106,6 +136,10 @@ def render_markdown(score: Score) -> str:
         "whole window."),
         ("- Saturation: cutting cycles with a scanner command beyond the field or the scanner state at the "
         "field limit."),
+        ("- Path lag: along-path position of the setpoint minus that of the TCP (their nearest points on the "
+         "cutting geometry); time lag: how long ago the setpoint was where the TCP is."),
+        ("- Outcome (DESIGN §10): failed when the run did not reach its last stamp, degraded when an input was "
+         "left out after a detected fault, completed otherwise; a fault's latency is its first status − its start."),
         "",
     ]
     return "\n".join(out)
@@ -117,8 +151,11 @@ def render_json(score: Score) -> str:
 
 def render_table(score: Score) -> str:
     """A compact summary for the terminal."""
-    sp, sc = score.speed, score.scanner
+    sp, sc, lag = score.speed, score.scanner, score.path_lag
+    head = (f"INCOMPLETE RUN ({score.incomplete_reason}), outcome {score.outcome}" if not score.run_complete
+            else f"outcome {score.outcome}")
     rows = [
+        head + (f": {score.outcome_message}" if score.outcome_message else ""),
         (f"score  {score.program_name or 'unnamed program'}  cutting {score.cutting_time_s:.3f} s "
         f"({score.contour.n_samples} fine samples){'  [bag was cut]' if score.bag_cut else ''}"),
         f"{'':22}{'max µm':>10}{'RMS µm':>10}{'p95 µm':>10}",
@@ -129,6 +166,11 @@ def render_table(score: Score) -> str:
     rows.append(f"path speed  mean {_f(sp.mean_m_s, M_MIN_PER_M_S, 3)} m/min, deviation max "
                 f"{_f(sp.max_deviation_pct, 1.0, 3, True)} % (RMS {_f(sp.rms_deviation_pct, 1.0, 3)} %), "
                 f"at feed {_f(sp.at_feed_fraction, 100.0, 1)} % of cutting")
+    rows.append(f"path lag    max {_f(lag.max_distance_m, MM_PER_M, 3)} mm (RMS {_f(lag.rms_distance_m, MM_PER_M, 3)}),"
+                f" max {_f(lag.max_time_s, 1e3, 2)} ms (RMS {_f(lag.rms_time_s, 1e3, 2)})")
+    if score.faults:
+        rows.append("faults      " + "; ".join(f"{f.signal} {f.axis} {f.kind} at {f.stamp_s:.4f} s"
+                                               for f in score.faults))
     use = ", ".join(f"{a} {_f(sc.max_abs_m[i], MM_PER_M, 2)} mm ({_f(sc.use_pct[i], 1.0, 0)} %)"
                     for i, a in enumerate(AXES))
     rows.append(f"scanner     {use}; saturated {sc.saturation_time_s * 1e3:.1f} ms")

@@ -26,9 +26,17 @@ setpoint at time t, the two-point PVA command of cycle k evaluated by its quinti
   `at_feed_fraction` says how much of the cutting samples that is. Without programmed feeds, F per
   segment is the largest setpoint speed on it (the planner holds F on cutting moves; a feed reduction
   is then not visible).
+- Path lag (a TCP can stay on the geometry and still stop following the path): with P(x) the position along
+  Γ of the XY-nearest point of x (arc length over the cutting moves in program order), the distance lag is
+  d_i = P(w(t_i)) − P(q_i) (> 0: the TCP behind the setpoint), max and RMS over the cutting samples, and the
+  time lag τ_i = t_i − (the first time the setpoint reached P(q_i)), max and RMS over the cutting samples with
+  the setpoint at the programmed feed (near an exact stop the setpoint dwells on every position: no time lag).
 - Scanner use: max |scanner state| per axis over the cutting stamps, also as % of the field half width.
   Saturation time: T · number of cutting stamps at which, on any axis, the scanner command (either end
   of its two-point PVA) exceeds the half width h, or the state is at the limit (|d| >= h (1 − 1e-9), h > 0).
+- Run integrity (hybridpos.run_integrity): `run_complete`, `outcome`, the faults detected and the injected
+  ones with their detection latency. An incomplete run is scored over what it recorded: its window ends at
+  its last setpoint stamp when the setpoint never reached the end of the last cut.
 """
 
 from __future__ import annotations
@@ -50,6 +58,7 @@ from hybridpos.geometry import Arc, Segment, end_point, start_point
 from hybridpos.nearest import SegmentIndex
 from hybridpos.pva import Pva, PvaSegment
 from hybridpos.recording import FineSeries, PvaSeries, Recording, VectorSeries
+from hybridpos.run_integrity import DetectedFault, InjectedFault, run_integrity
 from trajectory_node.gcode import Program, check_file, parse_program
 
 WINDOW_TOLERANCE_M = 1e-7  # the planner puts setpoints on the geometry within 0.1 µm; rapids end within nm
@@ -114,6 +123,16 @@ class SpeedScore:
 
 
 @dataclass(frozen=True)
+class PathLagScore:
+    """How far (along the path) and how long the TCP is behind the setpoint; > 0 behind."""
+
+    max_distance_m: float
+    rms_distance_m: float
+    max_time_s: float  # NaN (None in JSON) without samples at feed
+    rms_time_s: float
+
+
+@dataclass(frozen=True)
 class ScannerScore:
     field_half_width_m: tuple[float, float, float]
     max_abs_m: tuple[float, float, float]
@@ -125,6 +144,10 @@ class ScannerScore:
 @dataclass(frozen=True)
 class Score:
     program_name: str
+    run_complete: bool
+    incomplete_reason: str
+    outcome: str  # completed | degraded | failed (DESIGN §10)
+    outcome_message: str
     bag_cut: bool
     window_start_s: float
     window_end_s: float
@@ -135,8 +158,11 @@ class Score:
     focus: ErrorStats  # of |f_i|
     focus_signed_mean_m: float
     speed: SpeedScore
+    path_lag: PathLagScore
     scanner: ScannerScore
     segments: tuple[SegmentScore, ...]
+    faults: tuple[DetectedFault, ...]
+    faults_injected: tuple[InjectedFault, ...]
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-ready dict (SI units, unit in every key); NaN becomes None."""
@@ -162,6 +188,7 @@ class _Nearest:
     distance_m: np.ndarray  # XY distance to Γ, (N,)
     segment: np.ndarray  # index of the nearest segment, (N,)
     z_m: np.ndarray  # programmed z at the XY-nearest point, (N,)
+    s_m: np.ndarray  # arc length of that point within its segment, (N,)
 
 
 def _nearest(segments: Sequence[Segment], points_m: np.ndarray) -> _Nearest:
@@ -174,7 +201,7 @@ def _nearest(segments: Sequence[Segment], points_m: np.ndarray) -> _Nearest:
     z = np.empty(n)
     for i, sel in _groups(best_i).items():
         z[sel] = segments[i].point(best_s[sel])[:, 2]
-    return _Nearest(best_d, best_i, z)
+    return _Nearest(best_d, best_i, z, best_s)
 
 
 def _groups(index: np.ndarray) -> dict[int, np.ndarray]:
@@ -203,8 +230,10 @@ def _setpoint_at(sp: PvaSeries, period_ns: int, times_ns: np.ndarray) -> tuple[n
     return p, v, valid
 
 
-def cutting_window_ns(sp: PvaSeries, period_ns: int, segments: Sequence[Segment]) -> tuple[int, int]:
-    """[t_a, t_b]: first stamp with the setpoint at the first cut's start, last stamp at the last cut's end."""
+def cutting_window_ns(sp: PvaSeries, period_ns: int, segments: Sequence[Segment],
+                      complete: bool = True) -> tuple[int, int]:
+    """[t_a, t_b]: first stamp with the setpoint at the first cut's start, last stamp at the last cut's end (for
+    an incomplete run that never got there: its last stamp)."""
     if len(sp.stamps_ns) == 0:
         raise BagError("the recording has no /trajectory/setpoint messages: nothing to score")
     stamps = np.append(sp.stamps_ns, sp.stamps_ns[-1] + period_ns)
@@ -212,6 +241,8 @@ def cutting_window_ns(sp: PvaSeries, period_ns: int, segments: Sequence[Segment]
     d_start = np.linalg.norm(positions - start_point(segments[0]), axis=1)
     d_end = np.linalg.norm(positions - end_point(segments[-1]), axis=1)
     at_start, at_end = np.flatnonzero(d_start <= WINDOW_TOLERANCE_M), np.flatnonzero(d_end <= WINDOW_TOLERANCE_M)
+    if not complete and at_end.size == 0:
+        at_end = np.array([len(stamps) - 1])
     for hits, d, what in ((at_start, d_start, "start of the first"), (at_end, d_end, "end of the last")):
         if hits.size == 0:
             raise BagError(f"the setpoint never reaches the {what} cutting move (closest {d.min() * 1e6:.3f} µm): "
@@ -296,6 +327,23 @@ def _scanner_score(state: VectorSeries, command: PvaSeries, half_width_m: tuple[
     )
 
 
+def _path_lag(segments: Sequence[Segment], near: _Nearest, sp: PvaSeries, period_ns: int, times_ns: np.ndarray,
+              at_feed: np.ndarray) -> PathLagScore:
+    """Distance and time lag of the TCP samples (`near`: their nearest points, at `times_ns`) behind the setpoint;
+    the time lag where `at_feed`."""
+    start = np.concatenate([[0.0], np.cumsum([seg.length for seg in segments])])
+    along_tcp = start[near.segment] + near.s_m
+    w = _nearest(segments, _setpoint_at(sp, period_ns, times_ns)[0])
+    along_setpoint = start[w.segment] + w.s_m
+    distance = along_setpoint - along_tcp
+    reached = np.maximum.accumulate(along_setpoint)
+    first = np.clip(np.searchsorted(reached, along_tcp, side="left"), 0, len(times_ns) - 1)
+    lag_s = ((times_ns - times_ns[first]) / NS_PER_S)[at_feed]
+    return PathLagScore(float(distance.max()), float(np.sqrt(np.mean(distance**2))),
+                        float(lag_s.max()) if lag_s.size else math.nan,
+                        float(np.sqrt(np.mean(lag_s**2))) if lag_s.size else math.nan)
+
+
 def _cutting_time_s(times_ns: np.ndarray, cutting: np.ndarray) -> float:
     """Σ Δt_i over the cutting samples; sample i stands for (t_i−1, t_i] (the first for one median step)."""
     dt = np.diff(times_ns)
@@ -375,7 +423,8 @@ def score_recording(recording: Recording, segments: Sequence[Segment] | None = N
             raise ValueError(f"{name} has {len(seq)} entries for {len(segments)} segments")
     period_ns = recording.control_period_ns
     sp = recording.setpoint
-    window = cutting_window_ns(sp, period_ns, segments)
+    integrity = run_integrity(recording)
+    window = cutting_window_ns(sp, period_ns, segments, integrity.run_complete)
 
     actual, true = recording.tcp_actual, recording.tcp_true
     cut_a, sp_speed, sp_segment = _cutting_mask(actual.times_ns, window, sp, period_ns, segments)
@@ -412,6 +461,10 @@ def score_recording(recording: Recording, segments: Sequence[Segment] | None = N
 
     return Score(
         program_name=recording.program_name,
+        run_complete=integrity.run_complete,
+        incomplete_reason=integrity.incomplete_reason,
+        outcome=integrity.outcome,
+        outcome_message=integrity.outcome_message,
         bag_cut=recording.cut,
         window_start_s=window[0] / NS_PER_S,
         window_end_s=window[1] / NS_PER_S,
@@ -422,7 +475,11 @@ def score_recording(recording: Recording, segments: Sequence[Segment] | None = N
         focus=ErrorStats.of(np.abs(focus_m), actual.times_ns[cut_a]),
         focus_signed_mean_m=float(np.mean(focus_m)),
         speed=_speed_score(actual, cut_a, sp_speed, sp_segment, feeds),
+        path_lag=_path_lag(segments, near_a, sp, period_ns, actual.times_ns[cut_a],
+                           (np.abs(sp_speed - feeds[sp_segment]) <= AT_FEED_TOLERANCE * feeds[sp_segment])[cut_a]),
         scanner=_scanner_score(recording.scanner_state, recording.scanner_command, field_half_width_m,
                                window, sp, period_ns, segments),
         segments=tuple(per_segment),
+        faults=integrity.faults,
+        faults_injected=integrity.faults_injected,
     )

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hybridpos.bagwriter import END_STAMP_KEY
+
 from hybridpos.geometry import Arc, Line, Segment, end_point, start_point
 from hybridpos.recording import FineSeries, PvaSeries, Recording, VectorSeries
 from hybridpos.scoring import Score, score_recording
@@ -109,7 +111,8 @@ def recording(chain: Chain, actual: Injection | None = None, true: Injection | N
     cmd = np.zeros((k, 3)) if scanner_cmd is None else scanner_cmd
     z = np.zeros((k, 3))
     return Recording(
-        config_yaml="", program_name="synthetic", program_text="", metadata={}, control_period_ns=T_NS,
+        config_yaml="", program_name="synthetic", program_text="", metadata={END_STAMP_KEY: str(stamps[-1])},
+        control_period_ns=T_NS,
         setpoint=setpoint, machine_command=setpoint,
         scanner_command=PvaSeries(stamps, cmd, z, z, cmd, z, z),
         scale_position=zeros3, scale_velocity=zeros3, specific_force=zeros3, drive_current=zeros3,

@@ -70,12 +70,15 @@ def test_batch_bag_has_every_contract_topic_once_per_cycle_and_the_ros_metadata(
     for topic in contract.PER_CYCLE_TOPICS:
         assert info.topics[topic.name].count == cycles, topic.name
         assert stamp_gaps(info.topics[topic.name].stamps_ns, batch.control_period_ns) == []
-    assert info.topics[contract.PATH.name].count == 1 and info.topics[contract.DIAGNOSTICS.name].count == 0
-    status = load_recording(bag).extra["status"]
+    assert info.topics[contract.PATH.name].count == 1
+    loaded = load_recording(bag)
+    assert loaded.diagnostics == batch.diagnostics and batch.diagnostics[-1].name == "sim_node: run"
+    status = loaded.extra["status"]
     assert [s.values["laser_on"] for s in status] == ["false", "true", "true", "true", "false"]
     assert status[-1].values["done"] == "true" and status[0].stamp_ns == 0
     assert set(info.metadata) >= {"contract_version", "engine", "strategy", "filter_order", "cutoff_frequency_hz",
-                                  "program", "config_hash", "program_name"}
+                                  "program", "config_hash", "program_name", "end_stamp_ns", "outcome"}
+    assert info.metadata["outcome"] == "completed" and int(info.metadata["end_stamp_ns"]) == batch.setpoint.stamps_ns[-1]
     assert info.metadata["engine"] == "batch" and info.metadata["config_hash"] == config.config_hash()
 
 

@@ -66,8 +66,10 @@ def test_json_is_the_score_in_si_units() -> None:
 def test_terminal_table_is_compact() -> None:
     table = render_table(offset_score())
     rows = table.splitlines()
-    assert len(rows) == 7 and max(len(r) for r in rows) <= 120
-    assert rows[2].split()[-3:] == ["37.00", "37.00", "37.00"]
+    assert len(rows) == 9 and max(len(r) for r in rows) <= 120
+    assert rows[0] == "outcome completed"
+    assert rows[3].split()[-3:] == ["37.00", "37.00", "37.00"]
+    assert rows[7].startswith("path lag    max ")
 
 
 def two_cuts_recording() -> Recording:
@@ -104,7 +106,7 @@ def test_score_command_prints_the_table(tmp_path: Path, monkeypatch: pytest.Monk
     monkeypatch.setattr(score_command, "load_recording", lambda path: two_cuts_recording())
     assert cli.main(["score", str(tmp_path / "run.mcap")]) == 0
     out = capsys.readouterr().out
-    assert out.startswith("score  two_cuts.ngc") and "run.score.json" in out
+    assert out.startswith("outcome completed\nscore  two_cuts.ngc") and "run.score.json" in out
 
 
 def test_score_command_refuses_a_missing_bag(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -9,7 +9,7 @@ from pathlib import Path
 from compensator_node.registry import STRATEGY_NAMES, validate
 from compensator_node.strategy import StrategySettings
 from hybridpos.cli_options import add_config_options, add_interpreter_option, add_live_view_options, config_from_args
-from hybridpos.errors import BadInputError
+from hybridpos.errors import BadInputError, BagError, RunFailed
 from hybridpos.output_path import writable_file
 
 
@@ -42,10 +42,22 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=handle)
 
 
-def handle(args: argparse.Namespace) -> int:
+def _print_score(recording: object, bag: Path | None, as_json: bool, *, complete: bool) -> None:
+    """Score the run (written next to the bag); a stopped run that never reached its cut says so instead."""
     from hybridpos.report import print_score
     from hybridpos.scoring import score_recording
 
+    try:
+        score = score_recording(recording)  # type: ignore[arg-type]
+    except BagError as exc:
+        if complete:
+            raise
+        print(f"score: none ({exc})")
+        return
+    print_score(score, as_json=as_json, bag_path=bag)
+
+
+def handle(args: argparse.Namespace) -> int:
     if not args.program.is_file():
         raise BadInputError(f"{args.program}: no such program file (see ros2_ws/programs/ or `hybridpos program`)")
     if args.foxglove is not None and args.engine == "batch":
@@ -70,17 +82,21 @@ def handle(args: argparse.Namespace) -> int:
     if args.engine == "batch":
         from hybridpos import engine
 
-        result = engine.run(args.program, settings, config, interpreter=args.interpreter)
+        stopped = None
+        try:
+            result = engine.run(args.program, settings, config, interpreter=args.interpreter)
+        except engine.StoppedRun as exc:  # a controlled stop: record and score what ran, then exit 1
+            result, stopped = exc.result, exc
         print(f"batch engine: {result.cycles} cycles in {result.wall_time_s:.2f} s "
               f"({result.realtime_factor:.1f}x real time)")
-        if bag is None:
-            print_score(score_recording(result.recording), as_json=args.json)
-            return 0
-        from hybridpos.bagexport import write_bag
+        if bag is not None:
+            from hybridpos.bagexport import write_bag
 
-        write_bag(result.recording, bag, program_file=args.program, config=config)
-        print(f"bag: {bag}")
-        print_score(score_recording(result.recording), as_json=args.json, bag_path=bag)
+            write_bag(result.recording, bag, program_file=args.program, config=config)
+            print(f"bag: {bag}")
+        _print_score(result.recording, bag, args.json, complete=stopped is None)
+        if stopped is not None:
+            raise stopped
         return 0
     from hybridpos.bagio import load_recording
     from hybridpos.rosengine import run_ros
@@ -88,12 +104,18 @@ def handle(args: argparse.Namespace) -> int:
     live_view = None if args.foxglove is None else (args.foxglove_host, args.foxglove)
     if live_view:
         print(f"live view: Foxglove -> Open connection -> ws://{live_view[0]}:{live_view[1]}", flush=True)
-    run = run_ros(args.program, settings, config, bag_path=bag, mode=args.mode, interpreter=args.interpreter,
-                  live_view=live_view)
+    try:
+        run = run_ros(args.program, settings, config, bag_path=bag, mode=args.mode, interpreter=args.interpreter,
+                      live_view=live_view)
+    except RunFailed:
+        if bag is not None and bag.is_file():  # the launcher closed the bag: score what was recorded
+            print(f"bag: {bag}")
+            _print_score(load_recording(bag), bag, args.json, complete=False)
+        raise
     print(f"ROS graph: {run.cycles} cycles ({run.simulated_time_s:.3f} s simulated) in "
           f"{run.launch.wall_time_s:.2f} s wall, including start-up")
     if bag is None:
         return 0
     print(f"bag: {bag}")
-    print_score(score_recording(load_recording(bag)), as_json=args.json, bag_path=bag)
+    _print_score(load_recording(bag), bag, args.json, complete=True)
     return 0

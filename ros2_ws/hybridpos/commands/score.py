@@ -1,6 +1,8 @@
 """`hybridpos score BAG [--json]`: contour, focus, path-speed and scanner score of a recorded run (DESIGN §9).
 
 Writes `<bag stem>.score.md` and `<bag stem>.score.json` next to the bag and prints a table (or the JSON).
+Exit 1 for an incomplete run (its program did not reach its end, or its recorder was cut): the score is still
+written, and says so in its first line.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ def handle(args: argparse.Namespace) -> int:
     except BagError as exc:
         raise BagError(f"{bag}: {exc}") from None
     print_score(score, as_json=args.json, bag_path=bag)
-    return 0
+    return 0 if score.run_complete else 1
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -30,7 +32,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
         "score", help="score a recorded run: contour error, focus, path speed, scanner use",
         description="Score a recorded run against the program attached to the bag: XY contour error of every fine "
                     "TCP sample (and of tcp_true) over cutting time, focus error, path-speed constancy, scanner use "
-                    "and saturation. Writes <bag stem>.score.md and .score.json next to the bag.",
+                    "and saturation, path lag, outcome and faults. Writes <bag stem>.score.md and .score.json next to the bag; "
+                    "exit 1 when the run is incomplete (the score is still written).",
     )
     p.add_argument("bag", metavar="BAG", help="an MCAP bag written by `hybridpos run`")
     p.add_argument("--json", action="store_true", help="print the score as JSON (SI units) instead of the table")
