@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from compensator_node.fade import Fade
-from compensator_node.fault_monitor import FaultEvent, FaultMonitor
+from compensator_node.fault_monitor import FaultEvent, FaultMonitor, MonitorSettings
 from compensator_node.kalman import NoiseModel, SteadyStateEstimator, augment
 from compensator_node.statespace import StateSpaceModel
 from compensator_node.strategy import SensorFrame
@@ -131,7 +131,7 @@ class KalmanEstimation:
     signal = ""
 
     def __init__(self, config: MachineConfig, models: dict[int, StateSpaceModel], max_hold_cycles: int = 5,
-                 tuning: KalmanTuning = KalmanTuning()) -> None:
+                 tuning: KalmanTuning = KalmanTuning(), monitor: MonitorSettings = MonitorSettings()) -> None:
         self.config, self.period_s = config, config.timing.control_period_s
         self._axes = sorted(models)
         self._filters = {a: AxisFilter(models[a], self.signal, config, tuning) for a in self._axes}
@@ -141,7 +141,7 @@ class KalmanEstimation:
         self.max_hold_cycles = max_hold_cycles
         scales = second_row_scales(config, self.signal)
         self.monitor = FaultMonitor(SECOND_SIGNAL[self.signal], {a: scales[a] for a in self._axes}, self.period_s,
-                                    max_hold_cycles)
+                                    max_hold_cycles, monitor)
         self._fades = {a: Fade(self.period_s) for a in self._axes}
         self._excluded = {a: (False, False) for a in self._axes}
         self._row_names = ("linear_scale", SECOND_SIGNAL[self.signal])

@@ -119,6 +119,16 @@ class Child:
     def poll(self) -> int | None:
         return None if self.process is None else self.process.poll()
 
+    @property
+    def frozen(self) -> bool:
+        """The process is stopped (state T in /proc/<pid>/stat: SIGSTOP, a debugger), not merely slow."""
+        if self.process is None or self.process.poll() is not None:
+            return False
+        try:
+            return Path(f"/proc/{self.process.pid}/stat").read_text().rsplit(")", 1)[1].split()[0] in ("T", "t")
+        except (OSError, IndexError):
+            return False
+
     def tail(self) -> str:
         return log_tail(self.log_path)
 
@@ -129,12 +139,15 @@ class Child:
 
 
 def stop(children: Sequence[Child]) -> None:
-    """SIGINT, wait, SIGTERM, wait, SIGKILL: every child is gone when this returns."""
+    """SIGINT, wait, SIGTERM, wait, SIGKILL: every child is gone when this returns. A stopped (SIGSTOP) child
+    is continued after each signal, so it can still end cleanly (the recorder closes its bag)."""
     running = [c for c in children if c.poll() is None]
     for sig, grace in ((signal.SIGINT, STOP_GRACE_S[0]), (signal.SIGTERM, STOP_GRACE_S[1]), (signal.SIGKILL, 1.0)):
         for c in running:
             with contextlib.suppress(ProcessLookupError):
                 c.process.send_signal(sig)
+                if sig != signal.SIGKILL and c.frozen:
+                    c.process.send_signal(signal.SIGCONT)
         deadline = time.monotonic() + grace
         while running and time.monotonic() < deadline:
             running = [c for c in running if c.poll() is None]
@@ -252,10 +265,19 @@ class Graph:
             for child in (self.recorder, *self.nodes):
                 code = child.poll()
                 if code is not None:
-                    return f"{child.name} {exit_description(code)} before the run ended", child
+                    what = f"{child.name} {exit_description(code)} before the run ended"
+                    return what + self._frozen_behind(child), child
             if time.monotonic() - started > timeout_s:
                 return f"the run did not finish within {timeout_s:.0f} s", None
             time.sleep(POLL_PERIOD_S)
+
+    def _frozen_behind(self, child: Child) -> str:
+        """Names the other children that are stopped (a lockstep timeout's cause is the frozen node)."""
+        frozen = [c.name for c in (*self.nodes, self.recorder) if c is not child and c.frozen]
+        if not frozen:
+            return ""
+        return (f"; {', '.join(frozen)} {'is' if len(frozen) == 1 else 'are'} frozen (process stopped, state T: "
+                f"SIGSTOP or a debugger), so {child.name} waited in vain")
 
 
 def _children_cpu(children: Sequence[Child]) -> dict[str, float]:
