@@ -27,8 +27,10 @@ says which rows the update may use. Three tests:
    kind bias — a guess: one window cannot tell bias, drift, gain and delay apart). ε per kind of row (`MonitorSettings`) is the largest |ν| / (A + a_0) measured on
    fault-free runs of the issue-12 variation study, so a fault is flagged only beyond the worst model mismatch
    seen; smaller ones are absorbed by the filter's disturbance and bias states.
-An excluded row stays out for the rest of the run (a non-finite one until re-admitted); the strategy fades its
-output to the estimate without it (compensator_node.fade). Model mismatch is model health, not a fault: the mean
+An excluded row stays out for the rest of the run (a non-finite one until re-admitted). The samples of the
+cycles in which the fault was already visible (the flat run, the innovation window) reached the estimator before
+the test could tell: `onset_cycles` of the event says how many, and the strategy re-runs those cycles without
+the row. It then fades its output to the estimate without it (compensator_node.fade). Model mismatch is model health, not a fault: the mean
 of q per row over the run goes to the separate health report (`health`).
 """
 
@@ -80,6 +82,7 @@ class FaultEvent:
     level: int  # 1 WARN (bridged), 2 ERROR (left out: degraded), 0 re-admitted
     message: str
     test: str
+    onset_cycles: int = 0  # cycles before this one whose samples already showed the fault
 
 
 @dataclass
@@ -132,6 +135,11 @@ class FaultMonitor:
         self._t_bound = float(chi2.isf(s.false_alarm_probability, s.window_cycles))
         self.events: list[FaultEvent] = []
 
+    def onset_cycles(self, axis: int, stamp_ns: int) -> int:
+        """How many past cycles of `axis` showed a fault excluded in this cycle (0: none to re-run)."""
+        return max((e.onset_cycles for e in self.events if e.stamp_ns == stamp_ns and e.level == 2
+                    and e.axis == AXES[axis]), default=0)
+
     def excluded(self, axis: int) -> tuple[bool, bool]:
         """Which rows of `axis` are out of the estimate (a detected fault that is not bridged)."""
         r0, r1 = self._axes[axis].rows
@@ -165,8 +173,9 @@ class FaultMonitor:
                                          innovation_variance[i] + (row.allowance * allowance) ** 2))
 
     def _report(self, row: _Row, axis: str, stamp_ns: int, kind: str | None, level: int, test: str,
-                what: str) -> None:
-        self.events.append(FaultEvent(stamp_ns, row.signal, axis, kind, level, f"{row.signal} {axis}: {what}", test))
+                what: str, onset_cycles: int = 0) -> None:
+        self.events.append(FaultEvent(stamp_ns, row.signal, axis, kind, level, f"{row.signal} {axis}: {what}", test,
+                                      onset_cycles))
 
     def _row_usable(self, row: _Row, axis: str, stamp_ns: int, reading: float, implied: float, nu: float,
                     variance: float) -> bool:
@@ -187,7 +196,8 @@ class FaultMonitor:
             row.excluded = "flat line"
             self._report(row, axis, stamp_ns, "stuck", 2, row.excluded,
                          f"stuck: changed by less than {self.settings.flat_ratio:g} of what the commanded motion "
-                         f"implies for {row.flat_run} cycles (CUSUM {row.cusum:.3g}); left out of the estimate")
+                         f"implies for {row.flat_run} cycles (CUSUM {row.cusum:.3g}); left out of the estimate",
+                         row.flat_run)
             return False
         return self._innovation_ok(row, axis, stamp_ns, nu, variance)
 
@@ -227,7 +237,7 @@ class FaultMonitor:
             row.excluded = "innovation"
             self._report(row, axis, stamp_ns, "bias", 2, row.excluded,
                          f"two outliers in a row (NIS {q:.3g} above the χ²(1) bound {self._q_bound:.3g}, model-error "
-                         "allowance included); left out of the estimate")
+                         "allowance included); left out of the estimate", 1)
             return False
         row.outlier = False
         window = row.q_window
@@ -240,6 +250,6 @@ class FaultMonitor:
             self._report(row, axis, stamp_ns, "bias", 2, row.excluded,
                          f"innovation inconsistent: NIS {total:.3g} over {len(window)} cycles above the χ²"
                          f"({self.settings.window_cycles}) bound {self._t_bound:.3g} (model-error allowance "
-                         "included); left out of the estimate")
+                         "included); left out of the estimate", len(window) - 1)
             return False
         return True

@@ -16,13 +16,16 @@ DESIGN §5): steady-state covariance, model state at rest, disturbances explaini
 Faults (DESIGN §10): before each update compensator_node.fault_monitor tests both measurements of every axis
 (non-finite, flat line, innovation) and names the rows the update may use; a row it leaves out is bridged by the
 update without it (the steady-state gain of the reduced H); when a row is excluded or re-admitted the estimate
-fades to its new source over 20 ms (compensator_node.fade); `take_events` hands over the fault reports. Any estimator
-with `innovation(y)`, `innovation_covariance` and `step(y, u, rows)` gets this (fixed, scheduled).
+fades to its new source over 20 ms (compensator_node.fade); the cycles whose samples already showed the fault are
+re-run from the state before them without the row (the last `REPLAY_CYCLES` cycles are kept); `take_events` hands
+over the fault reports. Any estimator with `innovation(y)`, `innovation_covariance`, `step(y, u, rows)`, `state`
+and `set_state` gets this (fixed, scheduled).
 The strategy never sees tcp_true.
 """
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,6 +41,7 @@ from hybridpos.config import MachineConfig
 from hybridpos.pva import Pva, PvaSegment
 
 SECOND_SIGNAL = {"acc": "accelerometer", "current": "drive_current"}
+REPLAY_CYCLES = 64  # > the longest onset the monitor reports (its flat run, its window)
 
 
 @dataclass(frozen=True)
@@ -144,6 +148,9 @@ class KalmanEstimation:
                                     max_hold_cycles, monitor)
         self._fades = {a: Fade(self.period_s) for a in self._axes}
         self._excluded = {a: (False, False) for a in self._axes}
+        # per axis, the last cycles as (prior state, y − ȳ, u, rows used): re-run when a fault is found late
+        self._history: dict[int, deque[tuple[np.ndarray, np.ndarray, np.ndarray, tuple[int, ...]]]] = {
+            a: deque(maxlen=REPLAY_CYCLES) for a in self._axes}
         self._row_names = ("linear_scale", SECOND_SIGNAL[self.signal])
         self.status = "ok"
 
@@ -170,6 +177,19 @@ class KalmanEstimation:
         friction_a = float(stribeck_force_n(v, params)) / km
         return np.array([scale, sensors.drive_current_a[axis]]), np.array([setpoint.start.p[axis], friction_a])
 
+    def _rerun(self, axis: int, cycles: int, excluded: tuple[bool, bool]) -> None:
+        """Re-run the last `cycles` updates of `axis` from the state before them, without the excluded rows."""
+        history = self._history[axis]
+        cycles = min(cycles, len(history))
+        if cycles == 0:
+            return
+        estimator = self._filters[axis].estimator
+        past = list(history)[-cycles:]
+        estimator.set_state(past[0][0])
+        for i, (_, y, u, rows) in enumerate(past):
+            history[len(history) - cycles + i] = (estimator.state, y, u, rows)
+            estimator.step(y, u, tuple(r for r in rows if not excluded[r]))
+
     def step(self, setpoint: PvaSegment, sensors: SensorFrame) -> tuple[PvaSegment, PvaSegment]:
         T = self.period_s
         e = np.zeros((4, 3))  # rows: ê_k−1, ê_k, ê_k+1, ê_k+2
@@ -190,8 +210,10 @@ class KalmanEstimation:
                                           (float(nu[0]), float(nu[1])), (float(S[0, 0]), float(S[1, 1])),
                                           float(setpoint.start.p[axis]), float(setpoint.start.a[axis]),
                                           speed if np.isfinite(speed) else 0.0)
-            out = f.estimator.step(y - f.meas_mean, u, rows)
             excluded = self.monitor.excluded(axis)
+            self._rerun(axis, self.monitor.onset_cycles(axis, sensors.stamp_ns), excluded)
+            self._history[axis].append((f.estimator.state, y - f.meas_mean, u, rows))
+            out = f.estimator.step(y - f.meas_mean, u, rows)
             switched, self._excluded[axis] = excluded != self._excluded[axis], excluded
             e[1:, axis] = self._fades[axis].apply(np.array(out) + f.err_mean, switched)
             e[0, axis] = e[1, axis] if f.previous is None else f.previous
