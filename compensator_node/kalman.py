@@ -23,8 +23,7 @@ skips the update (`hold`).
 
 Fewer measurements (a faulty sensor left out, DESIGN §10): `step(y, u, rows)` updates with the listed rows of
 H only, with the steady-state gain of that reduced H (`reduced_gain`): the disturbance states only the left-out
-rows see (their H columns are zero in the kept rows) keep their estimate (gain 0), the others get the DARE gain
-of the reduced system. The innovation ν = y − H z_k|k−1 has the covariance S = H P Hᵀ + R (`innovation`,
+rows see keep their estimate (gain 0), the others get the DARE gain of the reduced system. The innovation ν = y − H z_k|k−1 has the covariance S = H P Hᵀ + R (`innovation`,
 `innovation_covariance`), what compensator_node.fault_monitor tests it against.
 """
 
@@ -105,13 +104,15 @@ def steady_state_gain(system: AugmentedSystem) -> tuple[np.ndarray, np.ndarray]:
 
 def reduced_gain(system: AugmentedSystem, rows: tuple[int, ...]) -> np.ndarray:
     """The steady-state gain (dim, p) of an update with the measurement rows `rows` only (zero columns for the
-    others). Disturbance states that the kept rows do not see are left out of the Riccati equation (they are
-    undetectable random walks there) and get gain 0: they keep their last estimate."""
+    others). Disturbance states that the kept rows do not see, neither directly (H) nor through the model (F),
+    are left out of the Riccati equation (undetectable random walks there) and get gain 0: they keep their last
+    estimate."""
     gain = np.zeros((system.dim, system.H.shape[0]))
     if not rows:
         return gain
     n, r = system.model_order, list(rows)
-    keep = list(range(n)) + [i for i in range(n, system.dim) if np.any(system.H[r, i] != 0)]
+    keep = list(range(n)) + [i for i in range(n, system.dim)
+                             if np.any(system.H[r, i] != 0) or np.any(system.F[:n, i] != 0)]
     ix = np.ix_(keep, keep)
     reduced = AugmentedSystem(system.F[ix], system.G[keep], system.H[np.ix_(r, keep)], system.H_err[:, keep],
                               system.Q[ix], system.R[np.ix_(r, r)], n)

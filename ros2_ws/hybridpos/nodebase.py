@@ -211,6 +211,21 @@ class ContractNode(Node):
         raise error
 
 
+def check_parameter(name: str, value: Any, default: Any, lo: float | None, hi: float | None,
+                    choices: tuple[str, ...]) -> Any:
+    """`value` as the type of `default` (an integer is a valid float), within [lo, hi] and `choices`."""
+    kind = type(default)
+    if kind is float and isinstance(value, int) and not isinstance(value, bool):
+        value = float(value)
+    if type(value) is not kind:
+        raise BadInputError(f"'{name}' must be of type {kind.__name__}, got {value!r}")
+    if choices and value not in choices:
+        raise BadInputError(f"'{name}' = {value!r} is not one of {', '.join(choices)}")
+    if lo is not None and hi is not None and not lo <= value <= hi:
+        raise BadInputError(f"'{name}' = {value!r} is out of range [{lo:g}, {hi:g}]")
+    return value
+
+
 SPIN_SLICE_S = 0.2
 
 

@@ -12,7 +12,8 @@ ROOT = Path(__file__).resolve().parents[2]
 NODE_PACKAGES = ("sim_node", "trajectory_node", "compensator_node", "scanner_node")
 # hybridpos modules a node package may import: the contract and what every node shares (DESIGN §1)
 HYBRIDPOS_BASE = {"hybridpos", "hybridpos.contract", "hybridpos.config", "hybridpos.errors", "hybridpos.pva",
-                  "hybridpos.lockstep", "hybridpos.nodebase", "hybridpos.rosio", "hybridpos.geometry"}
+                  "hybridpos.lockstep", "hybridpos.nodebase", "hybridpos.rosio", "hybridpos.geometry",
+                  "hybridpos.diagnostics", "hybridpos.recording"}
 
 
 def _imports(path: Path) -> list[tuple[int, str]]:

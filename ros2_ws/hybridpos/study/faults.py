@@ -13,7 +13,6 @@ sensor's noise is absorbed by the filter's own bias state and shows nothing), in
 
 from __future__ import annotations
 
-import dataclasses
 import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -96,7 +95,7 @@ def fault_config(base: MachineConfig, case: FaultCase | None) -> MachineConfig:
     """`base` with the case's fault as its scenario (validated by the config loader)."""
     if case is None:
         return base
-    return dataclasses.replace(base, faults=load_config(overrides={"faults": [case.scenario()]}).faults)
+    return base.model_copy(update={"faults": load_config(overrides={"faults": [case.scenario()]}).faults})
 
 
 def _program(directory: Path) -> Path:
