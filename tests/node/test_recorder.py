@@ -115,7 +115,8 @@ def test_recorder_records_every_message_and_exits_at_the_end_stamp(graph: Publis
     assert all(before_ns <= t <= time.time_ns() for t in scale.publish_time_ns[1:])  # wall receive time
     assert info.attachment_text("program") == program.read_text()
     assert info.metadata == {"contract_version": str(c.CONTRACT_VERSION), "strategy": "none",
-                             "cutoff_frequency_hz": "3.0", "program_name": "square.ngc"}
+                             "cutoff_frequency_hz": "3.0", "program_name": "square.ngc",
+                             "outcome": "completed"}  # every per-cycle topic reached the end stamp, no fault status
 
 
 @pytest.mark.parametrize(("sig", "executor"), [(signal.SIGINT, "events"), (signal.SIGTERM, "events"),
