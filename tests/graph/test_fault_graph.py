@@ -24,7 +24,7 @@ from tests.graph.test_graph import _child_pids
 MOUSEHOLE = PROGRAM_DIR / "mousehole.ngc"
 SPLIT = StrategySettings("frequency_split")  # moves the scanner, needs no model
 STUCK = {"faults": [{"signal": "scanner", "axis": "x", "kind": "stuck", "start_s": 0.55}]}
-TIMEOUT_S = 2.0
+TIMEOUT_S = 6.0  # short, but above the start-up of the first setpoint on a loaded machine (measured > 2 s)
 
 
 def _sorted(statuses: tuple) -> list:  # type: ignore[type-arg]
@@ -87,7 +87,7 @@ def _freeze_during_run(tmp_path: Path, freeze_s: float | None) -> tuple[dict[str
 
 
 def test_a_node_frozen_below_the_lockstep_timeout_is_waited_for(tmp_path: Path) -> None:
-    outcome, bag = _freeze_during_run(tmp_path, TIMEOUT_S / 4)
+    outcome, bag = _freeze_during_run(tmp_path, TIMEOUT_S / 3)
     assert outcome == {"ok": True}
     assert score_recording(load_recording(bag)).run_complete
 
@@ -100,3 +100,31 @@ def test_a_node_frozen_beyond_the_lockstep_timeout_stops_the_graph_naming_it(tmp
     assert not any(_child_pids(name) for name in (*contract.NODES, "hybridpos_recorder"))
     info = open_bag(bag)
     assert not info.cut and info.metadata["outcome"] == "failed"
+
+
+def test_the_estimators_fault_statuses_reach_replay_diagnostics(tmp_path: Path) -> None:
+    """They went to /diagnostics during a replay, where the replay does not listen (issue 13)."""
+    from hybridpos import cdrread
+    from hybridpos.bagexport import write_bag
+    from hybridpos.model_cache import ensure_models
+    from hybridpos.replay import replay
+
+    config = load_config(overrides={"faults": [{"signal": "linear_scale", "axis": "x", "kind": "nan",
+                                                "start_s": 0.55, "duration_s": 0.02}]})
+    ensure_models(config, "kalman_acc")
+    batch = engine.run(MOUSEHOLE, StrategySettings("kalman_acc"), config).recording
+    bag = tmp_path / "nan.mcap"
+    write_bag(batch, bag, program_file=MOUSEHOLE, config=config)
+    result = replay(bag, contract.COMPENSATOR, out_path=tmp_path / "replayed.mcap")
+    replayed = [(s.stamp_ns, s.level, s.name, s.message, s.values) for data in
+                open_bag(result.out_path).messages[contract.replay_name(contract.DIAGNOSTICS)].data
+                for s in cdrread.diagnostic_array(data)]
+    recorded = [(d.stamp_ns, d.level, d.name, d.message, d.values) for d in batch.diagnostics
+                if d.node == contract.COMPENSATOR]
+    assert [r[2:] for r in recorded if "kind" in r[4]] == [  # bridged (WARN), then left out (ERROR)
+        ("compensator_node", "linear_scale x: not finite: bridged by the prediction",
+         {"signal": "linear_scale", "axis": "x", "kind": "nan", "test": "non-finite"}),
+        ("compensator_node", "linear_scale x: not finite for 6 cycles (max_hold_cycles = 5): left out of the "
+                             "estimate until it is finite again",
+         {"signal": "linear_scale", "axis": "x", "kind": "nan", "test": "non-finite"})]
+    assert sorted(replayed, key=str) == sorted(recorded, key=str)

@@ -6,7 +6,9 @@ Batch engine, sensor noise on, fixed seeds, max contour error per DESIGN §9:
   (hybridpos.bench.accuracy_scheduled);
 - `dynamic_scanner`: the ideal rows again with a realistic galvo, without and with pre-compensation
   (hybridpos.bench.accuracy_dynamic);
-- `robustness`: the machine differs from its model (issue 12's Targets: hybridpos.bench.accuracy_robust).
+- `robustness`: the machine differs from its model (hybridpos.bench.accuracy_robust);
+- `faults`: the fault targets, noise on and off, and `fault_matrix`: every fault kind × signal × Kalman
+  strategy on x (hybridpos.bench.accuracy_faults).
 Every row with a required bound is a bound row (hybridpos.bench.bounds): `hybridpos bench accuracy` exits 1 and
 names the rows that miss theirs. A new table joins by adding its rows function to TABLES.
 """
@@ -21,7 +23,9 @@ from typing import Any
 TABLES = {"ideal": ("hybridpos.bench.accuracy_paper", "accuracy_rows"),
           "off_centre": ("hybridpos.bench.accuracy_scheduled", "accuracy_rows_scheduled"),
           "dynamic_scanner": ("hybridpos.bench.accuracy_dynamic", "accuracy_rows_dynamic"),
-          "robustness": ("hybridpos.bench.accuracy_robust", "accuracy_rows_robust")}
+          "robustness": ("hybridpos.bench.accuracy_robust", "accuracy_rows_robust"),
+          "faults": ("hybridpos.bench.accuracy_faults", "accuracy_rows_faults"),
+          "fault_matrix": ("hybridpos.bench.accuracy_faults", "fault_matrix_rows")}
 
 
 def bench_accuracy() -> dict[str, Any]:
@@ -50,7 +54,7 @@ def _table(rows: list[dict[str, Any]], columns: tuple[str, ...]) -> str:
 
 
 def render(result: dict[str, Any]) -> str:
-    """The three tables as text (µm)."""
+    """The tables as text (µm, ms)."""
     from hybridpos.bench.accuracy_paper import render_accuracy
 
     return "\n\n".join([
@@ -64,4 +68,10 @@ def render(result: dict[str, Any]) -> str:
         f"robustness: models of the nominal machine, the machine varied ({result['robustness_wall_s']} s)\n"
         + _table(result["robustness"], ("case", "strategy", "ours_um", "fixed_um", "required", "stretch_um",
                                         "result", "note")),
+        f"faults, mousehole 21 m/min, fault at 0.55 s ({result['faults_wall_s']} s)\n" + _table(
+            result["faults"], ("case", "strategy", "sensors", "required", "stretch_um", "ours_um", "nominal_um",
+                               "latency_ms", "outcome", "result")),
+        f"fault matrix, mousehole 21 m/min, fault at 0.55 s ({result['fault_matrix_wall_s']} s)\n" + _table(
+            result["fault_matrix"], ("case", "strategy", "exit_code", "outcome", "nothing_lost", "detected_as",
+                                     "latency_ms", "max_contour_um", "nominal_um")),
     ])
