@@ -24,14 +24,15 @@ says which rows the update may use. Three tests:
        q_k = ν² / (S + σ_m²)  ~ χ²(1),      T_k = Σ of q over the last `window_cycles` cycles  ~ χ²(W).
    q_k above the χ²(1) bound at `false_alarm_probability` leaves that sample out (WARN, kind spike: bridged); a
    second such sample in a row, or T_k of the accepted samples above the χ²(W) bound, excludes the row (ERROR,
-   kind bias — a guess: one window cannot tell bias, drift, gain and delay apart). ε per kind of row (`MonitorSettings`) is the largest |ν| / (A + a_0) measured on
-   fault-free runs of the issue-12 variation study, so a fault is flagged only beyond the worst model mismatch
-   seen; smaller ones are absorbed by the filter's disturbance and bias states.
+   kind bias — a guess: one window cannot tell bias, drift, gain and delay apart). ε per kind of row
+   (`MonitorSettings`) is the largest |ν| / (A + a_0) measured on fault-free runs of the issue-12 variation
+   study, so a fault is flagged only beyond the worst model mismatch seen; smaller ones are absorbed by the
+   filter's disturbance and bias states.
 An excluded row stays out for the rest of the run (a non-finite one until re-admitted). The samples of the
 cycles in which the fault was already visible (the flat run, the innovation window) reached the estimator before
 the test could tell: `onset_cycles` of the event says how many, and the strategy re-runs those cycles without
-the row. It then fades its output to the estimate without it (compensator_node.fade). Model mismatch is model health, not a fault: the mean
-of q per row over the run goes to the separate health report (`health`).
+the row. It then fades its output to the estimate without it (compensator_node.fade). Model mismatch is model
+health, not a fault: the mean of q per row over the run goes to the separate health report (`health`).
 """
 
 from __future__ import annotations

@@ -23,8 +23,9 @@ skips the update (`hold`).
 
 Fewer measurements (a faulty sensor left out, DESIGN §10): `step(y, u, rows)` updates with the listed rows of
 H only, with the steady-state gain of that reduced H (`reduced_gain`): the disturbance states only the left-out
-rows see keep their estimate (gain 0), the others get the DARE gain of the reduced system. The innovation ν = y − H z_k|k−1 has the covariance S = H P Hᵀ + R (`innovation`,
-`innovation_covariance`), what compensator_node.fault_monitor tests it against.
+rows see keep their estimate (gain 0), the others get the DARE gain of the reduced system. The innovation
+ν = y − H z_k|k−1 has the covariance S = H P Hᵀ + R (`innovation`, `innovation_covariance`), what
+compensator_node.fault_monitor tests it against.
 """
 
 from __future__ import annotations
@@ -163,7 +164,8 @@ class SteadyStateEstimator:
 
     def innovation(self, y: np.ndarray) -> np.ndarray:
         """ν = y_k − H z_k|k−1 (before the update)."""
-        return y - self.system.H @ self._buf[: self._dim]
+        nu: np.ndarray = y - self.system.H @ self._buf[: self._dim]
+        return nu
 
     def step(self, y: np.ndarray, u: np.ndarray, rows: tuple[int, ...] | None = None) -> tuple[float, float, float]:
         """(ê_k, ê_k+1, ê_k+2) from y_k and u_k, updating with the measurement rows `rows` (default: all; the

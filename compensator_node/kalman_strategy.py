@@ -41,6 +41,7 @@ from hybridpos.config import MachineConfig
 from hybridpos.pva import Pva, PvaSegment
 
 SECOND_SIGNAL = {"acc": "accelerometer", "current": "drive_current"}
+MONITOR_SETTINGS = MonitorSettings()
 REPLAY_CYCLES = 64  # > the longest onset the monitor reports (its flat run, its window)
 
 
@@ -135,7 +136,7 @@ class KalmanEstimation:
     signal = ""
 
     def __init__(self, config: MachineConfig, models: dict[int, StateSpaceModel], max_hold_cycles: int = 5,
-                 tuning: KalmanTuning = KalmanTuning(), monitor: MonitorSettings = MonitorSettings()) -> None:
+                 tuning: KalmanTuning = KalmanTuning(), monitor: MonitorSettings = MONITOR_SETTINGS) -> None:
         self.config, self.period_s = config, config.timing.control_period_s
         self._axes = sorted(models)
         self._filters = {a: AxisFilter(models[a], self.signal, config, tuning) for a in self._axes}

@@ -164,3 +164,11 @@ class Strategy(Protocol):
     def step(self, setpoint: PvaSegment, sensors: SensorFrame) -> tuple[PvaSegment, PvaSegment]:
         """(axis command, scanner command) for [t_k, t_k+1]."""
         ...
+
+    def take_events(self) -> list[FaultEvent]:
+        """The sensor faults detected since the last call (compensator_node.fault_monitor; none without sensors)."""
+        ...
+
+    def health(self) -> dict[str, float]:
+        """Model health per measurement (empty for a strategy without a model)."""
+        ...

@@ -32,10 +32,9 @@ from hybridpos.config import Fault, MachineConfig
 from hybridpos.contract import AXES, NS_PER_S, SCANNER_COMMAND, SCANNER_JOINTS, seconds_to_ns
 from hybridpos.diagnostics import ERROR, WARN, StatusLog
 from hybridpos.errors import RunFailed
-from hybridpos.recording import Diagnostic
 from hybridpos.pva import PvaSegment, positions_from_coefficients
+from hybridpos.recording import Diagnostic
 from scanner_node.galvo import GalvoDynamics
-
 
 STUCK_TOLERANCE_M = 1e-6  # position-error monitor: realised vs expected deflection
 

@@ -52,8 +52,8 @@ class _ActiveFault:
         self.value = 0.0 if fault.value is None else float(fault.value)
         self.held: tuple[float, float] | None = None
         self.spiked = False
-        delay_cycles = round(seconds_to_ns(self.value) / period_ns) if fault.kind == "delay" else 0  # whole: loader
-        self.history: deque[tuple[float, float]] = deque(maxlen=delay_cycles + 1)
+        self.delay_cycles = round(seconds_to_ns(self.value) / period_ns) if fault.kind == "delay" else 0  # whole
+        self.history: deque[tuple[float, float]] = deque(maxlen=self.delay_cycles + 1)
 
     def active(self, t_ns: int) -> bool:
         return self.start_ns <= t_ns and (self.end_ns is None or t_ns < self.end_ns)
@@ -63,7 +63,7 @@ class _ActiveFault:
         kind, v = self.fault.kind, self.value
         if kind == "delay":
             if not self.history:  # the machine stood still before t_0: the first reading stands for it
-                self.history.extend([(y, dy)] * self.history.maxlen)
+                self.history.extend([(y, dy)] * (self.delay_cycles + 1))
             self.history.append((y, dy))
         if not self.active(t_ns):
             return y, dy

@@ -73,8 +73,9 @@ def _incomplete_reason(cut: bool, end_ns: int | None, last_ns: int | None) -> st
 def _last_common_stamp_ns(recording: Recording) -> int | None:
     """The last stamp that every per-cycle series of the recording reaches."""
     r = recording
-    series = (r.setpoint.stamps_ns, r.machine_command.stamps_ns, r.scanner_command.stamps_ns, r.scale_position.stamps_ns,
-              r.specific_force.stamps_ns, r.drive_current.stamps_ns, r.scanner_state.stamps_ns, r.tcp_error.stamps_ns)
+    series = (r.setpoint.stamps_ns, r.machine_command.stamps_ns, r.scanner_command.stamps_ns,
+              r.scale_position.stamps_ns, r.specific_force.stamps_ns, r.drive_current.stamps_ns,
+              r.scanner_state.stamps_ns, r.tcp_error.stamps_ns)
     if any(len(s) == 0 for s in series):
         return None
     return int(min(int(s.max()) for s in series))

@@ -14,7 +14,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from hybridpos.bagwriter import END_STAMP_KEY
-
 from hybridpos.geometry import Arc, Line, Segment, end_point, start_point
 from hybridpos.recording import FineSeries, PvaSeries, Recording, VectorSeries
 from hybridpos.scoring import Score, score_recording

@@ -78,7 +78,8 @@ def test_batch_bag_has_every_contract_topic_once_per_cycle_and_the_ros_metadata(
     assert status[-1].values["done"] == "true" and status[0].stamp_ns == 0
     assert set(info.metadata) >= {"contract_version", "engine", "strategy", "filter_order", "cutoff_frequency_hz",
                                   "program", "config_hash", "program_name", "end_stamp_ns", "outcome"}
-    assert info.metadata["outcome"] == "completed" and int(info.metadata["end_stamp_ns"]) == batch.setpoint.stamps_ns[-1]
+    assert info.metadata["outcome"] == "completed"
+    assert int(info.metadata["end_stamp_ns"]) == batch.setpoint.stamps_ns[-1]
     assert info.metadata["engine"] == "batch" and info.metadata["config_hash"] == config.config_hash()
 
 

@@ -62,8 +62,8 @@ def _truncated(recording: Recording, cycles: int) -> Recording:
                      vec(r.scanner_state), vec(r.tcp_error), r.diagnostics[:0])
 
 
-def test_a_run_that_died_before_its_end_is_incomplete_says_so_first_and_score_exits_1(config, tmp_path: Path,  # type: ignore[no-untyped-def]
-                                                                                       capsys: pytest.CaptureFixture[str]) -> None:
+def test_a_run_that_died_before_its_end_is_incomplete_says_so_first_and_score_exits_1(  # type: ignore[no-untyped-def]
+        config, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """The issue's run died at 3.3 s of 14.7 s and scored exit 0 with bag_cut false: the same, on the mousehole."""
     run = engine.run(MOUSEHOLE, StrategySettings("frequency_split"), config).recording
     died = _truncated(run, 600)  # mid-notch, of 866 cycles

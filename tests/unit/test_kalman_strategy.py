@@ -3,7 +3,6 @@
 import math
 
 import numpy as np
-import pytest
 
 from compensator_node.fault_monitor import MonitorSettings
 from compensator_node.kalman_strategy import KalmanAcc, KalmanCurrent

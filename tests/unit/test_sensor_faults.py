@@ -70,7 +70,8 @@ def test_a_nan_lasts_its_duration_and_takes_the_scale_velocity_along() -> None:
 
 def test_the_scale_velocity_follows_its_position_as_a_derivative() -> None:
     stuck = _series(_faults(signal="linear_scale", kind="stuck"))
-    assert _column(stuck, "scale_position_m")[5:] == [1005.0] * 7 and _column(stuck, "scale_velocity_m_s")[5:] == [0.0] * 7
+    assert _column(stuck, "scale_position_m")[5:] == [1005.0] * 7
+    assert _column(stuck, "scale_velocity_m_s")[5:] == [0.0] * 7
     drift = _series(_faults(signal="linear_scale", kind="drift", value=0.01))
     assert _column(drift, "scale_velocity_m_s")[6] == pytest.approx(16.01)
     bias = _series(_faults(signal="linear_scale", kind="bias", value=0.01))
@@ -78,9 +79,9 @@ def test_the_scale_velocity_follows_its_position_as_a_derivative() -> None:
 
 
 def test_faults_change_what_the_sensors_report_never_the_plant() -> None:
-    faulty = load_config(overrides={"faults": [{"signal": "accelerometer", "axis": "x", "kind": "stuck", "start_s": 0.002},
-                                               {"signal": "linear_scale", "axis": "y", "kind": "bias", "value": 1e-3,
-                                                "start_s": 0.0}]})
+    faulty = load_config(overrides={"faults": [
+        {"signal": "accelerometer", "axis": "x", "kind": "stuck", "start_s": 0.002},
+        {"signal": "linear_scale", "axis": "y", "kind": "bias", "value": 1e-3, "start_s": 0.0}]})
     runs = []
     for config in (load_config(), faulty):
         plant = Plant(config)

@@ -32,8 +32,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
         "score", help="score a recorded run: contour error, focus, path speed, scanner use",
         description="Score a recorded run against the program attached to the bag: XY contour error of every fine "
                     "TCP sample (and of tcp_true) over cutting time, focus error, path-speed constancy, scanner use "
-                    "and saturation, path lag, outcome and faults. Writes <bag stem>.score.md and .score.json next to the bag; "
-                    "exit 1 when the run is incomplete (the score is still written).",
+                    "and saturation, path lag, outcome and faults. Writes <bag stem>.score.md and .score.json next to "
+                    "the bag; exit 1 when the run is incomplete (the score is still written).",
     )
     p.add_argument("bag", metavar="BAG", help="an MCAP bag written by `hybridpos run`")
     p.add_argument("--json", action="store_true", help="print the score as JSON (SI units) instead of the table")

@@ -25,10 +25,10 @@ from hybridpos.bagexport import write_bag
 from hybridpos.bagio import load_recording, open_bag, stamp_gaps
 from hybridpos.config import FAULT_KINDS, MachineConfig, load_config
 from hybridpos.errors import BagError
-from hybridpos.programs import mousehole_gcode
+from hybridpos.programs import shipped_programs
 from hybridpos.scoring import score_recording
 
-PROGRAM_NAME = "mousehole.ngc"
+MOUSEHOLE = "mousehole.ngc"  # a shipped program (hybridpos.programs), 21 m/min
 NOTCH_BOTTOM_S = 0.55  # the mousehole at 21 m/min reaches the bottom of the R18 notch (mid-notch)
 NAN_DURATION_S = 0.02
 SENSOR_SIGNALS = ("linear_scale", "accelerometer", "drive_current")
@@ -98,17 +98,13 @@ def fault_config(base: MachineConfig, case: FaultCase | None) -> MachineConfig:
     return base.model_copy(update={"faults": load_config(overrides={"faults": [case.scenario()]}).faults})
 
 
-def _program(directory: Path) -> Path:
-    path = directory / PROGRAM_NAME
-    path.write_text(mousehole_gcode(21.0))
-    return path
-
-
 def run_case(case: FaultCase | None, settings: StrategySettings, config: MachineConfig,
-             nominal_um: float | None = None, work_dir: Path | None = None) -> FaultRow:
-    """One run of `case` (None: fault-free) with its bag written, read back and scored."""
-    with tempfile.TemporaryDirectory(prefix="hybridpos-fault-", dir=work_dir) as tmp:
-        program = _program(Path(tmp))
+             nominal_um: float | None = None, program_name: str = MOUSEHOLE) -> FaultRow:
+    """One run of `case` (None: fault-free) on the shipped program `program_name`, its bag written, read back
+    and scored."""
+    with tempfile.TemporaryDirectory(prefix="hybridpos-fault-") as tmp:
+        program = Path(tmp) / program_name
+        program.write_text(shipped_programs()[program_name])
         bag = Path(tmp) / "run.mcap"
         try:
             result, exit_code = engine.run(program, settings, fault_config(config, case)), 0
