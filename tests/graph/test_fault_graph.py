@@ -128,3 +128,23 @@ def test_the_estimators_fault_statuses_reach_replay_diagnostics(tmp_path: Path) 
                              "estimate until it is finite again",
          {"signal": "linear_scale", "axis": "x", "kind": "nan", "test": "non-finite"})]
     assert sorted(replayed, key=str) == sorted(recorded, key=str)
+
+
+def test_a_topic_arriving_cycles_late_stops_the_lockstep_naming_topic_and_stamp(tmp_path: Path) -> None:
+    """Transport fault: /machine/accelerometer relayed 3 messages late (tests/graph/late_relay.py)."""
+    import sys
+
+    config = load_config(overrides={"timing": {"lockstep_timeout_s": TIMEOUT_S}})
+    source = "/late/accelerometer"
+    bag = tmp_path / "late.mcap"
+    relay = [sys.executable, "-m", "tests.graph.late_relay", contract.ACCELEROMETER.name, source, "3"]
+    started = time.monotonic()
+    # the first node whose watchdog fires is named (downstream ones starve as well): no hang, a stamp, exit 1
+    with pytest.raises(RunFailed, match=r"exited with code 1 before the run ended(.|\n)*lockstep timeout: no "
+                                        r"message stamped \d+ ns .* within 6 s"):
+        run_ros(MOUSEHOLE, SPLIT, config, bag_path=bag, helpers={"late_relay": relay},
+                node_args={contract.SIM: ["-r", f"{contract.ACCELEROMETER.name}:={source}"]})
+    assert time.monotonic() - started < 120  # no hang
+    info = open_bag(bag)
+    assert not info.cut and info.metadata["outcome"] == "failed"
+    assert info.topics[contract.ACCELEROMETER.name].count == 0  # held back by the relay
