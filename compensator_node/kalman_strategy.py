@@ -143,7 +143,6 @@ class KalmanEstimation:
         self._stribeck = {a: (StribeckParams(**models[a].metadata["stribeck"]),
                               float(models[a].metadata["motor_constant_n_a"]))
                           for a in self._axes if self.signal == "current"}
-        self.max_hold_cycles = max_hold_cycles
         scales = second_row_scales(config, self.signal)
         self.monitor = FaultMonitor(SECOND_SIGNAL[self.signal], {a: scales[a] for a in self._axes}, self.period_s,
                                     max_hold_cycles, monitor)
@@ -191,6 +190,17 @@ class KalmanEstimation:
             history[len(history) - cycles + i] = (estimator.state, y, u, rows)
             estimator.step(y, u, tuple(r for r in rows if not excluded[r]))
 
+    def _checked_rows(self, axis: int, readings: np.ndarray, y: np.ndarray, setpoint: PvaSegment,
+                      sensors: SensorFrame) -> tuple[int, ...]:
+        """The measurement rows the fault monitor lets into this cycle's update of `axis`."""
+        f = self._filters[axis]
+        nu, S = f.estimator.innovation(y - f.meas_mean), f.estimator.innovation_covariance
+        speed = abs(float(sensors.scale_velocity_m_s[axis]))
+        return self.monitor.check(axis, sensors.stamp_ns, (float(readings[0]), float(readings[1])),
+                                  (float(nu[0]), float(nu[1])), (float(S[0, 0]), float(S[1, 1])),
+                                  float(setpoint.start.p[axis]), float(setpoint.start.a[axis]),
+                                  speed if np.isfinite(speed) else 0.0)
+
     def step(self, setpoint: PvaSegment, sensors: SensorFrame) -> tuple[PvaSegment, PvaSegment]:
         T = self.period_s
         e = np.zeros((4, 3))  # rows: ê_k−1, ê_k, ê_k+1, ê_k+2
@@ -202,15 +212,7 @@ class KalmanEstimation:
             u = np.array([setpoint.end.a[axis], setpoint.end.v[axis]]) - f.u_mean
             if not f.started and np.isfinite(y).all():
                 f.start(y, np.array([setpoint.start.a[axis], setpoint.start.v[axis]]))
-            rows: tuple[int, ...] = ()
-            if f.started:
-                est = f.estimator
-                nu, S = est.innovation(y - f.meas_mean), est.innovation_covariance
-                speed = abs(float(sensors.scale_velocity_m_s[axis]))
-                rows = self.monitor.check(axis, sensors.stamp_ns, (float(readings[0]), float(readings[1])),
-                                          (float(nu[0]), float(nu[1])), (float(S[0, 0]), float(S[1, 1])),
-                                          float(setpoint.start.p[axis]), float(setpoint.start.a[axis]),
-                                          speed if np.isfinite(speed) else 0.0)
+            rows = self._checked_rows(axis, readings, y, setpoint, sensors) if f.started else ()
             excluded = self.monitor.excluded(axis)
             self._rerun(axis, self.monitor.onset_cycles(axis, sensors.stamp_ns), excluded)
             self._history[axis].append((f.estimator.state, y - f.meas_mean, u, rows))
