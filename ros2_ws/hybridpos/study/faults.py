@@ -26,6 +26,7 @@ from hybridpos.bagio import load_recording, open_bag, stamp_gaps
 from hybridpos.config import FAULT_KINDS, MachineConfig, load_config
 from hybridpos.errors import BagError
 from hybridpos.programs import shipped_programs
+from hybridpos.run_integrity import run_integrity
 from hybridpos.scoring import score_recording
 
 MOUSEHOLE = "mousehole.ngc"  # a shipped program (hybridpos.programs), 21 m/min
@@ -73,6 +74,7 @@ class FaultRow:
     cycles_expected: int  # to the end, or to the stop
     nothing_lost: bool  # every per-cycle topic holds every cycle up to the end or the stop
     detected_as: str  # "signal axis kind" of the first matching fault status, "" when not detected
+    reported: str  # every fault status of the run, "signal axis kind level"; "" for none
     latency_s: float | None
     max_contour_um: float | None  # None when the run stopped before its cut was scored
     nominal_um: float | None
@@ -116,20 +118,21 @@ def run_case(case: FaultCase | None, settings: StrategySettings, config: Machine
         period = recording.control_period_ns
         counts = {t.name: info.topics[t.name].count for t in contract.PER_CYCLE_TOPICS}
         lost = any(stamp_gaps(info.topics[t.name].stamps_ns, period) for t in contract.PER_CYCLE_TOPICS)
+        integrity = run_integrity(recording)  # from the bag as read back, also when nothing was cut yet
         try:
-            score = score_recording(recording)
-        except BagError:
-            score = None
-    injected = [f for f in (score.faults_injected if score else ())]
-    first = next((f for f in (score.faults if score else ()) if case and (f.signal, f.axis) == (case.signal,
-                                                                                                case.axis)), None)
+            contour_um: float | None = score_recording(recording).contour.max_m * 1e6
+        except BagError:  # stopped before the setpoint reached the cut
+            contour_um = None
+    first = next((f for f in integrity.faults if case and (f.signal, f.axis) == (case.signal, case.axis)), None)
+    injected = integrity.faults_injected
     return FaultRow(
         case=case.label if case else "none", strategy=settings.strategy, exit_code=exit_code,
-        outcome=score.outcome if score else result.recording.metadata["outcome"],
-        run_complete=bool(score and score.run_complete), bag_readable=True,
+        outcome=integrity.outcome, run_complete=integrity.run_complete, bag_readable=True,
         cycles_in_bag=min(counts.values()), cycles_expected=result.cycles,
         nothing_lost=not lost and min(counts.values()) == result.cycles,
         detected_as=f"{first.signal} {first.axis} {first.kind}" if first else "",
+        reported="; ".join(f"{f.signal} {f.axis} {f.kind} {'ERROR' if f.level >= 2 else 'WARN'}"
+                           for f in integrity.faults),
         latency_s=injected[0].latency_s if injected else None,
-        max_contour_um=score.contour.max_m * 1e6 if score else None, nominal_um=nominal_um,
+        max_contour_um=contour_um, nominal_um=nominal_um,
         message=result.recording.metadata.get("outcome_message", ""))
