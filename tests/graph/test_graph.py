@@ -67,6 +67,12 @@ def test_ros_and_batch_engines_give_the_same_tcp_and_score(ros_runs: dict[str, P
     np.testing.assert_array_equal(ros.tcp_actual.times_ns, batch.tcp_actual.times_ns)
     assert np.max(np.abs(ros.tcp_actual.points_m - batch.tcp_actual.points_m)) <= 1e-9
     assert score_recording(ros).to_dict() == score_recording(batch).to_dict()
+    assert sorted(ros.diagnostics, key=_status_order) == sorted(batch.diagnostics, key=_status_order)
+
+
+def _status_order(status: object) -> tuple:  # type: ignore[type-arg]
+    """Statuses by stamp, name and message (the nodes' statuses reach the recorder in any order)."""
+    return (status.stamp_ns, status.name, status.message)  # type: ignore[attr-defined]
 
 
 def _child_pids(name: str, parent: int | None = None) -> list[int]:
@@ -280,3 +286,23 @@ def test_ros_and_batch_engines_agree_for_the_model_based_strategies(tmp_path: Pa
     assert score_recording(ros).to_dict() == score_recording(batch).to_dict()
     for key in ("models_dir", "models_plant_config_hash"):  # which models were used, said alike by both
         assert ros.metadata[key] == batch.metadata[key]
+
+
+@pytest.mark.slow
+def test_a_sensor_fault_acts_identically_in_both_engines(tmp_path: Path) -> None:
+    """Slow (kalman_acc models): the stuck accelerometer of the targets, ROS against batch: the same sensor
+    bytes, TCP, statuses and outcome."""
+    from hybridpos.model_cache import ensure_models
+
+    config = load_config(overrides={"faults": [{"signal": "accelerometer", "axis": "x", "kind": "stuck",
+                                                "start_s": 0.55}]})
+    ensure_models(config, "kalman_acc")
+    mousehole = PROGRAM_DIR / "mousehole.ngc"
+    bag = tmp_path / "stuck.mcap"
+    run_ros(mousehole, StrategySettings("kalman_acc"), config, bag_path=bag)
+    ros = load_recording(bag)
+    batch = engine.run(mousehole, StrategySettings("kalman_acc"), config).recording
+    np.testing.assert_array_equal(ros.specific_force.values, batch.specific_force.values)
+    assert np.max(np.abs(ros.tcp_actual.points_m - batch.tcp_actual.points_m)) <= 1e-9
+    assert sorted(ros.diagnostics, key=_status_order) == sorted(batch.diagnostics, key=_status_order)
+    assert open_bag(bag).metadata["outcome"] == batch.metadata["outcome"] == "degraded"
