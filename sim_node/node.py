@@ -18,6 +18,7 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import String
 
 from hybridpos import contract
+from hybridpos.diagnostics import OK, RUN_END
 from hybridpos.errors import HybridposError
 from hybridpos.lockstep import StampQueue
 from hybridpos.nodebase import ContractNode, run_node
@@ -100,7 +101,7 @@ class SimNode(ContractNode):
         self.watchdog.progress(time.monotonic())
         if self.k == self.last_cycle:
             self.watchdog.pause()
-            self.diagnose(stamp_ns, 0, "run", "last cycle published", force=True)
+            self.diagnose(stamp_ns, OK, *RUN_END, force=True)
 
     def _advance(self, command: PvaSegment) -> None:
         stamp_ns = contract.stamp_ns(self.k, self.period_ns)

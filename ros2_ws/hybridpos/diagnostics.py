@@ -12,10 +12,13 @@ tell) and test; no other status has a `kind` value.
 
 from __future__ import annotations
 
+from hybridpos.contract import SIM
 from hybridpos.recording import Diagnostic
 
 EVERY_CYCLES = 100
 OK, WARN, ERROR = 0, 1, 2
+RUN_END = ("run", "last cycle published")  # sim_node's status at the run's last stamp: it closes the run
+RUN_END_NAME = f"{SIM}: {RUN_END[0]}"
 
 
 def is_fault(status: Diagnostic) -> bool:

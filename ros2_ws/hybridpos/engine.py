@@ -31,7 +31,7 @@ from compensator_node.strategy import SensorFrame, Strategy, StrategySettings, s
 from hybridpos import contract
 from hybridpos.bagwriter import END_STAMP_KEY
 from hybridpos.config import MachineConfig, node_config
-from hybridpos.diagnostics import ERROR, OK, StatusLog
+from hybridpos.diagnostics import ERROR, OK, RUN_END, StatusLog
 from hybridpos.errors import HybridposError, RunFailed
 from hybridpos.outcome import OUTCOME_KEY, OUTCOME_MESSAGE_KEY, run_outcome
 from hybridpos.pva import PvaSegment
@@ -175,8 +175,8 @@ def run(program: Program | str | Path, settings: StrategySettings, config: Machi
                 stop = (contract.SIM, t_ns, exc)
                 break
     if stop is None:
-        statuses.append(status_logs[contract.SIM].report(contract.stamp_ns(n - 1, period_ns), OK, "run",
-                                                         "last cycle published", force=True))
+        statuses.append(status_logs[contract.SIM].report(contract.stamp_ns(n - 1, period_ns), OK, *RUN_END,
+                                                         force=True))
     else:
         statuses.append(status_logs[stop[0]].report(stop[1], ERROR, "error", str(stop[2]), force=True))
     wall = time.perf_counter() - started
