@@ -218,13 +218,18 @@ class Graph:
     A failure (RunFailed) names what happened, what the bag at `bag_path` holds and where the logs were kept."""
 
     def __init__(self, node_params: dict[str, dict[str, object]], recorder_args: list[str], log_dir: Path,
-                 bag_path: Path | None = None, live_view_args: list[str] | None = None) -> None:
+                 bag_path: Path | None = None, live_view_args: list[str] | None = None, *,
+                 node_args: dict[str, list[str]] | None = None, helpers: dict[str, list[str]] | None = None) -> None:
+        """`node_args`: more ROS arguments per node (e.g. `-r FROM:=TO` remaps); `helpers`: more processes (name →
+        argv) in the run's domain, started, watched and stopped like the nodes (the ROS engine's test fixtures)."""
         self.log_dir, self.bag_path = log_dir, bag_path
         log_dir.mkdir(parents=True, exist_ok=True)
         self.recorder = Child("recorder", [console_script("hybridpos_recorder"), *recorder_args],
                               log_dir / "recorder.log")
-        self.nodes = [Child(name, [console_script(name), *ros_args(node_params.get(name, {}))],
+        extra = node_args or {}
+        self.nodes = [Child(name, [console_script(name), *ros_args(node_params.get(name, {})), *extra.get(name, [])],
                             log_dir / f"{name}.log") for name in contract.NODES]
+        self.nodes += [Child(name, argv, log_dir / f"{name}.log") for name, argv in (helpers or {}).items()]
         if live_view_args is not None:
             self.nodes.append(Child("live_view", [console_script("hybridpos_live_view"), *live_view_args],
                                     log_dir / "live_view.log"))

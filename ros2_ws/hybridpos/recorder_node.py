@@ -13,7 +13,11 @@ With --end-stamp-ns N > 0 it exits 0 by itself, after closing the bag, once ever
 contract.LAST_STAMP_TOPICS has delivered a message stamped >= N; SIGINT/SIGTERM also close the bag and
 exit 0. When the bag cannot be written (disk full, file size limit, I/O error) it stops recording and exits
 1 with one line naming the file, the error and the stamp; the bag is then cut (readable up to its last
-complete chunk). With --no-write it only watches for the end stamp. `--executor events` (default) uses rclpy's
+complete chunk). The run's closing status (sim_node's last-cycle status, hybridpos.diagnostics.RUN_END) is
+waited for at most CLOSING_WAIT_S after the last per-cycle message (/diagnostics is not per cycle), and before
+closing a bag with an end stamp it writes the run's outcome (hybridpos.outcome: from the /diagnostics it
+recorded and whether the end stamp was reached) into the bag's metadata. With --no-write it only watches for
+the end stamp. `--executor events` (default) uses rclpy's
 EventsExecutor: it records 1000 cycles/s at about a third of a core; `--executor single` (the
 SingleThreadedExecutor fallback) needs about 0.55 core for 500 cycles/s.
 """
@@ -35,7 +39,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 from rclpy.task import Future
 
-from hybridpos import bagtopics, contract
+from hybridpos import bagtopics, cdrread, contract
 from hybridpos.bagwriter import (
     CONFIG_ATTACHMENT,
     LATEST_STAMP,
@@ -45,19 +49,24 @@ from hybridpos.bagwriter import (
     media_type,
     message_stamp_ns,
 )
+from hybridpos.diagnostics import RUN_END_NAME
 from hybridpos.graphfacts import GraphFacts
 from hybridpos.nodebase import spin_until_done
+from hybridpos.outcome import OUTCOME_KEY, OUTCOME_MESSAGE_KEY, run_outcome
+from hybridpos.recording import Diagnostic
 from hybridpos.rosio import msg_class, qos_profile
 
 NODE_NAME = "hybridpos_recorder"
 DISCOVERY_PERIOD_S = 0.5
+CLOSING_WAIT_S = 2.0  # how long the recorder waits for the closing status after the last per-cycle message
 
 
 class RecorderNode(Node):
     """Hands every message to `sink(topic, data, receive_time_ns) -> stamp_ns` (new topics first to
     `on_topic(topic)`); `finished` completes once each topic of contract.LAST_STAMP_TOPICS recorded has
-    delivered a stamp >= end_stamp_ns (never when it is 0). `wanted` is None for the contract topics, a set
-    of names for --topics; `everything` adds each other topic of the graph (--all)."""
+    delivered a stamp >= end_stamp_ns (never when it is 0) and the closing status came (or CLOSING_WAIT_S
+    passed). `wanted` is None for the contract topics, a set of names for --topics; `everything` adds each
+    other topic of the graph (--all). `statuses` keeps every /diagnostics status, for the outcome."""
 
     def __init__(self, sink: Callable[[str, bytes, int], int], on_topic: Callable[[contract.Topic], None],
                  end_stamp_ns: int, wanted: set[str] | None = None, everything: bool = False) -> None:
@@ -68,12 +77,17 @@ class RecorderNode(Node):
         self._topics: dict[str, contract.Topic] = {}
         self._refused: set[str] = set()
         self.finished = Future()  # the last stamp, or the OSError that stopped the writing
+        self.statuses: list[Diagnostic] = []
+        self._last_stamp: int | None = None  # set once every topic waited for reached the end stamp
+        self._closing_deadline = 0.0
+        self._closed_by_sim = False
         self._waiting: set[str] = set()
         for topic in contract.TOPICS if wanted is None else [contract.TOPICS_BY_NAME[n] for n in wanted
                                                               if n in contract.TOPICS_BY_NAME]:
             self._record(topic)
         if wanted is not None or everything:
             self.create_timer(DISCOVERY_PERIOD_S, self._discover)
+        self.create_timer(0.05, self._maybe_finish)
 
     def _record(self, topic: contract.Topic) -> None:
         self._topics[topic.name] = topic
@@ -109,10 +123,22 @@ class RecorderNode(Node):
         except OSError as exc:  # disk full, file too large, I/O error: the bag ends here
             self.finished.set_result(WriteFailed(f"{topic} stamp {stamp_of(self._topics[topic], data)} ns", exc))
             return
+        if topic == contract.DIAGNOSTICS.name:
+            new = [Diagnostic(d.stamp_ns, d.hardware_id, d.level, d.name, d.message, d.values)
+                   for d in cdrread.diagnostic_array(data)]
+            self.statuses += new
+            self._closed_by_sim |= any(d.name == RUN_END_NAME and d.stamp_ns >= self._end_stamp_ns for d in new)
         if stamp >= self._end_stamp_ns and topic in self._waiting:
             self._waiting.discard(topic)
             if not self._waiting:
-                self.finished.set_result(stamp)
+                self._last_stamp, self._closing_deadline = stamp, time.monotonic() + CLOSING_WAIT_S
+        self._maybe_finish()
+
+    def _maybe_finish(self) -> None:
+        if self._last_stamp is None or self.finished.done():
+            return
+        if self._closed_by_sim or time.monotonic() > self._closing_deadline:
+            self.finished.set_result(self._last_stamp)
 
 
 @dataclass(frozen=True)
@@ -244,6 +270,9 @@ def main(argv: list[str] | None = None) -> int:
             writer.abandon()
         elif writer is not None:
             try:
+                if node is not None and args.end_stamp_ns > 0:  # a run with an end: did it get there?
+                    outcome, why = run_outcome(node.statuses, node.finished.done())
+                    writer.add_metadata({OUTCOME_KEY: outcome, **({OUTCOME_MESSAGE_KEY: why} if why else {})})
                 writer.close()
             except OSError as exc:  # the last chunk or the summary could not be written
                 failed = WriteFailed("closing the bag", exc)

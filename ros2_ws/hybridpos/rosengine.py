@@ -16,6 +16,7 @@ from pathlib import Path
 from compensator_node.registry import models_metadata
 from compensator_node.strategy import StrategySettings, settings_metadata
 from hybridpos import contract
+from hybridpos.bagwriter import END_STAMP_KEY
 from hybridpos.config import MACHINE_NODES, MachineConfig, node_config
 from hybridpos.engine import last_cycle
 from hybridpos.launcher import Graph, LaunchResult
@@ -91,16 +92,19 @@ def plan_graph(program_path: Path, settings: StrategySettings, config: MachineCo
     metadata = {"engine": "ros", **settings_metadata(settings),
                 **models_metadata(settings, node_config(config, contract.COMPENSATOR)),
                 "contract_version": str(contract.CONTRACT_VERSION), "program": reader.name,
-                "config_hash": config.config_hash(), "interpreter": interpreter}
+                "config_hash": config.config_hash(), "interpreter": interpreter,
+                END_STAMP_KEY: str(contract.stamp_ns(k_last, config.timing.control_period_ns))}
     return GraphPlan(params, k_last, config_files[contract.SIM], metadata)
 
 
 def run_ros(program_path: str | Path, settings: StrategySettings, config: MachineConfig, *,
             bag_path: Path | None, mode: str | None = None, interpreter: str = "builtin",
-            live_view: tuple[str, int] | None = None) -> RosRun:
+            live_view: tuple[str, int] | None = None, node_args: dict[str, list[str]] | None = None,
+            helpers: dict[str, list[str]] | None = None) -> RosRun:
     """Run the graph to the program's end plus the settle time; the bag (if any) is closed on return.
     `live_view` = (host, port) serves the run to Foxglove (hybridpos.live_view); the graph starts once the live
-    view is subscribed too, so it shows the run from its first cycle."""
+    view is subscribed too, so it shows the run from its first cycle. `node_args` and `helpers` go to the
+    launcher (hybridpos.launcher.Graph: remaps, the ROS engine's test fixtures)."""
     program_path = Path(program_path)
     if bag_path is not None:
         writable_file(bag_path, "bag")
@@ -119,5 +123,6 @@ def run_ros(program_path: str | Path, settings: StrategySettings, config: Machin
         stop_time_s = plan.k_last * config.timing.control_period_s
         timeout_s = RUN_TIMEOUT_MARGIN_S + config.timing.startup_timeout_s + 100.0 * stop_time_s
         viewer = None if live_view is None else ["--host", live_view[0], "--port", str(live_view[1])]
-        launch = Graph(plan.params, recorder, run_dir / "logs", bag_path, live_view_args=viewer).run(timeout_s)
+        launch = Graph(plan.params, recorder, run_dir / "logs", bag_path, live_view_args=viewer, node_args=node_args,
+                       helpers=helpers).run(timeout_s)
     return RosRun(bag_path, plan.k_last + 1, stop_time_s, launch)
