@@ -42,6 +42,7 @@ from rclpy.task import Future
 from hybridpos import bagtopics, cdrread, contract
 from hybridpos.bagwriter import (
     CONFIG_ATTACHMENT,
+    END_STAMP_KEY,
     LATEST_STAMP,
     PROGRAM_ATTACHMENT,
     PROGRAM_NAME_KEY,
@@ -227,6 +228,8 @@ def _watch_only(topics: dict[str, contract.Topic]) -> Callable[[str, bytes, int]
 def main(argv: list[str] | None = None) -> int:
     full = sys.argv if argv is None else [NODE_NAME, *argv]
     args, attachments, metadata = parse_args(rclpy.utilities.remove_ros_args(full)[1:])
+    if args.end_stamp_ns > 0:  # where the run ends: scoring tells a complete run by it
+        metadata.setdefault(END_STAMP_KEY, str(args.end_stamp_ns))
     writer = None
     if not args.no_write:
         try:

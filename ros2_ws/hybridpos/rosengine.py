@@ -16,7 +16,6 @@ from pathlib import Path
 from compensator_node.registry import models_metadata
 from compensator_node.strategy import StrategySettings, settings_metadata
 from hybridpos import contract
-from hybridpos.bagwriter import END_STAMP_KEY
 from hybridpos.config import MACHINE_NODES, MachineConfig, node_config
 from hybridpos.engine import last_cycle
 from hybridpos.launcher import Graph, LaunchResult
@@ -92,8 +91,7 @@ def plan_graph(program_path: Path, settings: StrategySettings, config: MachineCo
     metadata = {"engine": "ros", **settings_metadata(settings),
                 **models_metadata(settings, node_config(config, contract.COMPENSATOR)),
                 "contract_version": str(contract.CONTRACT_VERSION), "program": reader.name,
-                "config_hash": config.config_hash(), "interpreter": interpreter,
-                END_STAMP_KEY: str(contract.stamp_ns(k_last, config.timing.control_period_ns))}
+                "config_hash": config.config_hash(), "interpreter": interpreter}
     return GraphPlan(params, k_last, config_files[contract.SIM], metadata)
 
 

@@ -116,6 +116,7 @@ def test_recorder_records_every_message_and_exits_at_the_end_stamp(graph: Publis
     assert info.attachment_text("program") == program.read_text()
     assert info.metadata == {"contract_version": str(c.CONTRACT_VERSION), "strategy": "none",
                              "cutoff_frequency_hz": "3.0", "program_name": "square.ngc",
+                             "end_stamp_ns": str(END_NS),  # from --end-stamp-ns
                              "outcome": "completed"}  # every per-cycle topic reached the end stamp, no fault status
 
 
