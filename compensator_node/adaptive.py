@@ -34,6 +34,9 @@ the exact member 8.9 µm). Residuals:
 Memory (`adaptive_memory_s`, 0 = these defaults): acc 0.03 s (mousehole, mode −3 % / +3 % / −5 % / ramp −3 %
 over the cut: 19.0 / 15.6 / 31.5 / 24.6 µm; 0.1 s: 20.4 / 16.4 / 34.4 / 40.3 µm), current 0.1 s (0.03 s: 45.6 /
 90.0 / 93.9 µm; 0.3 s: 39.6 / 81.0 / 81.1 µm for nominal / −3 % / +3 %).
+Faults (DESIGN §10): the bank is an estimator like the fixed one (compensator_node.kalman_bank), so
+kalman_strategy's fault monitor and degradation act on it unchanged; while a measurement of an axis is left out
+its weights are frozen (the residuals would follow the faulty sensor, a stuck accelerometer's or a NaN scale's).
 Known limits (hybridpos.bench.accuracy_robust): the family has no damping parameter (bridge damping −30 %: 38 µm, the
 fixed model's), and on the corners the residual at −3 % has a slow part the family does not explain (r5: 34 µm).
 """
@@ -195,8 +198,8 @@ class KalmanAdaptive(KalmanEstimation):
     def step(self, setpoint: PvaSegment, sensors: SensorFrame) -> tuple[PvaSegment, PvaSegment]:
         out = super().step(setpoint, sensors)
         for axis, f in self._banks.items():
-            if f.tracker is None or not f.started:
-                continue
+            if f.tracker is None or not f.started or any(self.monitor.excluded(axis)):
+                continue  # a measurement left out (a sensor fault): the weights stay as they were
             residual = self._residual(axis, f, setpoint, sensors)
             if residual is not None and np.isfinite(residual).all():
                 f.tracker.update(residual)

@@ -4,22 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from compensator_node.fault_monitor import FaultEvent
 from compensator_node.lowpass import LowPass
-from compensator_node.strategy import SensorFrame, StrategySettings
+from compensator_node.strategy import PathOnly, SensorFrame, StrategySettings
 from hybridpos.pva import PvaSegment
-
-
-class PathOnly:
-    """A strategy that reads no sensor: nothing to detect, no model to be healthy."""
-
-    status = "ok"
-
-    def take_events(self) -> list[FaultEvent]:
-        return []
-
-    def health(self) -> dict[str, float]:
-        return {}
 
 
 class NoCompensation(PathOnly):

@@ -27,7 +27,7 @@ import numpy as np
 
 from compensator_node.mode_family import structural_modes
 from compensator_node.statespace import StateSpaceModel
-from compensator_node.strategy import SensorFrame
+from compensator_node.strategy import PathOnly, SensorFrame
 from hybridpos.contract import NS_PER_S
 from hybridpos.pva import Pva, PvaSegment
 
@@ -66,10 +66,8 @@ def residual_vibration(A: np.ndarray, T: np.ndarray, frequency_hz: float, dampin
     return float(np.hypot(np.sum(A * decay * np.cos(wd * T)), np.sum(A * decay * np.sin(wd * T))))
 
 
-class InputShaper:
+class InputShaper(PathOnly):
     """The shaped path to the axes, 0 to the scanner; `shapers` maps axis index → (A, T)."""
-
-    status = "ok"
 
     def __init__(self, name: str, shapers: dict[int, tuple[np.ndarray, np.ndarray]], period_s: float) -> None:
         self.name, self.shapers, self.period_s = name, shapers, period_s

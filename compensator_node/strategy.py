@@ -172,3 +172,15 @@ class Strategy(Protocol):
     def health(self) -> dict[str, float]:
         """Model health per measurement (empty for a strategy without a model)."""
         ...
+
+
+class PathOnly:
+    """A strategy that reads no sensor: nothing to detect, no model to be healthy."""
+
+    status = "ok"
+
+    def take_events(self) -> list[FaultEvent]:
+        return []
+
+    def health(self) -> dict[str, float]:
+        return {}

@@ -191,8 +191,9 @@ def run(program: Program | str | Path, settings: StrategySettings, config: Machi
     recording = Recording(
         config_yaml=config.to_yaml(), program_name=Path(program.name).name, program_text=program.text,
         metadata={"engine": "batch", **settings_metadata(settings), **models_metadata(settings, controller),
-                  "contract_version": str(contract.CONTRACT_VERSION), "interpreter": interpreter, END_STAMP_KEY: str(contract.stamp_ns(n - 1, period_ns)),
-                  OUTCOME_KEY: outcome, **({OUTCOME_MESSAGE_KEY: why} if why else {})},
+                  "contract_version": str(contract.CONTRACT_VERSION), "interpreter": interpreter,
+                  END_STAMP_KEY: str(contract.stamp_ns(n - 1, period_ns)), OUTCOME_KEY: outcome,
+                  **({OUTCOME_MESSAGE_KEY: why} if why else {})},
         control_period_ns=period_ns, setpoint=logs["setpoint"].series(cycles),
         machine_command=logs["machine"].series(cycles), scanner_command=logs["scanner"].series(cycles),
         scale_position=vec("pos"), scale_velocity=vec("vel"), specific_force=vec("acc"), drive_current=vec("cur"),

@@ -1,7 +1,9 @@
-"""Faults through kalman_acc on the batch engine (issue 13), the representative cases of CI: a fault-free run on
-the nominal and on varied machines reports no fault, a stuck accelerometer degrades within the target, a NaN burst
-on the scale is bridged, left out and re-admitted, a stuck scanner axis stops the run with everything up to the stop
-in the bag. The full matrix and the kalman_current targets are in the slow tier (test_fault_matrix.py).
+"""Faults on the batch engine, the representative cases of CI: a fault-free run on the nominal and on varied
+machines (the robustness study's variations, a mode ramp during the cut included) reports no fault, with the fixed
+and the adaptive kalman_acc; a stuck accelerometer degrades within the target (fixed and adaptive), a NaN burst on
+the scale is bridged, left out and re-admitted, a drive current spike stays within 2x of kalman_current's nominal,
+a stuck scanner axis stops the run with everything up to the stop in the bag. The full matrix, the noise-off
+targets and the whole variation study are in the slow tier (test_fault_matrix.py).
 
 The models are the cache's (identified first when it lacks them, as `hybridpos run` does)."""
 
@@ -12,16 +14,13 @@ import pytest
 from compensator_node.strategy import StrategySettings
 from hybridpos.config import load_config
 from hybridpos.model_cache import ensure_models
+from hybridpos.study.cases import Case
 from hybridpos.study.faults import FaultCase, run_case
+from hybridpos.study.robustness import Variation, cut_window_s, with_scenario
 
 ACC = StrategySettings("kalman_acc")
-VARIED = {  # a representative subset of the issue-12 variation study (first mode −5 %, Z slide +30 %, damping −50 %)
-    "first mode -5 %": {"plant_actual": {"bridge": {"horizontal": {"frequency_hz": 22.152},
-                                                    "vertical": {"frequency_hz": 33.228}}}},
-    "Z slide mass +30 %": {"plant_actual": {"z_slide": {"mass_kg": 65.0}}},
-    "bridge damping -50 %": {"plant_actual": {"bridge": {"horizontal": {"damping_n_s_m": 1250.0},
-                                                         "vertical": {"damping_n_s_m": 1250.0}}}},
-}
+# a representative subset of the robustness study's machines (hybridpos.study.robustness)
+VARIED = (Variation("first_mode", -5), Variation("head_mass", 30), Variation("damping", -50), Variation("ramp", -3))
 
 
 @pytest.fixture(scope="module")
@@ -38,24 +37,41 @@ def nominal_um(config) -> float:  # type: ignore[no-untyped-def]
     return row.max_contour_um  # measured 8.5 µm
 
 
-@pytest.mark.parametrize("variation", VARIED)
-def test_a_fault_free_run_on_a_varied_machine_reports_no_fault(config, variation: str) -> None:  # type: ignore[no-untyped-def]
-    row = run_case(None, ACC, load_config(overrides=VARIED[variation]))
-    assert (row.outcome, row.detected_as) == ("completed", "")  # model mismatch is model health, not a fault
+@pytest.mark.parametrize("strategy", ["kalman_acc", "kalman_acc_adaptive"])
+@pytest.mark.parametrize("variation", VARIED, ids=lambda v: v.label)
+def test_a_fault_free_run_on_a_varied_machine_reports_no_fault(config, variation: Variation,  # type: ignore[no-untyped-def]
+                                                               strategy: str) -> None:
+    ensure_models(config, strategy)
+    machine = with_scenario(config, variation.scenario(config, cut_window_s(Case("robustness", "mousehole", "none"),
+                                                                            config)))
+    row = run_case(None, StrategySettings(strategy), machine)
+    assert (row.outcome, row.reported) == ("completed", "")  # model mismatch is model health, not a fault
 
 
-def test_a_stuck_accelerometer_mid_notch_is_detected_within_20_ms_and_the_cut_finishes_degraded(config,  # type: ignore[no-untyped-def]
-                                                                                              nominal_um) -> None:
-    row = run_case(FaultCase("accelerometer", "x", "stuck"), ACC, config, nominal_um)
+@pytest.mark.parametrize("strategy", ["kalman_acc", "kalman_acc_adaptive"])
+def test_a_stuck_accelerometer_mid_notch_is_detected_within_20_ms_and_the_cut_finishes_degraded(  # type: ignore[no-untyped-def]
+        config, nominal_um, strategy: str) -> None:
+    ensure_models(config, strategy)
+    row = run_case(FaultCase("accelerometer", "x", "stuck"), StrategySettings(strategy), config, nominal_um)
     assert (row.exit_code, row.outcome, row.run_complete, row.nothing_lost) == (0, "degraded", True, True)
-    assert row.detected_as == "accelerometer x stuck" and row.latency_s <= 0.020  # measured 5 ms
-    assert row.max_contour_um <= 250.0  # required; measured 121 µm (stretch 50 µm not met)
+    assert row.detected_as == "accelerometer x stuck" and row.latency_s <= 0.020  # measured 5 ms (both)
+    assert row.max_contour_um <= 250.0  # required; measured 121 µm (both; stretch 50 µm not met)
 
 
 def test_a_nan_burst_on_the_scale_is_bridged_left_out_and_readmitted(config, nominal_um) -> None:  # type: ignore[no-untyped-def]
     row = run_case(FaultCase("linear_scale", "x", "nan", duration_s=0.02), ACC, config, nominal_um)
     assert (row.exit_code, row.outcome, row.detected_as, row.latency_s) == (0, "degraded", "linear_scale x nan", 0.0)
     assert row.max_contour_um <= 20.0  # stretch; measured 8.5 µm
+
+
+def test_a_drive_current_spike_stays_within_twice_the_nominal_of_kalman_current(config) -> None:  # type: ignore[no-untyped-def]
+    current = StrategySettings("kalman_current")
+    ensure_models(config, "kalman_current")
+    nominal = run_case(None, current, config)
+    assert (nominal.outcome, nominal.reported) == ("completed", "")
+    row = run_case(FaultCase("drive_current", "x", "spike", 50.0), current, config, nominal.max_contour_um)
+    assert (row.exit_code, row.run_complete, row.nothing_lost) == (0, True, True)
+    assert row.max_contour_um <= 2.0 * nominal.max_contour_um  # required
 
 
 def test_a_stuck_scanner_axis_fails_the_run_with_every_cycle_up_to_the_stop_in_the_bag(config, nominal_um) -> None:  # type: ignore[no-untyped-def]

@@ -1,4 +1,4 @@
-"""Slow tier of issue 13: the full fault matrix, the targets with noise on and off, and no fault on any fault-free
+"""Slow tier of the faults: the full fault matrix, the targets with noise on and off, and no fault on any fault-free
 run of the variation study (models from the cache, identified first when it lacks them)."""
 
 from __future__ import annotations
@@ -6,10 +6,13 @@ from __future__ import annotations
 import pytest
 
 from compensator_node.strategy import StrategySettings
+from hybridpos import engine
 from hybridpos.bench.accuracy_faults import accuracy_rows_faults, fault_matrix_rows
 from hybridpos.config import load_config
 from hybridpos.model_cache import ensure_models
-from hybridpos.study.faults import run_case
+from hybridpos.run_integrity import run_integrity
+from hybridpos.study.cases import case_program
+from hybridpos.study.robustness import Variation, study_groups
 
 UNUSED = {"kalman_acc": "drive_current", "kalman_current": "accelerometer"}
 
@@ -42,41 +45,22 @@ def test_the_fault_targets_hold_with_noise_on_and_off() -> None:
     assert failed == []
 
 
-def _variations() -> dict[str, dict]:  # type: ignore[type-arg]
-    plant = load_config().plant
-    h, v = plant.bridge.horizontal, plant.bridge.vertical
-    friction = plant.friction.x
-
-    def modes(**scale: float) -> dict:  # type: ignore[type-arg]
-        return {"plant_actual": {"bridge": {
-            "horizontal": {"frequency_hz": h.frequency_hz * scale.get("f", 1.0),
-                           "damping_n_s_m": h.damping_n_s_m * scale.get("c", 1.0)},
-            "vertical": {"frequency_hz": v.frequency_hz * scale.get("f", 1.0),
-                         "damping_n_s_m": v.damping_n_s_m * scale.get("c", 1.0)}}}}
-
-    def friction_scaled(s: float) -> dict:  # type: ignore[type-arg]
-        axis = {"static_n": friction.static_n * s, "kinetic_n": friction.kinetic_n * s,
-                "viscous_n_s_m": friction.viscous_n_s_m * s}
-        return {"plant_actual": {"friction": {a: axis for a in "xyz"}}}
-
-    return {"nominal": {}, "noise off": {"sensors": {"noise_enabled": False}}, "first mode -5 %": modes(f=0.95),
-            "first mode +5 %": modes(f=1.05), "Z slide +30 %": {"plant_actual": {"z_slide": {
-                "mass_kg": plant.z_slide.mass_kg * 1.3}}}, "damping -50 %": modes(c=0.5),
-            "damping +50 %": modes(c=1.5), "friction -30 %": friction_scaled(0.7),
-            "friction +30 %": friction_scaled(1.3)}
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize("strategy", ["kalman_acc", "kalman_current"])
+@pytest.mark.parametrize("strategy", ["kalman_acc", "kalman_acc_adaptive", "kalman_current", "kalman_current_adaptive"])
 def test_no_fault_is_reported_on_any_fault_free_run_of_the_variation_study(strategy: str) -> None:
-    """Model mismatch is model health, never a fault. (The −3 % frequency ramp needs plant_drift in the plant,
-    which does not act yet: not in this study.)"""
+    """Every machine and program of `hybridpos study robustness` (the mode ramp during the cut included), and the
+    nominal machine with sensor noise off: model mismatch is model health, never a fault."""
+    config = load_config()
+    quiet = load_config(overrides={"sensors": {"noise_enabled": False}})
+    groups = [*study_groups(config, (strategy,)), *study_groups(quiet, (strategy,), [Variation("", 0)])]
     reported = []
-    for name, overrides in _variations().items():
-        config = load_config(overrides=overrides or None)
-        ensure_models(config, strategy)
-        for program in ("mousehole.ngc", "corner_r2.ngc", "corner_r18_f50.ngc"):
-            row = run_case(None, StrategySettings(strategy), config, program_name=program)
-            if row.detected_as or row.outcome != "completed":
-                reported.append((name, program, row.detected_as, row.outcome))
+    for machine in (config, quiet):
+        ensure_models(machine, strategy)
+    for cases, machine in groups:
+        for case in cases:
+            recording = engine.run(case_program(case, machine), StrategySettings(strategy), machine).recording
+            integrity = run_integrity(recording)
+            if integrity.faults or integrity.outcome != "completed":
+                reported.append((case.key, machine.sensors.noise_enabled, integrity.outcome,
+                                 [f"{f.signal} {f.axis} {f.kind}" for f in integrity.faults]))
     assert reported == []

@@ -28,9 +28,10 @@ TABLES = {"ideal": ("hybridpos.bench.accuracy_paper", "accuracy_rows"),
           "fault_matrix": ("hybridpos.bench.accuracy_faults", "fault_matrix_rows")}
 
 
-def bench_accuracy() -> dict[str, Any]:
+def bench_accuracy(tables: tuple[str, ...] = tuple(TABLES)) -> dict[str, Any]:
     out: dict[str, Any] = {}
-    for name, (module, function) in TABLES.items():
+    for name in tables:
+        module, function = TABLES[name]
         rows = getattr(importlib.import_module(module), function)
         started = time.perf_counter()
         out[name] = rows()
@@ -53,25 +54,32 @@ def _table(rows: list[dict[str, Any]], columns: tuple[str, ...]) -> str:
     return "\n".join(lines)
 
 
+# table name -> (title, columns); the ideal table renders as hybridpos.bench.accuracy_paper does
+LAYOUT: dict[str, tuple[str, tuple[str, ...]]] = {
+    "ideal": ("ideal scanner, bridge centre", ()),
+    "off_centre": ("off centre, fixed vs scheduled Kalman",
+                   ("case", "y_m", "strategy", "max_contour_um", "uncompensated_um", "stretch_um", "required",
+                    "met_required")),
+    "dynamic_scanner": ("dynamic scanner", ("case", "max_um", "max_precompensated_um", "uncompensated_um",
+                                            "saturation_s", "required", "met_required", "scanner")),
+    "robustness": ("robustness: models of the nominal machine, the machine varied",
+                   ("case", "strategy", "ours_um", "fixed_um", "required", "stretch_um", "result", "note")),
+    "faults": ("faults, mousehole 21 m/min, fault at 0.55 s",
+               ("case", "strategy", "sensors", "required", "stretch_um", "ours_um", "nominal_um", "latency_ms",
+                "outcome", "result")),
+    "fault_matrix": ("fault matrix, mousehole 21 m/min, fault at 0.55 s",
+                     ("case", "strategy", "exit_code", "outcome", "nothing_lost", "detected_as", "latency_ms",
+                      "max_contour_um", "nominal_um", "met_required")),
+}
+
+
 def render(result: dict[str, Any]) -> str:
-    """The tables as text (µm, ms)."""
+    """The tables in `result` as text (µm, ms)."""
     from hybridpos.bench.accuracy_paper import render_accuracy
 
-    return "\n\n".join([
-        f"ideal scanner, bridge centre ({result['ideal_wall_s']} s)\n" + render_accuracy(result["ideal"]),
-        f"off centre, fixed vs scheduled Kalman ({result['off_centre_wall_s']} s)\n" + _table(
-            result["off_centre"], ("case", "y_m", "strategy", "max_contour_um", "uncompensated_um", "stretch_um",
-                                   "required", "met_required")),
-        f"dynamic scanner ({result['dynamic_scanner_wall_s']} s)\n" + _table(
-            result["dynamic_scanner"], ("case", "max_um", "max_precompensated_um", "uncompensated_um",
-                                        "saturation_s", "required", "met_required", "scanner")),
-        f"robustness: models of the nominal machine, the machine varied ({result['robustness_wall_s']} s)\n"
-        + _table(result["robustness"], ("case", "strategy", "ours_um", "fixed_um", "required", "stretch_um",
-                                        "result", "note")),
-        f"faults, mousehole 21 m/min, fault at 0.55 s ({result['faults_wall_s']} s)\n" + _table(
-            result["faults"], ("case", "strategy", "sensors", "required", "stretch_um", "ours_um", "nominal_um",
-                               "latency_ms", "outcome", "result")),
-        f"fault matrix, mousehole 21 m/min, fault at 0.55 s ({result['fault_matrix_wall_s']} s)\n" + _table(
-            result["fault_matrix"], ("case", "strategy", "exit_code", "outcome", "nothing_lost", "detected_as",
-                                     "latency_ms", "max_contour_um", "nominal_um")),
-    ])
+    parts = []
+    for name, (title, columns) in LAYOUT.items():
+        if name in result:
+            body = render_accuracy(result[name]) if name == "ideal" else _table(result[name], columns)
+            parts.append(f"{title} ({result[f'{name}_wall_s']} s)\n{body}")
+    return "\n\n".join(parts)

@@ -1,9 +1,12 @@
-"""The issue-13 fault targets (`hybridpos bench accuracy`, table `faults`) and the fault matrix.
+"""The fault targets (`hybridpos bench accuracy` tables `faults` and `fault_matrix`; `hybridpos bench faults`
+runs these two alone).
 
 Mousehole at 21 m/min on the batch engine, the fault starting mid-notch (0.55 s), each case with its bag
 written, read back and scored (hybridpos.study.faults), with sensor noise on and with noise off (the accelerometer
 quantised to its 20 bits either way). Rows in the format of hybridpos.bench.accuracy_paper (`required_um`,
-`met_required`, `met_stretch`, ...); a case must also end with the outcome it names.
+`met_required`, `met_stretch`, ...); a case must also end with the outcome it names. Every row is a bound row
+(hybridpos.bench.bounds); a matrix row's bound is the documented end: no hang, a readable bag with every cycle up
+to the end or the stop, exit 1 exactly when the outcome is `failed`.
 """
 
 from __future__ import annotations
@@ -58,13 +61,22 @@ def _judge(target: FaultTarget, row: FaultRow) -> dict[str, Any]:
                                                             and latency_ms <= target.required_latency_ms))
     met_stretch = met and stretch is not None and ours is not None and ours <= stretch and (
         target.stretch_latency_ms is None or (latency_ms is not None and latency_ms <= target.stretch_latency_ms))
-    limits = f"<= {required:.1f} µm" + (f", detected <= {target.required_latency_ms:g} ms"
-                                       if target.required_latency_ms else "")
-    return {"required": limits, "required_um": required, "stretch_um": stretch, "ours_um": ours,
+    limits = (f"outcome {' or '.join(target.outcomes)}, <= {required:.1f} µm"
+              + (f", detected <= {target.required_latency_ms:g} ms" if target.required_latency_ms else "")
+              + (", reported" if target.must_report else ""))
+    latency = "" if latency_ms is None else f" after {latency_ms:.0f} ms"
+    measured = f"{_um(ours)}, {row.outcome}, " + (f"detected{latency} as {row.detected_as}" if row.detected_as
+                                                   else "not reported")
+    return {"label": target.name, "measured": measured, "required": limits,
+            "required_um": required, "stretch_um": stretch, "ours_um": ours,
             "nominal_um": row.nominal_um, "latency_ms": latency_ms, "required_latency_ms": target.required_latency_ms,
             "stretch_latency_ms": target.stretch_latency_ms, "outcome": row.outcome, "detected": row.detected_as,
             "exit_code": row.exit_code, "met_required": met, "met_stretch": met_stretch,
             "result": "pass (stretch)" if met_stretch else ("pass" if met else "FAIL"), "note": row.message}
+
+
+def _um(value: float | None) -> str:
+    return "not scored" if value is None else f"{value:.1f} µm"
 
 
 def _config(sensors: str) -> MachineConfig:
@@ -85,7 +97,9 @@ def accuracy_rows_faults(progress: Callable[[str], None] = lambda message: None)
                 nominal[target.strategy] = run_case(None, settings, config).max_contour_um
             progress(f"faults, {sensors}: {target.name}")
             row = run_case(target.case, settings, config, nominal[target.strategy])
-            rows.append({"case": target.name, "strategy": target.strategy, "sensors": sensors, **_judge(target, row)})
+            judged = _judge(target, row)
+            judged["label"] = f"{target.name}, {target.strategy}, {sensors}"
+            rows.append({"case": target.name, "strategy": target.strategy, "sensors": sensors, **judged})
     return rows
 
 
@@ -102,5 +116,25 @@ def fault_matrix_rows(axes: tuple[str, ...] = ("x",), strategies: tuple[str, ...
         for case in matrix_cases(axes):
             progress(f"fault matrix: {strategy}, {case.label}")
             row = run_case(case, settings, config, nominal)
-            rows.append({**vars(row), "latency_ms": None if row.latency_s is None else row.latency_s * 1e3})
+            documented = (row.bag_readable and row.nothing_lost
+                          and row.exit_code == (1 if row.outcome == "failed" else 0)
+                          and row.run_complete == (row.outcome != "failed"))
+            rows.append({**vars(row), "latency_ms": None if row.latency_s is None else row.latency_s * 1e3,
+                         "label": f"{strategy}: {case.label}",
+                         "measured": f"exit {row.exit_code}, {row.outcome}, nothing lost: {row.nothing_lost}",
+                         "required": "bag readable, nothing lost, exit 1 exactly when failed",
+                         "met_required": documented})
     return rows
+
+
+def bench_faults() -> dict[str, Any]:
+    """`hybridpos bench faults`: the two fault tables of `bench accuracy` alone."""
+    from hybridpos.bench.accuracy import bench_accuracy
+
+    return bench_accuracy(("faults", "fault_matrix"))
+
+
+def render(result: dict[str, Any]) -> str:
+    from hybridpos.bench.accuracy import render as render_accuracy
+
+    return render_accuracy(result)

@@ -1,4 +1,4 @@
-"""`hybridpos bench graph|plant|gcode|score|compensator|sweep|accuracy|bagread`: figures as a table and JSON.
+"""`hybridpos bench graph|plant|gcode|score|compensator|sweep|accuracy|faults|bagread`: figures as a table and JSON.
 
 Exit 1 when any bound row of the result (hybridpos.bench.bounds: a dict with `met_required` False, anywhere in
 it) misses its required bound; each such row is printed. Any benchmark gets this by returning bound rows.
@@ -24,6 +24,7 @@ BENCHMARKS = {
     "compensator": ("hybridpos.bench.compensator_speed", "bench_compensator"),
     "sweep": ("hybridpos.bench.sweep_speed", "bench_sweep"),
     "accuracy": ("hybridpos.bench.accuracy", "bench_accuracy"),
+    "faults": ("hybridpos.bench.accuracy_faults", "bench_faults"),
     "bagread": ("hybridpos.bench.bagread_speed", "bench_bagread"),
 }
 
@@ -32,7 +33,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("bench", help="speed benchmarks (table + JSON in reports/bench/)",
                        description="Measure speed: graph (lockstep cycles/s of the node processes), plant "
                                    "(real-time factor), gcode (parse + plan), score (scoring per simulated second), "
-                                   "compensator (filter step), bagread (a "
+                                   "compensator (filter step), accuracy (every accuracy table), faults (the fault "
+                                   "tables of accuracy alone), bagread (a "
                                    "bag's bulk decode: cdrread against rosbags and mcap-ros2-support).")
     p.add_argument("name", choices=sorted(BENCHMARKS))
     p.add_argument("--json", action="store_true", help="print JSON only")
