@@ -25,8 +25,8 @@ says which rows the update may use. Three tests:
    q_k above the χ²(1) bound at `false_alarm_probability` leaves that sample out (WARN, kind spike: bridged); a
    second such sample in a row, or T_k of the accepted samples above the χ²(W) bound, excludes the row (ERROR,
    kind bias — a guess: one window cannot tell bias, drift, gain and delay apart). ε per kind of row
-   (`MonitorSettings`) is the largest |ν| / (A + a_0) measured on fault-free runs of the issue-12 variation
-   study, so a fault is flagged only beyond the worst model mismatch seen; smaller ones are absorbed by the
+   (`MonitorSettings`) is the largest |ν| / (A + a_0) measured on fault-free runs of the robustness study's
+   machines, so a fault is flagged only beyond the worst model mismatch seen; smaller ones are absorbed by the
    filter's disturbance and bias states.
 An excluded row stays out for the rest of the run (a non-finite one until re-admitted). The samples of the
 cycles in which the fault was already visible (the flat run, the innovation window) reached the estimator before

@@ -1,4 +1,4 @@
-"""Test fixture of the ROS engine (issue 13): republish a contract topic N messages late, raw.
+"""Test fixture of the ROS engine: republish a contract topic N messages late, raw.
 
     python -m tests.graph.late_relay TOPIC SOURCE N
 

@@ -1,4 +1,4 @@
-"""Faults in the ROS graph (issue 13): a stuck scanner axis stops the graph as it stops the batch engine, with the
+"""Faults in the ROS graph: a stuck scanner axis stops the graph as it stops the batch engine, with the
 same /diagnostics; a node frozen (SIGSTOP) below lockstep_timeout_s is waited for, above it the graph stops and
 the message names the frozen node. Test fixtures of the ROS engine, not scenario keys."""
 
@@ -103,7 +103,7 @@ def test_a_node_frozen_beyond_the_lockstep_timeout_stops_the_graph_naming_it(tmp
 
 
 def test_the_estimators_fault_statuses_reach_replay_diagnostics(tmp_path: Path) -> None:
-    """They went to /diagnostics during a replay, where the replay does not listen (issue 13)."""
+    """They went to /diagnostics during a replay, where the replay does not listen."""
     from hybridpos import cdrread
     from hybridpos.bagexport import write_bag
     from hybridpos.model_cache import ensure_models

@@ -1,4 +1,4 @@
-"""The score must not flatter (issue 13): path lag catches a run whose TCP stays on the geometry but stops
+"""The score must not flatter: path lag catches a run whose TCP stays on the geometry but stops
 following the path; a run that did not reach its end is incomplete (first line of the Markdown, exit 1); the
 outcome and the detected faults come from the bag."""
 

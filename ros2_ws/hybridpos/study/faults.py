@@ -1,4 +1,4 @@
-"""Fault studies (DESIGN §10, issue 13): one injected fault per run, what the run made of it.
+"""Fault studies (DESIGN §10): one injected fault per run, what the run made of it.
 
 A case is one `faults:` entry (signal, axis, kind, value, start, duration) on a program under one strategy, run
 on the batch engine through the same path as `hybridpos run --engine batch --bag`: the run (a controlled stop
