@@ -14,6 +14,7 @@ from sensor_msgs.msg import Imu, JointState
 
 from compensator_node import node as compensator_node
 from compensator_node import registry
+from compensator_node.fault_monitor import FaultEvent
 from compensator_node.node import CompensatorNode
 from compensator_node.strategy import SensorFrame
 from hybridpos import contract
@@ -65,6 +66,12 @@ class RecordingStrategy:
     def step(self, setpoint: PvaSegment, sensors: SensorFrame) -> tuple[PvaSegment, PvaSegment]:
         self.calls.append((setpoint, sensors))
         return setpoint, PvaSegment.hold(setpoint.t0_ns, setpoint.duration_s, sensors.scale_position_m)
+
+    def take_events(self) -> list[FaultEvent]:
+        return []
+
+    def health(self) -> dict[str, float]:
+        return {}
 
 
 def _arrival_order(rng: np.random.Generator) -> list[tuple[str, int]]:

@@ -73,7 +73,7 @@ def test_the_tcp_of_cycle_k_is_tcp_true_plus_the_command_of_cycle_k_minus_1_with
         np.testing.assert_allclose(actual[k], _tcp_true(k, t_rel) + deflection, rtol=0, atol=1e-15)
         np.testing.assert_allclose(errors[k], actual[k][-1] - setpoint_m, rtol=0, atol=1e-15)
     assert actual[SATURATED + 1][-1, 0] - _tcp_true(SATURATED + 1, t_rel)[-1, 0] == pytest.approx(0.02, abs=1e-15)
-    assert node.saturated_s == 1e-3 and node.saturation_onsets == 1
+    assert node.scanner.saturated_s == 1e-3 and node.scanner.saturation_onsets == 1
     (status,) = [s for m in diagnostics for s in m.status if s.name.endswith("saturation")]
     assert from_time(diagnostics[0].header.stamp) == (SATURATED + 1) * T_NS
     assert {v.key: v.value for v in status.values}["saturated_time_s"] == "0.001000"

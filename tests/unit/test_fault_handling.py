@@ -54,7 +54,7 @@ def test_a_stuck_accelerometer_mid_notch_is_detected_within_20_ms_and_the_cut_fi
     ensure_models(config, strategy)
     row = run_case(FaultCase("accelerometer", "x", "stuck"), StrategySettings(strategy), config, nominal_um)
     assert (row.exit_code, row.outcome, row.run_complete, row.nothing_lost) == (0, "degraded", True, True)
-    assert row.detected_as == "accelerometer x stuck" and row.latency_s <= 0.020  # measured 5 ms (both)
+    assert row.detected_as == "accelerometer x stuck" and row.latency_s <= 0.020  # measured 8 ms (both)
     assert row.max_contour_um <= 250.0  # required; measured 121 µm (both; stretch 50 µm not met)
 
 

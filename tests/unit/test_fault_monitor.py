@@ -52,7 +52,7 @@ def test_a_stuck_accelerometer_is_found_within_20_ms_mid_notch_and_a_healthy_one
     (event,) = _mousehole_events(stuck)
     assert (event.signal, event.axis, event.kind, event.level, event.test) == ("accelerometer", "x", "stuck", 2,
                                                                                 "flat line")
-    assert 0 < event.stamp_ns * 1e-9 - MID_NOTCH_S <= 0.020  # measured: 5 ms
+    assert 0 < event.stamp_ns * 1e-9 - MID_NOTCH_S <= 0.020  # measured: 8 ms
     assert event.onset_cycles >= 5
 
 
