@@ -196,7 +196,7 @@ def _nearest(segments: Sequence[Segment], points_m: np.ndarray) -> _Nearest:
     through a spatial index of the segments (hybridpos.nearest: exact, linear in points + segments)."""
     n = len(points_m)
     if n == 0:
-        return _Nearest(np.zeros(0), np.zeros(0, dtype=np.intp), np.zeros(0))
+        return _Nearest(np.zeros(0), np.zeros(0, dtype=np.intp), np.zeros(0), np.zeros(0))
     best_d, best_i, best_s = SegmentIndex(segments).nearest(points_m[:, :2])
     z = np.empty(n)
     for i, sel in _groups(best_i).items():

@@ -258,3 +258,12 @@ def test_scoring_2000_cycles_of_a_serpentine_finds_the_offsets() -> None:
     s = score(rec, segs)
     assert s.contour.max_m == pytest.approx(5 * UM, abs=1e-9)
     assert s.contour_true.max_m == pytest.approx(20 * UM, abs=1e-9)
+
+
+def test_no_point_near_the_geometry_gives_empty_nearest_points_not_an_error() -> None:
+    """A run stopped as its setpoint reached the cut has no candidate sample: the SIGTERM test of the launcher
+    once ended in a TypeError here (the along-path position s_m was missing from the empty result)."""
+    from hybridpos.scoring import _nearest
+
+    near = _nearest([line(0.0, 0.0, 20 * MM, 0.0, 0.0)], np.zeros((0, 3)))
+    assert [a.shape for a in (near.distance_m, near.segment, near.z_m, near.s_m)] == [(0,)] * 4
