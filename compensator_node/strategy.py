@@ -17,6 +17,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from compensator_node.fault_monitor import FaultEvent
 from hybridpos.errors import BadInputError
 from hybridpos.pva import PvaSegment
 
@@ -163,3 +164,23 @@ class Strategy(Protocol):
     def step(self, setpoint: PvaSegment, sensors: SensorFrame) -> tuple[PvaSegment, PvaSegment]:
         """(axis command, scanner command) for [t_k, t_k+1]."""
         ...
+
+    def take_events(self) -> list[FaultEvent]:
+        """The sensor faults detected since the last call (compensator_node.fault_monitor; none without sensors)."""
+        ...
+
+    def health(self) -> dict[str, float]:
+        """Model health per measurement (empty for a strategy without a model)."""
+        ...
+
+
+class PathOnly:
+    """A strategy that reads no sensor: nothing to detect, no model to be healthy."""
+
+    status = "ok"
+
+    def take_events(self) -> list[FaultEvent]:
+        return []
+
+    def health(self) -> dict[str, float]:
+        return {}
