@@ -7,8 +7,8 @@ Per axis, with the quintic-Hermite command p*, v*, a* (DESIGN §3), scale positi
     i_ref = clip((K_vp e_v + I + k_aff m a*) / K_M, ±I_max)      current limit
     i    += (1 − e^(−2π f_i Δt)) (i_ref − i)                    current loop, first order, exact for a held i_ref
 and the motor force K_M i (MuJoCo actuator gear). m is the axis' rigid moving mass. All gains are stored
-in current units (A per m, A per m/s). The per-step update works on Python floats: for three axes that is
-4x cheaper than numpy's per-call overhead, and it is the dominant Python cost of the plant.
+in current units (A per m, A per m/s). The per-step law runs in sim_node.cycle_kernel (compiled, on this
+class's gain table and state); this class holds them.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ import math
 import numpy as np
 
 from hybridpos.config import Drives
+from sim_node import cycle_kernel as k
 
 
 def _lag(omega_dt: float) -> tuple[float, float]:
@@ -31,59 +32,29 @@ class CascadeDrives:
 
     def __init__(self, drives: Drives, masses_kg: tuple[float, float, float], dt_s: float) -> None:
         self.set_gains(drives, masses_kg, dt_s)
-        self._applied = [0.0, 0.0, 0.0]
-        self._integral = [0.0, 0.0, 0.0]
-        self._current = [0.0, 0.0, 0.0]
-        self._ref: list[list[float]] = []
-        self._ff: list[list[float]] = []
+        self.state: np.ndarray = np.zeros((2, 3))  # rows cycle_kernel.INTEGRAL, CURRENT; one column per axis
 
     def set_gains(self, drives: Drives, masses_kg: tuple[float, float, float], dt_s: float) -> None:
         """Take the gains of `drives` (feed-forward masses `masses_kg`); the loops' state goes on."""
         axes = drives.axes()
         self.motor_constant_n_a = np.array([d.motor_constant_n_a for d in axes])
         self.current_limit_a = np.array([d.current_limit_a for d in axes])
-        self._kv = np.array([d.position_gain_1_s for d in axes])
-        self._vff = np.array([d.velocity_feedforward for d in axes])
-        self._aff = np.array(
-            [d.acceleration_feedforward * m / d.motor_constant_n_a for d, m in zip(axes, masses_kg)]
-        )
-        self._gains = [
-            (
-                d.position_gain_1_s,
-                d.velocity_gain_n_s_m / d.motor_constant_n_a,
-                d.velocity_gain_n_s_m / d.integral_time_s / d.motor_constant_n_a * dt_s,
-                *_lag(2.0 * math.pi * d.current_bandwidth_hz * dt_s),
-                d.current_limit_a,
-            )
-            for d in axes
-        ]
+        gains = np.zeros((3, 8))
+        for row, d, m in zip(gains, axes, masses_kg):
+            row[k.KV], row[k.VFF] = d.position_gain_1_s, d.velocity_feedforward
+            row[k.KVP] = d.velocity_gain_n_s_m / d.motor_constant_n_a
+            row[k.KI_DT] = d.velocity_gain_n_s_m / d.integral_time_s / d.motor_constant_n_a * dt_s
+            row[k.ALPHA], row[k.MEAN] = _lag(2.0 * math.pi * d.current_bandwidth_hz * dt_s)
+            row[k.LIMIT] = d.current_limit_a
+            row[k.AFF] = d.acceleration_feedforward * m / d.motor_constant_n_a
+        self.gains = gains
 
     @property
     def current_a(self) -> np.ndarray:
         """Motor currents i (A)."""
-        return np.array(self._current)
+        return np.array(self.state[k.CURRENT])
 
     @property
     def integral_a(self) -> np.ndarray:
         """Velocity-loop integral I / K_M (A)."""
-        return np.array(self._integral)
-
-    def prepare(self, p_m: np.ndarray, v_m_s: np.ndarray, a_m_s2: np.ndarray) -> None:
-        """Take the command samples of one control period (n, 3): the feed-forward parts are precomputed."""
-        self._ref = (self._vff * v_m_s + self._kv * p_m).tolist()
-        self._ff = (self._aff * a_m_s2).tolist()
-
-    def update(self, i: int, p_m: list[float], v_m_s: list[float]) -> list[float]:
-        """Advance the loops one physics step at sample i with the measured p, v (3 floats); currents (A)."""
-        integral, current = self._integral, self._current
-        applied = self._applied
-        for axis, (ref, ff, (kv, kvp, ki_dt, alpha, mean, limit)) in enumerate(
-            zip(self._ref[i], self._ff[i], self._gains)
-        ):
-            e_v = ref - kv * p_m[axis] - v_m_s[axis]
-            integ = min(max(integral[axis] + ki_dt * e_v, -limit), limit)
-            integral[axis] = integ
-            i_ref = min(max(kvp * e_v + integ + ff, -limit), limit)
-            applied[axis] = current[axis] + mean * (i_ref - current[axis])
-            current[axis] += alpha * (i_ref - current[axis])
-        return applied
+        return np.array(self.state[k.INTEGRAL])

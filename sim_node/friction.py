@@ -8,7 +8,7 @@ factor (Table 2). The plant splits F into three parts that integrate stably at v
     regularisation near v = 0 is the constraint's softness),
   * viscous σ v: MuJoCo joint `damping` (implicit under the `implicitfast` integrator),
   * the Stribeck drop −(F_S − F_k)(1 − exp(−(|v|/v_St)^δ)) sign(v): continuous, zero at v = 0, applied
-    explicitly every physics step (`StribeckDrop`).
+    explicitly every physics step (`StribeckDrop`; the plant's loop is sim_node.cycle_kernel).
 """
 
 from __future__ import annotations
@@ -44,9 +44,10 @@ class StribeckDrop:
         self._inv_vst = np.array([1.0 / f.stribeck_velocity_m_s for f in frictions])
         self._delta = np.array([f.form_factor for f in frictions])
         self._params = (self._drop_n.tolist(), self._inv_vst.tolist(), self._delta.tolist())
+        self.table = np.array([self._drop_n, self._inv_vst, self._delta])  # rows as sim_node.cycle_kernel reads
 
     def forces_n(self, v_m_s: list[float]) -> list[float]:
-        """`force_n` for three Python floats (the per-physics-step path: no numpy call overhead)."""
+        """`force_n` for Python floats (a per-step loop in Python: no numpy call overhead)."""
         return [
             d * math.copysign(1.0 - math.exp(-((abs(v) * k) ** e)), v)
             for d, k, e, v in zip(self._params[0], self._params[1], self._params[2], v_m_s)

@@ -3,9 +3,10 @@
 `step(command)` integrates [t_k, t_k+1] under the two-point PVA axis command: every physics step the
 cascade drives (sim_node.drives) follow the quintic-Hermite sample of the command, the Stribeck drop of
 the friction is applied (sim_node.friction; Coulomb and viscous parts are MuJoCo joint friction and
-damping), and MuJoCo steps. Once per control cycle the bridge modes are set for the Y position
-(c(a) = c0/Q(a), m(a) = m0/Q(a), sim_node.mjcf). The output holds the sensors at t_k+1 (sim_node.sensors,
-with the injected faults of sim_node.faults) and tcp_true at every physics step of (t_k, t_k+1].
+damping), and MuJoCo steps, the whole cycle in one compiled loop (sim_node.cycle_kernel). Once per control
+cycle the bridge modes are set for the Y position (c(a) = c0/Q(a), m(a) = m0/Q(a), sim_node.mjcf). The
+output holds the sensors at t_k+1 (sim_node.sensors, with the injected faults of sim_node.faults) and tcp_true
+at every physics step of (t_k, t_k+1].
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from hybridpos import contract
 from hybridpos.config import MachineConfig
 from hybridpos.errors import RunFailed
 from hybridpos.pva import Pva, PvaSegment
+from sim_node.cycle_kernel import command_fits, run_cycle
 from sim_node.drives import CascadeDrives
 from sim_node.faults import SensorFaults, SensorReadings
 from sim_node.friction import StribeckDrop
@@ -91,7 +93,10 @@ class Plant:
         )
         self._fine_time = self._dt * (np.arange(1, self._steps + 1) - self._steps)
         self._bounds = np.array(config.travel.bounds())
+        self._low_m, self._high_m = self._bounds[:, 0] - _TRAVEL_TOLERANCE_M, self._bounds[:, 1] + _TRAVEL_TOLERANCE_M
         mujoco.mj_forward(self.model, self.data)
+        self._model_address, self._data_address = self.model._address, self.data._address
+        self._bridge_qpos = int(self.gantry.drive_qpos[1])
 
     def follow_drift(self, t_s: float) -> None:
         """The simulated machine at t (`plant_drift`); no-op when it is the present one."""
@@ -124,12 +129,24 @@ class Plant:
         tcp = np.repeat(self.data.site_xpos[self.gantry.tcp_site][None, :], n, axis=0)
         return self._output(0, tcp, np.repeat(self.data.sensordata[None, :3], n, axis=0))
 
-    def sample(self, command: PvaSegment) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """p, v, a of the command's quintic at the start of every physics step, each (n, 3); checked."""
+    def sample(self, command: PvaSegment) -> np.ndarray:
+        """p, v, a of the command's quintic at the start of every physics step, stacked (3n, 3); checked."""
+        if command.duration_s != self.config.timing.control_period_s:
+            raise PlantFault(
+                f"axis command stamped {command.t0_ns} ns lasts {command.duration_s} s, not the "
+                f"control period {self.config.timing.control_period_s} s; controlled stop"
+            )
         ends = np.array(
             [command.start.p, command.start.v, command.start.a, command.end.p, command.end.v, command.end.a],
             dtype=float,
         )
+        pva: np.ndarray = self._interpolation @ ends
+        if not command_fits(ends, pva[: self._steps], self._low_m, self._high_m):
+            self._refuse(command, ends, pva[: self._steps])
+        return pva
+
+    def _refuse(self, command: PvaSegment, ends: np.ndarray, p_m: np.ndarray) -> None:
+        """Raise PlantFault for the first end condition that is not finite, or the first position outside."""
         if not np.isfinite(ends).all():
             row, axis = np.argwhere(~np.isfinite(ends))[0]
             name = ("start", "end")[row // 3] + " " + ("position", "velocity", "acceleration")[row % 3]
@@ -137,56 +154,25 @@ class Plant:
                 f"axis command stamped {command.t0_ns} ns: {'xyz'[axis]} {name} is "
                 f"{ends[row, axis]} (not finite); controlled stop"
             )
-        if command.duration_s != self.config.timing.control_period_s:
-            raise PlantFault(
-                f"axis command stamped {command.t0_ns} ns lasts {command.duration_s} s, not the "
-                f"control period {self.config.timing.control_period_s} s; controlled stop"
-            )
-        n = self._steps
-        pva = self._interpolation @ ends
-        p_m = pva[:n]
-        self._check_travel(command, p_m)
-        return p_m, pva[n : 2 * n], pva[2 * n :]
-
-    def _check_travel(self, command: PvaSegment, p_m: np.ndarray) -> None:
-        low, high = self._bounds[:, 0] - _TRAVEL_TOLERANCE_M, self._bounds[:, 1] + _TRAVEL_TOLERANCE_M
-        if (p_m.min(axis=0) < low).any() or (p_m.max(axis=0) > high).any():
-            outside = (p_m < low) | (p_m > high)
-            i, axis = np.argwhere(outside)[0]
-            lo, hi = self._bounds[axis]
-            raise PlantFault(
-                f"axis command stamped {command.t0_ns} ns: {'xyz'[axis]} position "
-                f"{p_m[i, axis]:.6g} m is outside the travel [{lo:g}, {hi:g}] m; controlled stop"
-            )
+        i, axis = np.argwhere((p_m < self._low_m) | (p_m > self._high_m))[0]
+        lo, hi = self._bounds[axis]
+        raise PlantFault(
+            f"axis command stamped {command.t0_ns} ns: {'xyz'[axis]} position "
+            f"{p_m[i, axis]:.6g} m is outside the travel [{lo:g}, {hi:g}] m; controlled stop"
+        )
 
     def step(self, command: PvaSegment) -> PlantOutput:
         """Integrate [t_k, t_k+1] under the axis command for that period; sensors at t_k+1."""
-        p_cmd, v_cmd, a_cmd = self.sample(command)
+        pva = self.sample(command)
         if self.config.plant_drift:
             self.follow_drift(contract.ns_to_seconds(command.t0_ns))
-        g, model, data, drives, drop = self.gantry, self.model, self.data, self.drives, self._drop
-        iq, iv = g.drive_qpos, g.drive_dof
-        g.set_bridge_position(float(data.qpos[iq[1]]))
-        drives.prepare(p_cmd, v_cmd, a_cmd)
+        g, data = self.gantry, self.data
+        g.set_bridge_position(float(data.qpos[self._bridge_qpos]))
         n = self._steps
         tcp, acc = np.empty((n, 3)), np.empty((n, 3))
-        qpos, qvel, ctrl, applied = data.qpos, data.qvel, data.ctrl, data.qfrc_applied
-        site_xpos, sensordata, site = data.site_xpos, data.sensordata, g.tcp_site
-        ix, iy, iz = iq.tolist()
-        jx, jy, jz = iv.tolist()
-        for i in range(n):
-            q, qd = qpos.tolist(), qvel.tolist()
-            v = [qd[jx], qd[jy], qd[jz]]
-            ctrl[:] = drives.update(i, [q[ix], q[iy], q[iz]], v)
-            applied[jx], applied[jy], applied[jz] = drop.forces_n(v)
-            mujoco.mj_step(model, data)
-            # after mj_step, kinematics and sensors describe the state before the step, t_k + i dt
-            acc[i] = sensordata[:3]
-            if i:
-                tcp[i - 1] = site_xpos[site]
-        mujoco.mj_kinematics(model, data)
-        tcp[n - 1] = site_xpos[site]
-        if not np.isfinite(data.qpos).all():
+        if not run_cycle(self._model_address, self._data_address, data.qpos, data.qvel, data.ctrl,
+                         data.qfrc_applied, data.sensordata, data.site_xpos, g.tcp_site, g.drive_qpos, g.drive_dof,
+                         pva, self.drives.gains, self._drop.table, self.drives.state, acc, tcp):
             raise PlantFault(
                 f"plant state diverged in the period starting {command.t0_ns} ns; controlled stop"
             )

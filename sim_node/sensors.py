@@ -14,13 +14,21 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
 from hybridpos.config import Sensors
 
 
-def _quantise(x: np.ndarray, step: float) -> np.ndarray:
-    return np.round(x / step) * step if step > 0 else x
+@numba.njit(cache=True, nogil=True)
+def _readings(true: np.ndarray, noise: np.ndarray, std: np.ndarray, step: np.ndarray, noisy: bool) -> np.ndarray:
+    """Rows of `true` (k, 3) plus std[row] · noise (when noisy), quantised to step[row] (none when 0)."""
+    out = np.empty_like(true)
+    for row in range(true.shape[0]):
+        for a in range(3):
+            x = true[row, a] + std[row] * noise[row, a] if noisy else true[row, a]
+            out[row, a] = np.rint(x / step[row]) * step[row] if step[row] > 0 else x
+    return out
 
 
 class SensorModel:
@@ -40,6 +48,11 @@ class SensorModel:
             0.5 / control_period_s
         )
         self._bias = np.asarray(sensors.accelerometer_bias_m_s2, dtype=float)
+        # per reading row (scale position, accelerometer, drive current): noise std and resolution (0: none)
+        self._std = np.array([sensors.scale_noise_std_m, self.accelerometer_noise_std_m_s2,
+                              sensors.current_noise_std_a])
+        self._step = np.array([sensors.scale_resolution_m, sensors.accelerometer_resolution_m_s2,
+                               sensors.current_resolution_a])
 
     def filter_acceleration(self, specific_force_m_s2: np.ndarray) -> np.ndarray:
         """First-order low-pass of the fine samples (n, 3); the filter starts settled on the first sample."""
@@ -56,16 +69,7 @@ class SensorModel:
         current_a: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(scale position, scale velocity, accelerometer, drive current) from the true values."""
-        s = self.config
-        pos, acc, cur = position_m, self.filter_acceleration(specific_force_m_s2) + self._bias, current_a
-        if self.noise_enabled:
-            noise = self._rng.standard_normal(9)
-            pos = pos + s.scale_noise_std_m * noise[0:3]
-            acc = acc + self.accelerometer_noise_std_m_s2 * noise[3:6]
-            cur = cur + s.current_noise_std_a * noise[6:9]
-        return (
-            _quantise(pos, s.scale_resolution_m),
-            velocity_m_s.copy(),
-            _quantise(acc, s.accelerometer_resolution_m_s2),
-            _quantise(cur, s.current_resolution_a),
-        )
+        true = np.array([position_m, self.filter_acceleration(specific_force_m_s2) + self._bias, current_a])
+        noise = self._rng.standard_normal((3, 3)) if self.noise_enabled else true
+        pos, acc, cur = _readings(true, noise, self._std, self._step, self.noise_enabled)
+        return pos, velocity_m_s.copy(), acc, cur

@@ -15,7 +15,6 @@ from scipy import signal
 
 from hybridpos.config import AxisDrive, load_config
 from hybridpos.pva import Pva, PvaSegment
-from sim_node.drives import CascadeDrives
 from sim_node.plant import Plant
 
 STEP_M = 10e-6
@@ -123,11 +122,12 @@ def test_small_step_matches_sampled_closed_loop_at_default_period(axis: int) -> 
 
 
 def test_current_limit_and_integral_clamp() -> None:
+    """A command far from the machine: within a few cycles the current and the integral sit at the limit."""
     config = load_config()
-    drives = CascadeDrives(config.plant.drives, config.plant.axis_masses_kg(), 1e-4)
-    huge = np.full((1, 3), 1.0)
-    drives.prepare(huge, np.zeros((1, 3)), np.zeros((1, 3)))
-    for _ in range(2000):
-        current = drives.update(0, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
-    np.testing.assert_allclose(current, drives.current_limit_a, rtol=1e-9)
-    np.testing.assert_allclose(drives.integral_a, drives.current_limit_a, rtol=1e-12)
+    plant = Plant(config)
+    far = Pva(np.array([0.5, 0.5, 0.1]), np.zeros(3), np.zeros(3))
+    period = config.timing.control_period_s
+    for k in range(5):
+        plant.step(PvaSegment(k * config.timing.control_period_ns, period, far, far))
+    np.testing.assert_allclose(plant.drives.current_a, plant.drives.current_limit_a, rtol=1e-9)
+    np.testing.assert_allclose(plant.drives.integral_a, plant.drives.current_limit_a, rtol=1e-12)

@@ -2,8 +2,11 @@
 
 The plant is stepped on a moving command (a 5 Hz circle of 10 mm radius in XY, 20 m/s² peak, with a
 small Z motion: friction, drives and modes all active) at the configured physics period; the same model
-is then stepped by bare `mujoco.mj_step` (no drives, no friction drop, no sensors) for comparison.
-Required (a bound row, hybridpos.bench.bounds): the plant >= 3x real time.
+is then stepped by bare `mujoco.mj_step` (no drives, no friction drop, no sensors) for comparison. The
+compiled cycle (sim_node.cycle_kernel) is loaded before the timing starts, by one step of a throwaway plant,
+and that load is reported on its own (once per process; the first build on a machine compiles it).
+Required (bound rows, hybridpos.bench.bounds): the plant >= 3x real time, and µs per physics step <= 3 x bare
+mj_step's in the same run.
 """
 
 from __future__ import annotations
@@ -36,6 +39,9 @@ def bench_plant(config: MachineConfig | None = None, cycles: int = 3000) -> dict
         PvaSegment(k * timing.control_period_ns, period, _circle(k * period), _circle((k + 1) * period))
         for k in range(cycles)
     ]
+    started = time.perf_counter()
+    Plant(config).step(commands[0])
+    kernel_load_s = time.perf_counter() - started
     plant = Plant(config)
     started = time.perf_counter()
     for command in commands:
@@ -55,6 +61,7 @@ def bench_plant(config: MachineConfig | None = None, cycles: int = 3000) -> dict
         "control_period_s": period,
         "dofs": int(model.nv),
         "cycles": cycles,
+        "first_step_s": round(kernel_load_s, 3),
         "plant": {
             "realtime_factor": round(cycles * period / plant_s, 2),
             "us_per_physics_step": round(plant_step_us, 2),
@@ -65,5 +72,7 @@ def bench_plant(config: MachineConfig | None = None, cycles: int = 3000) -> dict
             "us_per_physics_step": round(bare_step_us, 2),
         },
         "plant_over_bare": round(plant_step_us / bare_step_us, 2),
-        "required": [judge("plant real-time factor", cycles * period / plant_s, lower=3.0, unit="x", digits=2)],
+        "required": [judge("plant real-time factor", cycles * period / plant_s, lower=3.0, unit="x", digits=2),
+                     judge("plant µs per physics step ÷ bare mj_step", plant_step_us / bare_step_us, upper=3.0,
+                           unit="x", digits=2)],
     }
