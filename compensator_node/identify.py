@@ -63,6 +63,11 @@ class IdentificationSettings:
     refine_pem: bool = True  # PEM after MOESP (kept only if validation improves)
 
 
+# fields of IdentificationSettings that act on the model fit only (not on the excitation runs): fits that differ in
+# nothing else can share one measurement (hybridpos.identification.identify_axis_fits)
+FIT_ONLY_FIELDS = ("max_order", "order_tolerance_percent", "velocity_dc_from_both_runs", "refine_pem")
+
+
 @dataclass(frozen=True)
 class AxisRecord:
     """Per cycle of one run: inputs u (N, 2) and outputs y (N, 3) before mean removal."""
@@ -98,12 +103,14 @@ def axis_record(rows: list[tuple[PvaSegment, Any]], axis: int, signal: str, stri
 
 
 def fit_model(ident: AxisRecord, valid: AxisRecord, period_s: float, signal: str,
-              settings: IdentificationSettings, progress: Callable[[str], None],
+              settings: IdentificationSettings, progress: Callable[[str], None], moesp: Moesp | None = None,
               ) -> tuple[StateSpaceModel, dict[str, dict[str, float]]]:
+    """The model of the identification run `ident`, validated on `valid`, and its fits; `moesp` is the
+    identification run's subspace decomposition when already made (`identification_moesp`)."""
     names = OUTPUT_NAMES[signal]
     u_i, y_i = ident.u - ident.u.mean(axis=0), ident.y - ident.y.mean(axis=0)
     u_v, y_v = valid.u - valid.u.mean(axis=0), valid.y - valid.y.mean(axis=0)
-    moesp = Moesp(u_i, y_i, settings.block_rows)
+    moesp = identification_moesp(ident, settings) if moesp is None else moesp
     burn = settings.block_rows
 
     def validation_fit(model: StateSpaceModel) -> float:
@@ -131,6 +138,11 @@ def fit_model(ident: AxisRecord, valid: AxisRecord, period_s: float, signal: str
     fits = fit_percent(model, ident, valid, burn, names)
     meta = {"order": order, "singular_values": moesp.singular_values[:2 * settings.max_order].tolist()}
     return model.with_metadata(**meta), fits
+
+
+def identification_moesp(ident: AxisRecord, settings: IdentificationSettings) -> Moesp:
+    """PO-MOESP of the identification run (means removed), shared by fits that differ only in how they use it."""
+    return Moesp(ident.u - ident.u.mean(axis=0), ident.y - ident.y.mean(axis=0), settings.block_rows)
 
 
 def fit_percent(model: StateSpaceModel, ident: AxisRecord, valid: AxisRecord, burn: int,

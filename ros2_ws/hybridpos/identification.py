@@ -18,19 +18,22 @@ measuring system), which the compensator never does.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import dataclasses
+from collections.abc import Callable, Sequence
 from typing import Any, Protocol
 
 import numpy as np
 
 from compensator_node.excitation import AxisProfile, axis_excitation, constant_velocity_run, step_height_for
 from compensator_node.identify import (
+    FIT_ONLY_FIELDS,
     SIGNALS,
     AxisIdentification,
     AxisRecord,
     IdentificationSettings,
     axis_record,
     fit_model,
+    identification_moesp,
     velocity_dc_target,
 )
 from compensator_node.sensor_timing import SensorTiming, fit_sensor_timing
@@ -113,6 +116,19 @@ def identify_axis(plant: PlantProtocol, config: MachineConfig, axis: int, signal
                   settings: IdentificationSettings = IdentificationSettings(), at_y_m: float | None = None,
                   progress: Callable[[str], None] = lambda message: None) -> AxisIdentification:
     """Identify the model of one axis for `signal` ('acc' or 'current'); see the module doc."""
+    return identify_axis_fits(plant, config, axis, signal, ((settings, at_y_m),), at_y_m, progress)[0]
+
+
+def identify_axis_fits(plant: PlantProtocol, config: MachineConfig, axis: int, signal: str,
+                       fits: Sequence[tuple[IdentificationSettings, float | None]], at_y_m: float | None = None,
+                       progress: Callable[[str], None] = lambda message: None) -> list[AxisIdentification]:
+    """One measurement of the axis (the runs of the module doc, with the first fit's settings), one model per
+    (settings, y the model is labelled with) of `fits`. The settings may differ only in FIT_ONLY_FIELDS: e.g. the
+    centre model and the schedule's y = 0 model come from the same runs (the runs at y = 0 are the centre's)."""
+    settings = fits[0][0]
+    fit_only = {name: getattr(settings, name) for name in FIT_ONLY_FIELDS}
+    if any(dataclasses.replace(s, **fit_only) != settings for s, _ in fits):
+        raise ValueError("fits sharing one measurement may differ only in " + ", ".join(FIT_ONLY_FIELDS))
     if signal not in SIGNALS:
         raise ValueError(f"signal {signal!r} is not one of {SIGNALS}")
     T = config.timing.control_period_s
@@ -145,34 +161,38 @@ def identify_axis(plant: PlantProtocol, config: MachineConfig, axis: int, signal
                                   settings.dwell_s, seed)
         rows = driver.run(profile, axis)
         runs[name] = axis_record(rows[profile.excitation], axis, signal, stribeck, drive.motor_constant_n_a)
-    model, fits = fit_model(runs["identification"], runs["validation"], T, signal, settings, progress)
     ident, valid = runs["identification"], runs["validation"]
-    extra: dict[str, Any] = {"validation_output_means": valid.y.mean(axis=0).tolist(),
-                             "validation_input_mean": valid.u.mean(axis=0).tolist()}
-    if settings.velocity_dc_from_both_runs:
-        extra.update(velocity_dc_gain_target=velocity_dc_target(ident, valid).tolist())
-    mousehole = _mousehole_fit(driver, config, axis, signal, stribeck, drive.motor_constant_n_a, model,
-                               settings.block_rows, at_y_m)
-    if mousehole is not None:
-        fits["mousehole"], runs["mousehole"] = mousehole
-        progress("  mousehole fit: " + ", ".join(f"{k} {v:.2f} %" for k, v in fits["mousehole"].items()))
+    mousehole = _mousehole_record(driver, config, axis, signal, stribeck, drive.motor_constant_n_a, at_y_m)
     driver.move(axis, 0.0)
-    meta = {**extra, "axis": AXES[axis], "signal": signal, "plant_config_hash": config.identification_hash(),
-            "nominal_config_hash": config.config_hash(),
-            "at_y_m": at_y_m, "fit_percent": fits,
-            "output_means": runs["identification"].y.mean(axis=0).tolist(),
-            "input_mean": runs["identification"].u.mean(axis=0).tolist(),
-            "peak_command_acceleration_m_s2": float(a_max)}
-    if stribeck is not None:
-        meta.update(stribeck=stribeck.as_dict(), motor_constant_n_a=drive.motor_constant_n_a)
-    return AxisIdentification(model.with_metadata(**meta), stribeck, fits["validation"], runs)
+    moesp = identification_moesp(ident, settings)
+    out = []
+    for fit_settings, model_y_m in fits:
+        model, fits_percent = fit_model(ident, valid, T, signal, fit_settings, progress, moesp)
+        extra: dict[str, Any] = {"validation_output_means": valid.y.mean(axis=0).tolist(),
+                                 "validation_input_mean": valid.u.mean(axis=0).tolist()}
+        if fit_settings.velocity_dc_from_both_runs:
+            extra.update(velocity_dc_gain_target=velocity_dc_target(ident, valid).tolist())
+        records = dict(runs)
+        if mousehole is not None:
+            fits_percent["mousehole"] = _mousehole_fit(mousehole, model, fit_settings.block_rows)
+            records["mousehole"] = mousehole
+            progress("  mousehole fit: " + ", ".join(f"{k} {v:.2f} %" for k, v in fits_percent["mousehole"].items()))
+        meta = {**extra, "axis": AXES[axis], "signal": signal, "plant_config_hash": config.identification_hash(),
+                "nominal_config_hash": config.config_hash(),
+                "at_y_m": model_y_m, "fit_percent": fits_percent,
+                "output_means": ident.y.mean(axis=0).tolist(),
+                "input_mean": ident.u.mean(axis=0).tolist(),
+                "peak_command_acceleration_m_s2": float(a_max)}
+        if stribeck is not None:
+            meta.update(stribeck=stribeck.as_dict(), motor_constant_n_a=drive.motor_constant_n_a)
+        out.append(AxisIdentification(model.with_metadata(**meta), stribeck, fits_percent["validation"], records))
+    return out
 
 
-def _mousehole_fit(driver: Driver, config: MachineConfig, axis: int, signal: str, stribeck: StribeckParams | None,
-                   motor_constant_n_a: float, model: StateSpaceModel, burn: int, at_y_m: float | None,
-                   ) -> tuple[dict[str, float], AxisRecord] | None:
-    """NRMSE fit % per output on the mousehole at 21 m/min (module doc, step 4) and the run's record; None for
-    an axis it leaves."""
+def _mousehole_record(driver: Driver, config: MachineConfig, axis: int, signal: str, stribeck: StribeckParams | None,
+                      motor_constant_n_a: float, at_y_m: float | None) -> AxisRecord | None:
+    """The record of the mousehole at 21 m/min (module doc, step 4) driven on the plant; None for an axis it
+    leaves."""
     T, period_ns = config.timing.control_period_s, config.timing.control_period_ns
     path = plan_path(parse_program(mousehole_gcode(21.0), "mousehole.ngc", travel=config.travel), config.path_limits)
     n = int(np.ceil(round((path.duration_s + config.timing.settle_time_s) / T, 9)))
@@ -181,9 +201,13 @@ def _mousehole_fit(driver: Driver, config: MachineConfig, axis: int, signal: str
         return None
     for i, rest in enumerate((0.0, 0.0 if at_y_m is None else at_y_m, 0.0)):
         driver.move(i, rest)
-    record = axis_record(driver.run_path(segments), axis, signal, stribeck, motor_constant_n_a)
+    return axis_record(driver.run_path(segments), axis, signal, stribeck, motor_constant_n_a)
+
+
+def _mousehole_fit(record: AxisRecord, model: StateSpaceModel, burn: int) -> dict[str, float]:
+    """NRMSE fit % per output of `model` on the mousehole record."""
     u, y = record.u - record.u.mean(axis=0), record.y - record.y.mean(axis=0)
-    return dict(zip(model.output_names, nrmse_fit_percent(y[burn:], model.simulate(u)[burn:]).tolist())), record
+    return dict(zip(model.output_names, nrmse_fit_percent(y[burn:], model.simulate(u)[burn:]).tolist()))
 
 
 def _friction_runs(driver: Driver, axis: int, low: float, high: float, motor_constant_n_a: float,

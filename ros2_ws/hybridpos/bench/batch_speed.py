@@ -1,5 +1,6 @@
-"""Batch engine benchmark (for `hybridpos bench graph`): real-time factor without and with a bag, against the
-plant alone, and the cost of serializing a cycle's messages by hand (hybridpos.cdrwrite) or with rclpy.
+"""Batch engine benchmark (`hybridpos bench batch`, and part of `hybridpos bench graph`): real-time factor
+without and with a bag, against the plant alone, and the cost of serializing a cycle's messages by hand
+(hybridpos.cdrwrite) or with rclpy.
 
 - batch: `engine.run` on the program (wall time of the cycle loop, as Result reports it);
 - batch + bag: the same plus `bagexport.write_bag` to a temporary file (zstd chunks, attachments);
@@ -10,7 +11,7 @@ plant alone, and the cost of serializing a cycle's messages by hand (hybridpos.c
 - bag load and scoring: `bagio.load_recording` of that bag and `scoring.score_recording` of the run, in µs
   per cycle.
 Each figure is the best of `repeats` runs (the machine is shared; engine and plant runs alternate so that
-both see the same load). `required` holds the bound rows (hybridpos.bench.bounds): batch ≤ 2 × plant alone;
+both see the same load). `required` holds the bound rows (hybridpos.bench.bounds): batch ≤ 1.4 × plant alone;
 bag load and scoring ≤ 250 µs per cycle each (0.5 s for 2000 cycles, the budget the CI tier used to
 time); cdrwrite ≥ 3x faster than rclpy's serialize_message.
 """
@@ -151,7 +152,7 @@ def bench_batch(program: Path = DEFAULT_PROGRAM, strategy: str = "frequency_spli
         "serialize_us_per_cycle": {"rclpy_serialize_message": round(1e6 * rclpy_s / cycles, 1),
                                    "cdrwrite": round(1e6 * cdr_s / cycles, 1)},
         "required": [
-            judge("batch engine wall ÷ plant alone", plant_rtf / batch_rtf, upper=2.0, unit="x", digits=2),
+            judge("batch engine wall ÷ plant alone", plant_rtf / batch_rtf, upper=1.4, unit="x", digits=2),
             judge("bag load (bagio.load_recording) per cycle", load_us, upper=250.0, unit="µs"),
             judge("scoring (score_recording) per cycle", score_us, upper=250.0, unit="µs"),
             judge("cdrwrite speed-up over rclpy serialize_message", rclpy_s / cdr_s, lower=3.0, unit="x"),

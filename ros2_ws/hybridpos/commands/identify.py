@@ -9,7 +9,10 @@ strategies when the sensor changed after the models were made.
 
 Every model identified gets its report in --report-dir (default reports/identify/, hybridpos.identify_report):
 measured and modelled frequency response, measured and simulated runs, the fits, and a WARNING line for any
-fit below 80 % with what to do. A progress bar counts the models, with the time left.
+fit below 80 % with what to do. The models are identified in parallel (one per worker process, `--jobs`,
+default one per core); a progress bar counts them, with the time left. The centre model of an axis (no
+`--at-y-m`) and the schedule's y = 0 model come from the same runs, so `--axis all` stores both and
+`--schedule` then leaves y = 0 out.
 With `--scenario` carrying `plant_actual` (DESIGN §10) the identification measures that actual machine (what a
 calibration run on a real machine does) and stores its models under hash(nominal + variation), never under the
 nominal key; `run` uses the nominal models unless `--model-dir` names these.
@@ -23,13 +26,13 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from compensator_node.identify import SIGNALS
-from compensator_node.model_store import SCHEDULE_Y_M, model_dir_for
+from compensator_node.identify import SIGNALS, IdentificationSettings
+from compensator_node.model_store import SCHEDULE_Y_M, model_dir_for, schedule_timing_path
 from compensator_node.sensor_timing import save_timings
 from hybridpos.cli_options import add_config_options, config_from_args
 from hybridpos.contract import AXES
 from hybridpos.errors import BadInputError
-from hybridpos.model_cache import identify_models, identify_schedule, identify_timings, missing_schedule
+from hybridpos.model_cache import Job, identify_jobs, identify_timings, schedule_jobs
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -49,6 +52,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--timing-out", type=Path, metavar="FILE",
                    help="identify only the sensor timing (delay, bandwidth per axis) into FILE (YAML)")
     p.add_argument("--model-dir", type=Path, help="output directory (default: the cache for this plant config)")
+    p.add_argument("--jobs", type=int, help="worker processes, one model each at a time (default: one per core)")
     p.add_argument("--report-dir", type=Path, default=Path("reports") / "identify",
                    help="figures and index of the identified models (default: reports/identify)")
     add_config_options(p)
@@ -75,12 +79,14 @@ def handle(args: argparse.Namespace) -> int:
         return 0
     if args.schedule and args.axis != "all":
         raise BadInputError("--schedule identifies every axis: leave out --axis")
-    total = (len([m for m in missing_schedule(config, args.signal, args.model_dir) if m[1] != "timing"])
-             if args.schedule else len(axes))
-    with tqdm(total=total, unit="model", desc=f"identify {args.signal}", dynamic_ncols=True) as bar:
-        kwargs = {"model_dir": args.model_dir, "progress": bar.write, "done": lambda _row: bar.update()}
-        rows = (identify_schedule(config, args.signal, **kwargs) if args.schedule
-                else identify_models(config, args.signal, axes, at_y_m=args.at_y_m, **kwargs))
+    jobs = (schedule_jobs(config, args.signal, model_dir=args.model_dir) if args.schedule
+            else [Job(args.signal, axis, args.at_y_m, IdentificationSettings()) for axis in axes])
+    timings = (args.signal,) if args.schedule and not schedule_timing_path(
+        model_dir_for(config, args.model_dir), args.signal).is_file() else ()
+    with tqdm(total=sum(len(job.fits()) for job in jobs), unit="model", desc=f"identify {args.signal}",
+              dynamic_ncols=True) as bar:
+        rows = identify_jobs(config, jobs, model_dir=args.model_dir, timings=timings, progress=bar.write,
+                             done=lambda _row: bar.update(), workers=args.jobs)
     if config.identification_hash() != config.config_hash() and args.model_dir is None:
         print(f"the scenario's machine differs from the nominal one: its models are stored under "
               f"{config.identification_hash()} (nominal + variation), not the nominal key {config.config_hash()}; "

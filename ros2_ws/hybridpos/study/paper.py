@@ -13,8 +13,8 @@ Every case is one batch-engine run (hybridpos.engine.run) scored by hybridpos.sc
 friction measurements go to a ProcessPoolExecutor. The machine line of a Kalman case is the run's own
 tcp_true: the axes get the path under `none` and every kalman_* strategy, so it is the uncompensated
 machine, and no separate `none` run is made (the paper's 2.5 mm is the mousehole Kalman run's tcp_true).
-Kalman models come from the cache (hybridpos.model_cache.ensure_models identifies what is missing
-first, in this process, before the pool starts).
+Kalman models come from the cache (hybridpos.model_cache.ensure_all identifies what is missing first, on a
+pool of the same size, before the runs start).
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from hybridpos.config import MachineConfig
-from hybridpos.model_cache import ensure_models
+from hybridpos.model_cache import ensure_all
 from hybridpos.study.cases import TABLE_1, Case, StudyResult, paper_cases
 from hybridpos.study.paper_figures import write_figures
 from hybridpos.study.paper_report import write_report
@@ -39,8 +39,7 @@ def study_paper(out_dir: Path, config: MachineConfig, *, cases: Sequence[Case] |
     """The whole study: models, runs in parallel with a progress bar, figures, programs and report.md."""
     started = time.perf_counter()
     cases = paper_cases() if cases is None else list(cases)
-    for strategy in sorted({c.strategy for c in cases}):
-        ensure_models(config, strategy, progress=log)
+    ensure_all(config, sorted({c.strategy for c in cases}), progress=log, workers=jobs)
     identified = time.perf_counter()
     total = len(cases) + len(friction_speeds_m_min)
     with tqdm(total=total, desc="study paper", unit="run", disable=not show_progress) as bar:
