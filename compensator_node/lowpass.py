@@ -6,11 +6,12 @@ Continuous filter in state-space form ẋ = A x + B u, y = C x (unit DC gain), a
 Over one period the input u(τ) is the quintic Hermite of the setpoint, so
   x(T) = e^{AT} x(0) + ∫₀ᵀ e^{A(T−τ)} B u(τ) dτ,
 evaluated with 8-point Gauss–Legendre quadrature (exact to rounding for this smooth integrand).
-Output PVA: y = Cx, ẏ = C ẋ, ÿ = C(A ẋ + B u̇).
+Output PVA: y = Cx, ẏ = C ẋ, ÿ = C(A ẋ + B u̇). One period of the three axes is one compiled call (numba).
 """
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from scipy.linalg import expm
 
@@ -51,17 +52,41 @@ class LowPass:
         # weights W_i = (T/2) w_i e^{A(T−τ_i)} B, shape (8, n)
         self._W = np.array([0.5 * T * w * expm(self.A * (T - t)) @ self.B for t, w in zip(tau, _GL_WEIGHTS)])
 
-    def _output(self, x: np.ndarray, u: Pva) -> Pva:
-        xdot = self.A @ x + np.outer(self.B, u.p)
-        xddot = self.A @ xdot + np.outer(self.B, u.v)
-        return Pva(self.C @ x, self.C @ xdot, self.C @ xddot)
-
     def step(self, path: PvaSegment) -> PvaSegment:
         """The filtered PVA over the period of `path`; advances the state to its end."""
         if path.duration_s != self._period_s:
             self._prepare(path.duration_s)
-        u = path.positions(self._tau)  # (8, 3)
-        x0 = self._x
-        x1 = self._Phi @ x0 + self._W.T @ u
-        self._x = x1
-        return PvaSegment(path.t0_ns, path.duration_s, self._output(x0, path.start), self._output(x1, path.end))
+        ends = np.array([path.start.p, path.start.v, path.start.a, path.end.p, path.end.v, path.end.a])
+        out = _filter_period(ends, path.duration_s, self._tau, self._Phi, self._W, self.A, self.B, self.C, self._x)
+        return PvaSegment(path.t0_ns, path.duration_s, Pva(out[0], out[1], out[2]), Pva(out[3], out[4], out[5]))
+
+
+@numba.njit(cache=True, nogil=True)
+def _filter_period(ends: np.ndarray, T: float, tau: np.ndarray, phi: np.ndarray, w: np.ndarray, a: np.ndarray,
+                   b: np.ndarray, c: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """One period per axis (one column each): u(τ_i) from the quintic Hermite of `ends` (p0, v0, a0, p1, v1, a1
+    rows, as PvaSegment.coefficients), x ← Φ x + Σ_i W_i u(τ_i) in place, and the output PVA at both ends
+    (rows p, v, a at the start, then at the end): y = Cx, ẏ = C(Ax + Bp), ÿ = C(A ẋ + Bv)."""
+    n = x.shape[0]
+    out = np.empty((6, ends.shape[1]))
+    for j in range(ends.shape[1]):
+        p0, v0, a0, p1, v1, a1 = ends[0, j], ends[1, j], ends[2, j], ends[3, j], ends[4, j], ends[5, j]
+        dp = p1 - p0
+        c3 = (20 * dp - (8 * v1 + 12 * v0) * T - (3 * a0 - a1) * T * T) / (2 * T * T * T)
+        c4 = (-30 * dp + (14 * v1 + 16 * v0) * T + (3 * a0 - 2 * a1) * T * T) / (2 * T * T * T * T)
+        c5 = (12 * dp - 6 * (v1 + v0) * T + (a1 - a0) * T * T) / (2 * T * T * T * T * T)
+        x0 = x[:, j].copy()
+        x1 = phi @ x0
+        for i in range(tau.shape[0]):
+            t = tau[i]
+            u = p0 + t * (v0 + t * (a0 / 2 + t * (c3 + t * (c4 + t * c5))))
+            for r in range(n):
+                x1[r] += w[i, r] * u
+        x[:, j] = x1
+        for row, state, p, v in ((0, x0, p0, v0), (3, x1, p1, v1)):
+            xdot = a @ state + b * p
+            xddot = a @ xdot + b * v
+            out[row, j] = np.dot(c, state)
+            out[row + 1, j] = np.dot(c, xdot)
+            out[row + 2, j] = np.dot(c, xddot)
+    return out
