@@ -31,5 +31,4 @@ class FrequencySplit(PathOnly):
         self._filter = LowPass(settings.filter_order, settings.cutoff_frequency_hz, start_position_m)
 
     def step(self, setpoint: PvaSegment, sensors: SensorFrame) -> tuple[PvaSegment, PvaSegment]:
-        axes = self._filter.step(setpoint)
-        return axes, setpoint - axes
+        return self._filter.split(setpoint)

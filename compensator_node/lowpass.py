@@ -52,13 +52,16 @@ class LowPass:
         # weights W_i = (T/2) w_i e^{A(T−τ_i)} B, shape (8, n)
         self._W = np.array([0.5 * T * w * expm(self.A * (T - t)) @ self.B for t, w in zip(tau, _GL_WEIGHTS)])
 
-    def step(self, path: PvaSegment) -> PvaSegment:
-        """The filtered PVA over the period of `path`; advances the state to its end."""
+    def split(self, path: PvaSegment) -> tuple[PvaSegment, PvaSegment]:
+        """(filtered, path − filtered) over the period of `path`; advances the state to its end."""
         if path.duration_s != self._period_s:
             self._prepare(path.duration_s)
         ends = np.array([path.start.p, path.start.v, path.start.a, path.end.p, path.end.v, path.end.a])
         out = _filter_period(ends, path.duration_s, self._tau, self._Phi, self._W, self.A, self.B, self.C, self._x)
-        return PvaSegment(path.t0_ns, path.duration_s, Pva(out[0], out[1], out[2]), Pva(out[3], out[4], out[5]))
+        rest = ends - out
+        t0, T = path.t0_ns, path.duration_s
+        return (PvaSegment(t0, T, Pva(out[0], out[1], out[2]), Pva(out[3], out[4], out[5])),
+                PvaSegment(t0, T, Pva(rest[0], rest[1], rest[2]), Pva(rest[3], rest[4], rest[5])))
 
 
 @numba.njit(cache=True, nogil=True)
