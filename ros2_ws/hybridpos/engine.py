@@ -52,6 +52,7 @@ class Result:
     wall_time_s: float
     cycles: int
     simulated_time_s: float
+    cpu_time_s: float = 0.0  # CPU time of this process over the same span as wall_time_s
 
     @property
     def realtime_factor(self) -> float:
@@ -122,7 +123,7 @@ def run(program: Program | str | Path, settings: StrategySettings, config: Machi
     path = plan_path(program, planner.path_limits)
     period_ns, period_s = config.timing.control_period_ns, config.timing.control_period_s
     n = last_cycle(path.duration_s, config) + 1
-    started = time.perf_counter()
+    started, started_cpu = time.perf_counter(), time.process_time()
     plant, scanner = Plant(config) if plant is None else plant, Scanner(config)
     frames, views = MachineFrames(plant.gantry), []
     controller = node_config(config, contract.COMPENSATOR)
@@ -179,7 +180,7 @@ def run(program: Program | str | Path, settings: StrategySettings, config: Machi
                                                          force=True))
     else:
         statuses.append(status_logs[stop[0]].report(stop[1], ERROR, "error", str(stop[2]), force=True))
-    wall = time.perf_counter() - started
+    wall, cpu = time.perf_counter() - started, time.process_time() - started_cpu
     outcome, why = run_outcome(statuses, stop is None)
     stamps = logs["setpoint"].stamps[:cycles]
     times = np.concatenate(fine_t) if fine_t else np.zeros(0, dtype=np.int64)
@@ -201,7 +202,7 @@ def run(program: Program | str | Path, settings: StrategySettings, config: Machi
         tcp_actual=FineSeries(times, np.concatenate(fine_actual) if fine_actual else empty),
         scanner_state=vec("state"), tcp_error=vec("error"),
         diagnostics=tuple(sorted(statuses, key=lambda d: d.stamp_ns)), frames=_frame_series(config, frames, views))
-    result = Result(recording, wall, cycles, max(cycles - 1, 0) * period_s)
+    result = Result(recording, wall, cycles, max(cycles - 1, 0) * period_s, cpu)
     if stop is not None:
         raise StoppedRun(f"{stop[0]}: {stop[2]}", result)
     return result

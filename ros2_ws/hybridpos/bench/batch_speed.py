@@ -11,7 +11,9 @@ without and with a bag, against the plant alone, and the cost of serializing a c
 - bag load and scoring: `bagio.load_recording` of that bag and `scoring.score_recording` of the run, in µs
   per cycle.
 Each figure is the best of `repeats` runs (the machine is shared; engine and plant runs alternate so that
-both see the same load). `required` holds the bound rows (hybridpos.bench.bounds): batch ≤ 1.4 × plant alone;
+both see the same load); the engine and the plant are timed in wall and in this process's CPU time (on a shared
+machine the CPU time leaves out the waits for a core). `required` holds the bound rows (hybridpos.bench.bounds):
+batch CPU per cycle ≤ 1.4 × plant alone's;
 bag load and scoring ≤ 250 µs per cycle each (0.5 s for 2000 cycles, the budget the CI tier used to
 time); cdrwrite ≥ 3x faster than rclpy's serialize_message.
 """
@@ -42,14 +44,14 @@ def _segments(series: PvaSeries, period_s: float) -> list[PvaSegment]:
                        Pva(series.p1[k], series.v1[k], series.a1[k])) for k in range(len(series.stamps_ns))]
 
 
-def plant_alone_s(recording: Recording, config: MachineConfig) -> float:
-    """Wall seconds to step a fresh Plant through the run's axis commands (all but the last cycle's)."""
+def plant_alone_s(recording: Recording, config: MachineConfig) -> tuple[float, float]:
+    """Wall and CPU seconds to step a fresh Plant through the run's axis commands (all but the last cycle's)."""
     commands = _segments(recording.machine_command, config.timing.control_period_s)[:-1]
     plant = Plant(config)
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), time.process_time()
     for command in commands:
         plant.step(command)
-    return time.perf_counter() - started
+    return time.perf_counter() - started, time.process_time() - cpu
 
 
 def rclpy_serialize_s(recording: Recording, config: MachineConfig) -> float:
@@ -123,7 +125,9 @@ def bench_batch(program: Path = DEFAULT_PROGRAM, strategy: str = "frequency_spli
         runs.append(engine.run(program, settings, config))
         plant_runs_s.append(plant_alone_s(runs[-1].recording, config))
     result = min(runs, key=lambda r: r.wall_time_s)
-    plant_s = min(plant_runs_s)
+    plant_s = min(wall for wall, _ in plant_runs_s)
+    batch_cpu_us = 1e6 * min(r.cpu_time_s for r in runs) / result.cycles
+    plant_cpu_us = 1e6 * min(cpu for _, cpu in plant_runs_s) / (result.cycles - 1)
     simulated_s, cycles = result.simulated_time_s, result.cycles
     with tempfile.TemporaryDirectory() as tmp:
         bag = Path(tmp) / "bench.mcap"
@@ -148,11 +152,14 @@ def bench_batch(program: Path = DEFAULT_PROGRAM, strategy: str = "frequency_spli
         "plant_alone": {"wall_s": round(plant_s, 3), "realtime_factor": round(plant_rtf, 2),
                         "us_per_cycle": round(1e6 * plant_s / (cycles - 1), 1)},
         "plant_over_batch": round(plant_rtf / batch_rtf, 2),
+        "cpu_us_per_cycle": {"batch": round(batch_cpu_us, 1), "plant_alone": round(plant_cpu_us, 1)},
+        "batch_over_plant_cpu": round(batch_cpu_us / plant_cpu_us, 2),
         "bag_load_us_per_cycle": load_us, "score_us_per_cycle": score_us,
         "serialize_us_per_cycle": {"rclpy_serialize_message": round(1e6 * rclpy_s / cycles, 1),
                                    "cdrwrite": round(1e6 * cdr_s / cycles, 1)},
         "required": [
-            judge("batch engine wall ÷ plant alone", plant_rtf / batch_rtf, upper=1.4, unit="x", digits=2),
+            judge("batch engine CPU per cycle ÷ plant alone's", batch_cpu_us / plant_cpu_us, upper=1.4, unit="x",
+                  digits=2),
             judge("bag load (bagio.load_recording) per cycle", load_us, upper=250.0, unit="µs"),
             judge("scoring (score_recording) per cycle", score_us, upper=250.0, unit="µs"),
             judge("cdrwrite speed-up over rclpy serialize_message", rclpy_s / cdr_s, lower=3.0, unit="x"),

@@ -5,8 +5,10 @@ small Z motion: friction, drives and modes all active) at the configured physics
 is then stepped by bare `mujoco.mj_step` (no drives, no friction drop, no sensors) for comparison. The
 compiled cycle (sim_node.cycle_kernel) is loaded before the timing starts, by one step of a throwaway plant,
 and that load is reported on its own (once per process; the first build on a machine compiles it).
-Required (bound rows, hybridpos.bench.bounds): the plant >= 3x real time, and µs per physics step <= 3 x bare
-mj_step's in the same run.
+Both loops are timed in wall and in CPU time of this process (single-threaded: on a shared machine the CPU
+time leaves out the time the process waits for a core, so the ratio is the code's, not the neighbours').
+Required (bound rows, hybridpos.bench.bounds): the plant >= 3x real time (wall), and its CPU µs per physics
+step <= 3 x bare mj_step's in the same run.
 """
 
 from __future__ import annotations
@@ -43,17 +45,17 @@ def bench_plant(config: MachineConfig | None = None, cycles: int = 3000) -> dict
     Plant(config).step(commands[0])
     kernel_load_s = time.perf_counter() - started
     plant = Plant(config)
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), time.process_time()
     for command in commands:
         plant.step(command)
-    plant_s = time.perf_counter() - started
+    plant_s, plant_cpu_s = time.perf_counter() - started, time.process_time() - cpu
 
     bare = Plant(config)
     model, data = bare.model, bare.data
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), time.process_time()
     for _ in range(cycles * steps):
         mujoco.mj_step(model, data)
-    bare_s = time.perf_counter() - started
+    bare_s, bare_cpu_s = time.perf_counter() - started, time.process_time() - cpu
     plant_step_us = plant_s / (cycles * steps) * 1e6
     bare_step_us = bare_s / (cycles * steps) * 1e6
     return {
@@ -72,7 +74,10 @@ def bench_plant(config: MachineConfig | None = None, cycles: int = 3000) -> dict
             "us_per_physics_step": round(bare_step_us, 2),
         },
         "plant_over_bare": round(plant_step_us / bare_step_us, 2),
+        "cpu_us_per_physics_step": {"plant": round(plant_cpu_s / (cycles * steps) * 1e6, 2),
+                                    "bare_mj_step": round(bare_cpu_s / (cycles * steps) * 1e6, 2)},
+        "plant_over_bare_cpu": round(plant_cpu_s / bare_cpu_s, 2),
         "required": [judge("plant real-time factor", cycles * period / plant_s, lower=3.0, unit="x", digits=2),
-                     judge("plant µs per physics step ÷ bare mj_step", plant_step_us / bare_step_us, upper=3.0,
+                     judge("plant CPU µs per physics step ÷ bare mj_step's", plant_cpu_s / bare_cpu_s, upper=3.0,
                            unit="x", digits=2)],
     }
