@@ -71,10 +71,13 @@ def run_cycle(model: int, data: int, qpos: np.ndarray, qvel: np.ndarray, ctrl: n
 
 
 @numba.njit(cache=True, nogil=True)
-def command_fits(ends: np.ndarray, p_m: np.ndarray, low_m: np.ndarray, high_m: np.ndarray) -> bool:
-    """Every end condition (6, 3) finite and every sampled position (n, 3) within [low, high] per axis."""
-    if not np.isfinite(ends).all():
-        return False
+def all_finite(values: np.ndarray) -> bool:
+    return bool(np.isfinite(values).all())
+
+
+@numba.njit(cache=True, nogil=True)
+def within(p_m: np.ndarray, low_m: np.ndarray, high_m: np.ndarray) -> bool:
+    """Every sampled position (n, 3) within [low, high] per axis."""
     for i in range(p_m.shape[0]):
         for a in range(3):
             if not low_m[a] <= p_m[i, a] <= high_m[a]:

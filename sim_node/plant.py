@@ -20,7 +20,7 @@ from hybridpos import contract
 from hybridpos.config import MachineConfig
 from hybridpos.errors import RunFailed
 from hybridpos.pva import Pva, PvaSegment
-from sim_node.cycle_kernel import command_fits, run_cycle
+from sim_node.cycle_kernel import all_finite, run_cycle, within
 from sim_node.drives import CascadeDrives
 from sim_node.faults import SensorFaults, SensorReadings
 from sim_node.friction import StribeckDrop
@@ -140,8 +140,10 @@ class Plant:
             [command.start.p, command.start.v, command.start.a, command.end.p, command.end.v, command.end.a],
             dtype=float,
         )
+        if not all_finite(ends):
+            self._refuse(command, ends, ends)
         pva: np.ndarray = self._interpolation @ ends
-        if not command_fits(ends, pva[: self._steps], self._low_m, self._high_m):
+        if not within(pva[: self._steps], self._low_m, self._high_m):
             self._refuse(command, ends, pva[: self._steps])
         return pva
 

@@ -1,4 +1,4 @@
-"""bench_batch runs what it names and judges every target it has (the figures: `hybridpos bench graph`)."""
+"""bench_batch runs what it names and judges every target it has (the figures: `hybridpos bench batch`)."""
 
 from __future__ import annotations
 
@@ -11,6 +11,6 @@ def test_bench_batch_measures_the_named_program_and_judges_its_targets() -> None
     assert result["cycles"] == 969 and result["simulated_s"] == 0.968
     assert result["batch_with_bag"]["bag_bytes"] > 100_000  # the bag of the whole run was written and timed
     assert [row["label"] for row in result["required"]] == [
-        "batch engine wall ÷ plant alone", "bag load (bagio.load_recording) per cycle",
+        "batch engine CPU per cycle ÷ plant alone's", "bag load (bagio.load_recording) per cycle",
         "scoring (score_recording) per cycle", "cdrwrite speed-up over rclpy serialize_message"]
     assert all(isinstance(row["met_required"], bool) for row in result["required"])
