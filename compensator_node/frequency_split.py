@@ -30,5 +30,9 @@ class FrequencySplit(PathOnly):
     def __init__(self, settings: StrategySettings, start_position_m: np.ndarray) -> None:
         self._filter = LowPass(settings.filter_order, settings.cutoff_frequency_hz, start_position_m)
 
+    def retune(self, settings: StrategySettings) -> None:
+        """A new order or cut-off from the next period on, the filter going on from its output (LowPass.retuned)."""
+        self._filter = self._filter.retuned(settings.filter_order, settings.cutoff_frequency_hz)
+
     def step(self, setpoint: PvaSegment, sensors: SensorFrame) -> tuple[PvaSegment, PvaSegment]:
         return self._filter.split(setpoint)

@@ -34,7 +34,7 @@ from compensator_node.fade import Fade
 from compensator_node.fault_monitor import FaultEvent, FaultMonitor, MonitorSettings
 from compensator_node.kalman import NoiseModel, SteadyStateEstimator, augment
 from compensator_node.statespace import StateSpaceModel
-from compensator_node.strategy import SensorFrame
+from compensator_node.strategy import SensorFrame, StrategySettings
 from compensator_node.stribeck_fit import StribeckParams, stribeck_force_n
 from hybridpos import contract
 from hybridpos.config import MachineConfig
@@ -153,6 +153,10 @@ class KalmanEstimation:
             a: deque(maxlen=REPLAY_CYCLES) for a in self._axes}
         self._row_names = ("linear_scale", SECOND_SIGNAL[self.signal])
         self.status = "ok"
+
+    def retune(self, settings: StrategySettings) -> None:
+        """The live setting of the estimators: `max_hold_cycles`, from the next cycle on."""
+        self.monitor.max_hold_cycles = settings.max_hold_cycles
 
     def take_events(self) -> list[FaultEvent]:
         """The fault reports of the monitor since the last call."""

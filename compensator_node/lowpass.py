@@ -40,9 +40,20 @@ class LowPass:
         n = len(self.B)
         # state (n, 3): one column per axis, at rest at the start position (DC gain 1)
         x_rest = -np.linalg.solve(self.A, self.B)
-        self._x = np.outer(x_rest, np.asarray(start_position_m, dtype=float))
+        self._u_end = np.asarray(start_position_m, dtype=float)  # the input at the end of the last period
+        self._x = np.outer(x_rest, self._u_end)
         self._period_s = -1.0
         self._n = n
+
+    def retuned(self, order: int, cutoff_frequency_hz: float) -> LowPass:
+        """A filter of another order or cut-off that goes on from this one's output at the end of the last
+        period: the same position, and the same velocity where the new filter has a velocity state (order 2;
+        both realisations hold (y, ẏ) as their state, so order 1 keeps y and takes ẏ = ω (u − y))."""
+        new = LowPass(order, cutoff_frequency_hz, self._u_end)
+        y = self.C @ self._x
+        ydot = self.C @ (self.A @ self._x + np.outer(self.B, self._u_end))
+        new._x = np.vstack([y, ydot])[:new._n].copy()
+        return new
 
     def _prepare(self, T: float) -> None:
         self._period_s = T
@@ -58,6 +69,7 @@ class LowPass:
             self._prepare(path.duration_s)
         ends = np.array([path.start.p, path.start.v, path.start.a, path.end.p, path.end.v, path.end.a])
         out = _filter_period(ends, path.duration_s, self._tau, self._Phi, self._W, self.A, self.B, self.C, self._x)
+        self._u_end = path.end.p
         rest = ends - out
         t0, T = path.t0_ns, path.duration_s
         return (PvaSegment(t0, T, Pva(out[0], out[1], out[2]), Pva(out[3], out[4], out[5])),

@@ -3,20 +3,39 @@
 Cycle k: once the setpoint for [t_k, t_k+1] and every sensor topic stamped t_k are in (matched by exact
 stamp), the strategy core runs and /machine/command and /scanner/command for [t_k, t_k+1] go out. This is
 the only node on the lockstep's critical path besides sim_node. It never reads /machine/tcp_true.
+
+Live parameters: a set of the strategy settings marked `live` (strategy.LIVE_SETTINGS) is validated by
+StrategySettings with this machine's bounds (a refusal names the parameter and its range, the run goes on
+unchanged) and applied at the next cycle boundary (registry.retune); the first cycle under the new values
+carries a status "compensator_node: parameters" on /diagnostics with the values applied (the bag's record,
+from which replay sets them again at the same cycle). The other parameters are read-only.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from typing import Any
 
 import numpy as np
+from rcl_interfaces.msg import SetParametersResult
 
-from compensator_node.registry import STRATEGY_NAMES, make_strategy
+from compensator_node.registry import STRATEGY_NAMES, make_strategy, retune, validate
 from compensator_node.reports import cycle_reports
-from compensator_node.strategy import DEFAULTS, SETTING_SPECS, SensorFrame, StrategySettings, check_setting
+from compensator_node.strategy import (
+    DEFAULTS,
+    LIVE_SETTINGS,
+    PARAMETERS_MESSAGE,
+    PARAMETERS_STATUS,
+    SETTING_SPECS,
+    SensorFrame,
+    StrategySettings,
+    check_setting,
+    live_values,
+)
 from hybridpos import contract
-from hybridpos.errors import HybridposError
+from hybridpos.diagnostics import OK
+from hybridpos.errors import BadInputError, HybridposError
 from hybridpos.lockstep import StampQueue, missing
 from hybridpos.nodebase import ContractNode, run_node
 from hybridpos.pva import PvaSegment
@@ -39,6 +58,7 @@ class CompensatorNode(ContractNode):
         super().__init__(self.node_name, **node_options)
         self.settings = StrategySettings(**{name: self._declare_setting(name) for name in ROS_SETTINGS})
         self.strategy = make_strategy(self.settings, self.config)
+        self._pending: StrategySettings | None = None  # accepted live settings, applied at the next cycle
         self._machine = self.contract_publisher(contract.MACHINE_COMMAND)
         self._scanner = self.contract_publisher(contract.SCANNER_COMMAND)
         inputs = (contract.SETPOINT, *contract.SENSOR_TOPICS)
@@ -53,7 +73,7 @@ class CompensatorNode(ContractNode):
         choices = STRATEGY_NAMES if name == "strategy" else spec.choices
         hi = 0.5 / self.period_s if name == "cutoff_frequency_hz" else spec.hi
         return self.declare(name, DEFAULTS[name], spec.description, lo=spec.lo, hi=hi, choices=choices,
-                            check=lambda value: self._check_setting(name, value))
+                            check=lambda value: self._check_setting(name, value), live=spec.live)
 
     def _check_setting(self, name: str, value: Any) -> Any:
         """The StrategySettings check of one value, the Nyquist bound of this control period included."""
@@ -61,6 +81,27 @@ class CompensatorNode(ContractNode):
         if name == "cutoff_frequency_hz":
             StrategySettings(cutoff_frequency_hz=value).check_for_period(self.period_s)
         return value
+
+    def _on_set_parameters(self, params: list[Any]) -> SetParametersResult:
+        """Validate a live change as a whole (StrategySettings, this machine's bounds); accepted, it waits for
+        the next cycle boundary (`_apply_pending`)."""
+        result = super()._on_set_parameters(params)
+        live = {p.name: p.value for p in params if p.name in LIVE_SETTINGS}
+        if not result.successful or not live or not hasattr(self, "strategy"):  # (declaration: not running yet)
+            return result
+        try:
+            candidate = validate(dataclasses.replace(self._pending or self.settings, **live), self.config)
+        except BadInputError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        self._pending = candidate
+        return result
+
+    def _apply_pending(self, t_ns: int) -> None:
+        """The accepted live settings from cycle t_k on, with their status stamped t_k (every live value)."""
+        new, self._pending = self._pending, None
+        self.strategy = retune(self.strategy, new, self.config)
+        self.settings = new
+        self.diagnose(t_ns, OK, PARAMETERS_STATUS, PARAMETERS_MESSAGE, live_values(new), force=True)
 
     def _on_input(self, name: str, msg: object) -> None:
         stamp_ns = from_time(msg.header.stamp)
@@ -71,6 +112,8 @@ class CompensatorNode(ContractNode):
             t_ns = contract.stamp_ns(self.k, self.period_ns)
             if missing(q.values(), t_ns):
                 return
+            if self._pending is not None:
+                self._apply_pending(t_ns)
             setpoint = msg_to_pva(q[contract.SETPOINT.name].pop(t_ns))
             frame = _frame(t_ns, q[contract.LINEAR_SCALE.name].pop(t_ns), q[contract.ACCELEROMETER.name].pop(t_ns),
                            q[contract.DRIVE_CURRENT.name].pop(t_ns))
@@ -78,13 +121,16 @@ class CompensatorNode(ContractNode):
                 axes, scanner = self.strategy.step(setpoint, frame)
             except HybridposError as exc:  # a strategy that cannot go on: scanner to zero, controlled stop
                 self._scanner.publish(pva_to_msg(PvaSegment.hold(t_ns, self.period_s, np.zeros(3)),
-                                                 contract.SCANNER_JOINTS))
+                                                 contract.SCANNER_JOINTS, self.frame_id))
                 self.fail(t_ns, exc)
             for status in cycle_reports(self.strategy, t_ns, self.status_log):  # fault statuses at once
                 self.publish_status(status)
-            self._machine.publish(pva_to_msg(axes, contract.AXES))
-            self._scanner.publish(pva_to_msg(scanner, contract.SCANNER_JOINTS))
+            self._machine.publish(pva_to_msg(axes, contract.AXES, self.frame_id))
+            self._scanner.publish(pva_to_msg(scanner, contract.SCANNER_JOINTS, self.frame_id))
             self.k += 1
+
+    def done(self) -> bool:
+        return self.finished(self.k)
 
     def waiting_for(self) -> tuple[list[str], int]:
         if self.finished(self.k):

@@ -22,7 +22,7 @@ import math
 import numpy as np
 
 from compensator_node.fault_monitor import FaultEvent
-from compensator_node.strategy import SensorFrame, Strategy
+from compensator_node.strategy import SensorFrame, Strategy, StrategySettings
 from hybridpos.config import ScannerConfig
 from hybridpos.errors import BadInputError
 from hybridpos.pva import Pva, PvaSegment
@@ -69,6 +69,8 @@ class Precompensated:
 
     def health(self) -> dict[str, float]:
         return self.inner.health()
+    def retune(self, settings: StrategySettings) -> None:
+        self.inner.retune(settings)
 
     def step(self, setpoint: PvaSegment, sensors: SensorFrame) -> tuple[PvaSegment, PvaSegment]:
         axes, scanner = self.inner.step(setpoint, sensors)

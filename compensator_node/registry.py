@@ -89,6 +89,8 @@ def validate(settings: StrategySettings, config: MachineConfig) -> StrategySetti
     """Every check a setting needs before a run: a known strategy, bounds that depend on the machine."""
     if settings.strategy not in STRATEGIES:
         raise SettingsError(f"'strategy' = {settings.strategy!r} is not one of {', '.join(STRATEGY_NAMES)}")
+    if settings.scanner_precompensation:
+        ScannerInverse(config.scanner)  # refuses a scanner without dynamics to invert
     return settings.check_for_period(config.timing.control_period_s)
 
 
@@ -98,6 +100,20 @@ def make_strategy(settings: StrategySettings, config: MachineConfig,
     validate(settings, config)
     start = np.zeros(3) if start_position_m is None else np.asarray(start_position_m, dtype=float)
     strategy = STRATEGIES[settings.strategy](settings, config, start)
+    return _wrapped(strategy, settings, config)
+
+
+def _wrapped(strategy: Strategy, settings: StrategySettings, config: MachineConfig) -> Strategy:
     if settings.scanner_precompensation:
         return Precompensated(strategy, ScannerInverse(config.scanner))
     return strategy
+
+
+def retune(strategy: Strategy, settings: StrategySettings, config: MachineConfig) -> Strategy:
+    """The running `strategy` under new live settings (strategy.LIVE_SETTINGS), from its next cycle on: the
+    same object retuned, with the scanner pre-compensation put on or taken off. `settings` differs from the
+    run's only in live settings (validated here like a run's)."""
+    validate(settings, config)
+    inner = strategy.inner if isinstance(strategy, Precompensated) else strategy
+    inner.retune(settings)
+    return _wrapped(inner, settings, config)

@@ -103,6 +103,9 @@ class StrategySettings:
 
 
 SETTING_SPECS: dict[str, SettingSpec] = {f.name: f.metadata["spec"] for f in fields(StrategySettings)}
+LIVE_SETTINGS: tuple[str, ...] = tuple(name for name, spec in SETTING_SPECS.items() if spec.live)
+PARAMETERS_STATUS = "parameters"  # the /diagnostics status of a live change: "compensator_node: parameters"
+PARAMETERS_MESSAGE = "live parameters applied from this cycle on"
 DEFAULTS: dict[str, Any] = {f.name: f.default for f in fields(StrategySettings)}
 
 
@@ -141,6 +144,22 @@ def _number(name: str, value: Any, spec: SettingSpec, kind: type) -> Any:
     return kind(value)
 
 
+def setting_text(value: bool | int | float | str) -> str:
+    """A scalar setting as text (bag metadata, parameter statuses): `setting_from_text` reads it back exactly."""
+    return str(value).lower() if isinstance(value, bool) else repr(value) if isinstance(value, float) else str(value)
+
+
+def setting_from_text(name: str, text: str) -> Any:
+    """The value of scalar setting `name` written by `setting_text`."""
+    kind = type(DEFAULTS[name])
+    return text.lower() == "true" if kind is bool else kind(text)
+
+
+def live_values(settings: StrategySettings) -> dict[str, str]:
+    """Every live setting as text: the values of a PARAMETERS_STATUS."""
+    return {name: setting_text(getattr(settings, name)) for name in LIVE_SETTINGS}
+
+
 def settings_metadata(settings: StrategySettings) -> dict[str, str]:
     """The scalar settings (the node's ROS parameters) as bag metadata strings; empty strings left out.
     Replay restores them from these."""
@@ -148,8 +167,7 @@ def settings_metadata(settings: StrategySettings) -> dict[str, str]:
     for f in fields(settings):
         value = getattr(settings, f.name)
         if isinstance(value, (bool, int, float, str)) and value != "":
-            out[f.name] = str(value).lower() if isinstance(value, bool) else repr(value) if isinstance(
-                value, float) else str(value)
+            out[f.name] = setting_text(value)
     return out
 
 
@@ -173,9 +191,15 @@ class Strategy(Protocol):
         """Model health per measurement (empty for a strategy without a model)."""
         ...
 
+    def retune(self, settings: StrategySettings) -> None:
+        """Apply the LIVE_SETTINGS of `settings` that concern this strategy from the next `step` on, its state
+        going on (a run's settings change at a cycle boundary: compensator_node.registry.retune)."""
+        ...
+
 
 class PathOnly:
-    """A strategy that reads no sensor: nothing to detect, no model to be healthy."""
+    """A strategy that reads no sensor: nothing to detect, no model to be healthy (and no live setting but
+    what it overrides)."""
 
     status = "ok"
 
@@ -184,3 +208,6 @@ class PathOnly:
 
     def health(self) -> dict[str, float]:
         return {}
+
+    def retune(self, settings: StrategySettings) -> None:
+        """No live setting concerns the path alone."""

@@ -22,10 +22,10 @@ from hybridpos.rosio import fine_to_msg, from_time, msg_to_fine, msg_to_pva, to_
 from scanner_node.scanner import Scanner, ScannerFault
 
 
-def _vector(stamp_ns: int, v: np.ndarray) -> Vector3Stamped:
+def _vector(stamp_ns: int, v: np.ndarray, frame_id: str) -> Vector3Stamped:
     msg = Vector3Stamped()
     msg.header.stamp = to_time(stamp_ns)
-    msg.header.frame_id = contract.FRAME_ID
+    msg.header.frame_id = frame_id
     msg.vector.x, msg.vector.y, msg.vector.z = (float(c) for c in v)
     return msg
 
@@ -72,11 +72,14 @@ class ScannerNode(ContractNode):
             self.fail(t_ns, exc)
         except HybridposError as exc:
             self.fail(t_ns, exc)
-        self._state.publish(_vector(t_ns, out.state_m))
-        self._actual.publish(fine_to_msg(t_ns, tcp_time_s, out.tcp_actual_m))
-        self._error.publish(_vector(t_ns, out.tcp_actual_m[-1] - setpoint.start.p))
+        self._state.publish(_vector(t_ns, out.state_m, self.frame_id))
+        self._actual.publish(fine_to_msg(t_ns, tcp_time_s, out.tcp_actual_m, self.frame_id))
+        self._error.publish(_vector(t_ns, out.tcp_actual_m[-1] - setpoint.start.p, self.frame_id))
         for status in self.scanner.reports(out, t_ns, self.status_log):
             self.publish_status(status)
+
+    def done(self) -> bool:
+        return self.finished(self.k)
 
     def waiting_for(self) -> tuple[list[str], int]:
         if self.finished(self.k):

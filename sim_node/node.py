@@ -13,6 +13,7 @@ import time
 from typing import Any
 
 import numpy as np
+from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import String
@@ -36,6 +37,8 @@ class SimNode(ContractNode):
 
     def __init__(self, **node_options: Any) -> None:
         super().__init__(self.node_name, **node_options)
+        if self.get_parameter("use_sim_time").value:  # the launcher gives it to every node; this one makes /clock
+            self.set_parameters([Parameter("use_sim_time", value=False)])
         timing = self.config.timing
         self.mode = self.declare("mode", timing.mode, "lockstep waits for every command; realtime paces "
                                  "to the wall clock", choices=("lockstep", "realtime"))
@@ -57,23 +60,24 @@ class SimNode(ContractNode):
             self.timer_driven = True
             self._t0_wall: float | None = None  # set once every subscriber is matched and t_0 is out
             # a coarse tick that catches up on the due cycles leaves the executor time for the commands
-            self.create_timer(REALTIME_TICK_S, self.guarded(self._on_realtime_tick))
+            self.steady_timer(REALTIME_TICK_S, self._on_realtime_tick)
 
     def _publish_model(self) -> None:
         """robot_description and /tf_static (the static frames at the start), latched."""
         urdf = build_urdf(self.config, dict(zip(FRAME_NAMES, self._frames.static)))
         self._pub[contract.ROBOT_DESCRIPTION.name].publish(String(data=urdf))
         rest = self._frames.transforms(self._frames.sample(), static=True)
-        self._pub[contract.TF_STATIC.name].publish(transforms_to_msg(0, *rest))
+        self._pub[contract.TF_STATIC.name].publish(transforms_to_msg(0, *rest, prefix=self.frame_prefix))
 
     def _publish_view(self, stamp_ns: int) -> None:
         """/tf of the moving frames and /joint_states of the drives at t_k."""
         now = self._frames.sample()
-        self._pub[contract.TF.name].publish(transforms_to_msg(stamp_ns, *self._frames.transforms(now, static=False)))
+        self._pub[contract.TF.name].publish(transforms_to_msg(stamp_ns, *self._frames.transforms(now, static=False),
+                                                                      prefix=self.frame_prefix))
         joints = JointState(name=list(contract.AXES), position=now.joint_position_m.tolist(),
                             velocity=now.joint_velocity_m_s.tolist())
         joints.header.stamp = to_time(stamp_ns)
-        joints.header.frame_id = contract.FRAME_ID
+        joints.header.frame_id = self.frame_id
         self._pub[contract.JOINT_STATES.name].publish(joints)
 
     def _publish_cycle(self, out: PlantOutput) -> None:
@@ -86,7 +90,7 @@ class SimNode(ContractNode):
         scale = JointState(name=list(contract.AXES), position=out.scale_position_m.tolist(),
                            velocity=out.scale_velocity_m_s.tolist())
         scale.header.stamp = stamp
-        scale.header.frame_id = contract.FRAME_ID
+        scale.header.frame_id = self.frame_id
         self._pub[contract.LINEAR_SCALE.name].publish(scale)
         imu = Imu()
         imu.header = scale.header
@@ -97,7 +101,7 @@ class SimNode(ContractNode):
         current = JointState(name=list(contract.AXES), effort=out.drive_current_a.tolist())
         current.header = scale.header
         self._pub[contract.DRIVE_CURRENT.name].publish(current)
-        self._pub[contract.TCP_TRUE.name].publish(fine_to_msg(stamp_ns, out.tcp_time_s, out.tcp_true_m))
+        self._pub[contract.TCP_TRUE.name].publish(fine_to_msg(stamp_ns, out.tcp_time_s, out.tcp_true_m, self.frame_id))
         self.watchdog.progress(time.monotonic())
         if self.k == self.last_cycle:
             self.watchdog.pause()
@@ -153,6 +157,9 @@ class SimNode(ContractNode):
             else:  # the compensator is late: hold the end of its latest command
                 command = PvaSegment(t0, self.period_s, latest.end, latest.end)
             self._advance(command)
+
+    def done(self) -> bool:
+        return self.k == self.last_cycle
 
     def waiting_for(self) -> tuple[list[str], int]:
         if self.mode == "realtime" or self.k == self.last_cycle:

@@ -60,10 +60,10 @@ class TrajectoryNode(ContractNode):
 
     def _publish_path(self, points: np.ndarray) -> None:
         msg = Path()
-        msg.header.frame_id = contract.FRAME_ID
+        msg.header.frame_id = self.frame_id
         for p in points:
             pose = PoseStamped()
-            pose.header.frame_id = contract.FRAME_ID
+            pose.header.frame_id = self.frame_id
             pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (float(v) for v in p)
             pose.pose.orientation.w = 1.0
             msg.poses.append(pose)
@@ -80,9 +80,12 @@ class TrajectoryNode(ContractNode):
             self._publish_setpoint(self.next_k)
             self.next_k += 1
 
+    def done(self) -> bool:
+        return self.finished(self.next_k)
+
     def _publish_setpoint(self, k: int) -> None:
         segment = setpoint_segment(self.path, k, self.period_ns)
-        self._setpoint.publish(pva_to_msg(segment, contract.AXES))
+        self._setpoint.publish(pva_to_msg(segment, contract.AXES, self.frame_id))
         status = self.path.status_at(contract.ns_to_seconds(segment.t0_ns))
         if status != self._last_status:
             self._last_status = status

@@ -20,6 +20,7 @@ from hybridpos.bagwriter import (
     CONFIG_ATTACHMENT,
     CONTROL_PERIOD_KEY,
     METADATA_NAME,
+    NAMESPACE_KEY,
     PROGRAM_ATTACHMENT,
     PROGRAM_NAME_KEY,
 )
@@ -105,14 +106,23 @@ def stamp_gaps(stamps_ns: np.ndarray, period_ns: int) -> list[tuple[int, int]]:
 
 
 def open_bag(path: str | Path) -> BagInfo:
-    """Scan the bag at `path` (BagError when it is missing, not MCAP or corrupt)."""
+    """Scan the bag at `path` (BagError when it is missing, not MCAP or corrupt). The topics of a machine
+    recorded under a namespace (NAMESPACE_KEY: /m1/machine/command) are keyed by their contract names
+    (/machine/command); TopicInfo.name keeps the recorded one."""
     scan = scan_mcap(path)
+    metadata = dict(scan.metadata.get(METADATA_NAME, {}))
+    namespace = metadata.get(NAMESPACE_KEY, "").rstrip("/")
+
+    def key(name: str) -> str:
+        return name[len(namespace):] if namespace and name.startswith(namespace + "/") else name
+
     topics = {
-        name: TopicInfo(name, ch.type_name, len(ch.data), np.asarray(ch.log_time_ns, dtype=np.int64))
+        key(name): TopicInfo(name, ch.type_name, len(ch.data), np.asarray(ch.log_time_ns, dtype=np.int64))
         for name, ch in scan.channels.items()
     }
+    channels = {key(name): ch for name, ch in scan.channels.items()}
     serialized = scan.metadata.get(rosbag2meta.METADATA_RECORD, {}).get(rosbag2meta.SERIALIZED_KEY, "")
-    return BagInfo(str(path), topics, scan.attachments, dict(scan.metadata.get(METADATA_NAME, {})), scan.channels,
+    return BagInfo(str(path), topics, scan.attachments, metadata, channels,
                    scan.cut, scan.cut_reason, scan.valid_bytes, scan.file_bytes, serialized,
                    tuple(sorted(scan.chunk_compression)))
 

@@ -34,6 +34,7 @@ CONTRACT_VERSION_KEY = "contract_version"
 PROGRAM_NAME_KEY = "program_name"
 CONTROL_PERIOD_KEY = "control_period_ns"
 END_STAMP_KEY = "end_stamp_ns"  # the run's last stamp as planned (program end + settle time)
+NAMESPACE_KEY = "namespace"  # the machine's ROS namespace ("/m1"): its topics are recorded as /m1/...
 PROGRAM_ATTACHMENT = "program"
 CONFIG_ATTACHMENT = "config"
 DEFAULT_CHUNK_SIZE = 512 * 1024

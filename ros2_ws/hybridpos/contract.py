@@ -58,13 +58,19 @@ class Topic:
     describes the whole run (recorded at stamp 0).
     """
 
-    name: str
+    name: str  # in the default namespace "/": "/" + relative
     type_name: str  # "pkg/msg/Type"
     publisher: str
     consumers: tuple[str, ...]
     per_cycle: bool = True
     qos: QosSpec = DEFAULT_QOS
     stamp_offset: int | None = 4  # byte offset of the builtin_interfaces/Time stamp in the CDR message; None: none
+
+    @property
+    def relative(self) -> str:
+        """The name the nodes use: relative, so it resolves under the node's namespace (`__ns:=/m1` gives
+        /m1/machine/command); in the default namespace it is `name`."""
+        return self.name.lstrip("/")
 
 
 CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", SIM, (TRAJECTORY,))
@@ -123,6 +129,19 @@ def topics_published_by(node: str) -> tuple[Topic, ...]:
 def replay_name(topic: Topic) -> str:
     """Where a re-run node's output goes during replay (DESIGN §8): /replay/<topic>."""
     return "/replay" + topic.name
+
+
+def namespaced(name: str, namespace: str) -> str:
+    """An absolute name in the default namespace moved under `namespace` ("/m1": /clock -> /m1/clock)."""
+    namespace = "/" + namespace.strip("/") if namespace.strip("/") else ""
+    return namespace + name
+
+
+def frame_prefix(namespace: str) -> str:
+    """The TF frame prefix of a machine in `namespace`: "m1/" for /m1 (as robot_state_publisher's
+    frame_prefix), "" in the default namespace."""
+    ns = namespace.strip("/")
+    return f"{ns}/" if ns else ""
 
 
 # --- stamp arithmetic (integer nanoseconds) -----------------------------------------------------

@@ -19,15 +19,24 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
 
 import numpy as np
 
-from compensator_node.registry import make_strategy, models_metadata
+from compensator_node.registry import make_strategy, models_metadata, retune
 from compensator_node.reports import cycle_reports
-from compensator_node.strategy import SensorFrame, Strategy, StrategySettings, settings_metadata
+from compensator_node.strategy import (
+    PARAMETERS_MESSAGE,
+    PARAMETERS_STATUS,
+    SensorFrame,
+    Strategy,
+    StrategySettings,
+    live_values,
+    settings_metadata,
+)
 from hybridpos import contract
 from hybridpos.bagwriter import END_STAMP_KEY
 from hybridpos.config import MachineConfig, node_config
@@ -111,10 +120,13 @@ class PlantLike(Protocol):
 
 
 def run(program: Program | str | Path, settings: StrategySettings, config: MachineConfig, *,
-        interpreter: str = "builtin", plant: PlantLike | None = None, strategy: Strategy | None = None) -> Result:
+        interpreter: str = "builtin", plant: PlantLike | None = None, strategy: Strategy | None = None,
+        changes: Mapping[int, StrategySettings] | None = None) -> Result:
     """Run `program` under `settings` on the plant of `config`; the Recording holds every signal. A program file
     is read by `interpreter` (a Program given is recorded as read by it, so scoring rebuilds the same geometry).
     `plant` and `strategy` stand in for the ones `config` and `settings` would build (a study reuses them).
+    `changes` maps a cycle k to the settings from k on (live settings changed mid-run, as compensator_node
+    applies a parameter set, with the same status: compensator_node.registry.retune).
     Raises StoppedRun (with the recording up to the stop) when a core ends the run."""
     planner = node_config(config, contract.TRAJECTORY)
     if not isinstance(program, Program):
@@ -144,6 +156,10 @@ def run(program: Program | str | Path, settings: StrategySettings, config: Machi
         setpoint = setpoint_segment(path, k, period_ns)
         try:
             node = contract.COMPENSATOR
+            if changes and k in changes:
+                strategy = retune(strategy, changes[k], controller)
+                statuses.append(status_logs[node].report(t_ns, OK, PARAMETERS_STATUS, PARAMETERS_MESSAGE,
+                                                         live_values(changes[k]), force=True))
             axes, scan = strategy.step(setpoint, frame)
             statuses += cycle_reports(strategy, t_ns, status_logs[node])
             node = contract.SCANNER

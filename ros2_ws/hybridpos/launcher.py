@@ -4,7 +4,8 @@ processes (DESIGN §7).
 Each child runs its console script in a private ROS_DOMAIN_ID with localhost-only discovery and its DDS
 transports bound to the loopback interface (ros2_ws/config/fastdds_localhost.xml), its output in a log
 file. The run ends when the recorder has seen the last stamp on every per-cycle topic (it then closes the
-bag and exits 0). If any child exits first, or on Ctrl-C, SIGTERM or SIGHUP, the launcher notices within
+bag and exits 0); a node that has done its last cycle exits 0 by itself meanwhile (hybridpos.nodebase). If any
+child exits otherwise first, or on Ctrl-C, SIGTERM or SIGHUP, the launcher notices within
 0.5 s, stops the nodes (SIGINT, then SIGTERM, then SIGKILL), then the recorder, so everything is down and
 the bag is closed within 5 s, and reports the child with the last lines of its log, what the bag holds
 (closed, or cut up to which cycle) and where the logs were kept (ROS's log directory, as rcl does; the
@@ -35,6 +36,7 @@ from hybridpos.errors import RunFailed
 from hybridpos.run_failure import failure_report, log_tail
 
 POLL_PERIOD_S = 0.05
+RECORDER_GRACE_S = 10.0  # after every node ended by itself, the recorder's time to see the last stamps
 STOP_GRACE_S = (1.5, 1.0)  # after SIGINT, after SIGTERM; then SIGKILL
 DOMAIN_RANGE = range(1, 101)  # ROS_DOMAIN_ID values for private runs (0, the default, is left alone)
 DDS_PROFILES = CONFIG_DIR / "fastdds_localhost.xml"
@@ -220,8 +222,9 @@ class Graph:
     def __init__(self, node_params: dict[str, dict[str, object]], recorder_args: list[str], log_dir: Path,
                  bag_path: Path | None = None, live_view_args: list[str] | None = None, *,
                  node_args: dict[str, list[str]] | None = None, helpers: dict[str, list[str]] | None = None) -> None:
-        """`node_args`: more ROS arguments per node (e.g. `-r FROM:=TO` remaps); `helpers`: more processes (name →
-        argv) in the run's domain, started, watched and stopped like the nodes (the ROS engine's test fixtures)."""
+        """`node_args`: more ROS arguments per node, after the parameters (remaps, the user's --ros-args);
+        `helpers`: more processes (name → argv) in the run's domain, started, watched and stopped like the nodes
+        (the ROS engine's test fixtures)."""
         self.log_dir, self.bag_path = log_dir, bag_path
         log_dir.mkdir(parents=True, exist_ok=True)
         self.recorder = Child("recorder", [console_script("hybridpos_recorder"), *recorder_args],
@@ -234,9 +237,11 @@ class Graph:
             self.nodes.append(Child("live_view", [console_script("hybridpos_live_view"), *live_view_args],
                                     log_dir / "live_view.log"))
 
-    def run(self, timeout_s: float) -> LaunchResult:
-        lease = DomainLease()
-        env = private_environment(lease.domain_id)
+    def run(self, timeout_s: float, domain_id: int | None = None) -> LaunchResult:
+        """`domain_id`: run in that ROS domain (shared, e.g. with machines in other namespaces), not in a
+        private one."""
+        lease = DomainLease() if domain_id is None else None
+        env = private_environment(lease.domain_id if lease is not None else domain_id)
         with stop_signals() as hold:
             try:
                 outcome = self._watch(env, timeout_s)
@@ -246,7 +251,8 @@ class Graph:
                 hold()
                 stop(self.nodes)
                 stop([self.recorder])
-                lease.release()
+                if lease is not None:
+                    lease.release()
         if isinstance(outcome, LaunchResult):
             return outcome
         what, child = outcome
@@ -260,6 +266,7 @@ class Graph:
             node.start(env)
         cpu: dict[str, float] = {}
         timeline: list[tuple[float, dict[str, float]]] = []
+        ended: float | None = None  # when every node had exited 0
         while True:
             cpu.update(_children_cpu(self.nodes + [self.recorder]))
             timeline.append((time.time(), dict(cpu)))
@@ -269,9 +276,14 @@ class Graph:
                 return LaunchResult(time.monotonic() - started, cpu, timeline)
             for child in (self.recorder, *self.nodes):
                 code = child.poll()
-                if code is not None:
+                if code is not None and not (code == 0 and child in self.nodes):  # a node's own end is exit 0
                     what = f"{child.name} {exit_description(code)} before the run ended"
                     return what + self._frozen_behind(child), child
+            if ended is None and all(c.poll() == 0 for c in self.nodes if c.name in contract.NODES):
+                ended = time.monotonic()
+            if ended is not None and time.monotonic() - ended > RECORDER_GRACE_S:
+                return (f"every node ended after its last cycle, but the recorder did not see the last stamp "
+                        f"within {RECORDER_GRACE_S:g} s"), self.recorder
             if time.monotonic() - started > timeout_s:
                 return f"the run did not finish within {timeout_s:.0f} s", None
             time.sleep(POLL_PERIOD_S)

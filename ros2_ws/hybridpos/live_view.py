@@ -61,7 +61,7 @@ class LiveViewNode(Node):
         self.latched: dict[str, tuple[bytes, int]] = {}
         self._latest_ns = 0
         for topic in contract.TOPICS:
-            self.create_subscription(topic_class(topic), topic.name, partial(self._on_message, topic),
+            self.create_subscription(topic_class(topic), topic.relative, partial(self._on_message, topic),
                                      qos_profile(viewer_qos(topic)), raw=True)
 
     def _on_message(self, topic: contract.Topic, data: bytes) -> None:

@@ -4,6 +4,15 @@ consumers are matched, stamped subscriptions, the lockstep watchdog, diagnostics
 Start-up (DESIGN §3): a contract publisher queues what it is given until it is matched with every contract
 consumer of its topic (plus `extra_subscribers`, e.g. the recorder), so nothing published before discovery
 completes is lost; sim_node's first cycle therefore goes out only when every subscriber is matched.
+
+Time: every node runs with `use_sim_time` (the graph's time is sim_node's /clock), and nothing runs on a
+sim-time timer: the watchdog (and sim_node's realtime pacing) run on the steady clock, so they fire before the
+first /clock and whatever /clock does. End: once a node has done the run's last cycle (`stop_time_s`) and
+every reader acknowledged its outputs, it exits 0 by itself.
+
+Names: topics are the contract's relative names, so `__ns:=/m1` moves the whole machine (with /clock remapped
+to /m1/clock for rclpy's time source) and TF frame ids get the prefix "m1/". Parameters are read-only but
+for the ones a node declares `live` (compensator_node's strategy settings that may change mid-run).
 """
 
 from __future__ import annotations
@@ -18,8 +27,11 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy._rclpy_pybind11 import RCLError
+from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.task import Future
 
 from hybridpos import contract
@@ -68,6 +80,10 @@ class ContractPublisher:
             self._held.clear()
         return not self._held
 
+    def acknowledged(self) -> bool:
+        """Nothing held, and every reliable reader acknowledged every message published."""
+        return self.flush() and self._pub.wait_for_all_acked(Duration(seconds=0))
+
 
 class ContractNode(Node):
     """Base of the four nodes: parameters `config_file`, `stop_time_s`, `extra_subscribers`, `remap_outputs`."""
@@ -79,6 +95,9 @@ class ContractNode(Node):
         super().__init__(name, **node_options)
         self._contract_pubs: list[ContractPublisher] = []
         self._checks: dict[str, Callable[[Any], Any]] = {}
+        self._float_parameters: set[str] = set()
+        self.frame_prefix = contract.frame_prefix(self.get_namespace())
+        self.frame_id = self.frame_prefix + contract.FRAME_ID
         config_file = self.declare(
             "config_file", str(DEFAULT_CONFIG), "resolved machine configuration YAML (hybridpos.config)")
         self.config: MachineConfig = load_config(config_file)
@@ -94,9 +113,15 @@ class ContractNode(Node):
         self._startup_deadline_s = time.monotonic() + self.config.timing.startup_timeout_s
         self._diag_pub = self.contract_publisher(contract.DIAGNOSTICS)
         self.status_log = StatusLog(self.get_name(), self.period_ns)
-        self.stopped = Future()  # completes with the error that ends the node (see guarded)
+        self.stopped = Future()  # completes with the error that ends the node (see guarded), None at its end
+        self._done_since_s: float | None = None
+        self.add_pre_set_parameters_callback(self._as_declared_types)
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.create_timer(WATCHDOG_PERIOD_S, self.guarded(self._on_watchdog))
+        self.steady_timer(WATCHDOG_PERIOD_S, self._on_watchdog)
+
+    def steady_timer(self, period_s: float, callback: Callable[[], None]) -> None:
+        """A guarded timer on the steady clock: it runs whatever /clock does (use_sim_time)."""
+        self.create_timer(period_s, self.guarded(callback), clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def guarded(self, callback: Callable[..., None]) -> Callable[..., None]:
         """Wrap a callback so an exception ends the node through `stopped` under any executor
@@ -116,15 +141,18 @@ class ContractNode(Node):
 
     def declare(self, name: str, default: Any, description: str, *, lo: float | None = None,
                 hi: float | None = None, choices: tuple[str, ...] = (),
-                check: Callable[[Any], Any] | None = None) -> Any:
+                check: Callable[[Any], Any] | None = None, live: bool = False) -> Any:
         """Declare a parameter with description and range (or choices) and return its validated value.
 
         The value given on the command line (`-p name:=value`) is checked before rclpy sees it, by `check` (e.g.
         the StrategySettings model, so the node refuses a value with the same message as the CLI) or else by
         type, range and choices; an integer is a valid value of a float parameter. A bad value ends the node with
-        one line naming the parameter (exit 2), never an rclpy traceback."""
+        one line naming the parameter (exit 2), never an rclpy traceback. A parameter is read-only unless `live`
+        (the subclass applies a change of it at run time: `_on_set_parameters`)."""
         descriptor = ParameterDescriptor(description=description + (f" (one of: {', '.join(choices)})"
-                                                                     if choices else ""))
+                                                                     if choices else ""), read_only=not live)
+        if isinstance(default, float):
+            self._float_parameters.add(name)
         if lo is not None and hi is not None and isinstance(default, float):
             descriptor.floating_point_range = [FloatingPointRange(from_value=lo, to_value=hi, step=0.0)]
         elif lo is not None and hi is not None and isinstance(default, int) and not isinstance(default, bool):
@@ -139,6 +167,11 @@ class ContractNode(Node):
                                 f"parameter '{name}': {exc}") from None
         return self.declare_parameter(name, value, descriptor, ignore_override=True).value
 
+    def _as_declared_types(self, params: list[Parameter]) -> list[Parameter]:
+        """An integer set on a float parameter (`ros2 param set ... cutoff_frequency_hz 5`) becomes a float."""
+        return [Parameter(p.name, value=float(p.value)) if p.name in self._float_parameters
+                and p.type_ == Parameter.Type.INTEGER else p for p in params]
+
     def _on_set_parameters(self, params: list[Any]) -> SetParametersResult:
         for p in params:
             try:
@@ -152,14 +185,14 @@ class ContractNode(Node):
     def contract_publisher(self, topic: Topic) -> ContractPublisher:
         """Under replay (`remap_outputs`) the per-cycle outputs and /diagnostics go to /replay/..."""
         remapped = self._remap and (topic.per_cycle or topic is contract.DIAGNOSTICS)
-        name = contract.replay_name(topic) if remapped else topic.name
+        name = contract.replay_name(topic).lstrip("/") if remapped else topic.relative
         required = len(topic.consumers) + self._extra if topic.per_cycle else 0
         pub = ContractPublisher(self, topic, name, 0 if self._remap else required)
         self._contract_pubs.append(pub)
         return pub
 
     def subscribe(self, topic: Topic, callback: Callable[[Any], None]) -> None:
-        self.create_subscription(topic_class(topic), topic.name, self.guarded(callback), qos_profile(topic.qos))
+        self.create_subscription(topic_class(topic), topic.relative, self.guarded(callback), qos_profile(topic.qos))
 
     def finished(self, k: int) -> bool:
         """True once cycle k lies beyond the run's last cycle."""
@@ -175,8 +208,15 @@ class ContractNode(Node):
         """(topics missing, stamp awaited) for the watchdog; subclasses override."""
         return [], 0
 
+    def done(self) -> bool:
+        """The node has done the run's last cycle; subclasses override."""
+        return False
+
     def _on_watchdog(self) -> None:
         now = time.monotonic()
+        if self.done():
+            self._end(now)
+            return
         for pub in self._contract_pubs:
             pub.flush()
         if not self.outputs_matched:
@@ -188,6 +228,17 @@ class ContractNode(Node):
                                 "(startup_timeout_s); is every node running in the same ROS_DOMAIN_ID?")
         topics, stamp = self.waiting_for()
         self.watchdog.check(now, topics, stamp)
+
+    def _end(self, now: float) -> None:
+        """After the last cycle: exit 0 once every output is acknowledged (a reader that never acknowledges,
+        say a viewer that hangs, is given lockstep_timeout_s)."""
+        if self._done_since_s is None:
+            self._done_since_s = now
+        acknowledged = all([p.acknowledged() for p in self._contract_pubs])
+        if acknowledged or now - self._done_since_s > self.config.timing.lockstep_timeout_s:
+            if not acknowledged:
+                self.get_logger().warning("some reader did not acknowledge the last messages; exiting anyway")
+            self.stopped.set_result(None)
 
     def diagnose(self, stamp_ns: int, level: int, name: str, message: str, values: dict[str, str] | None = None,
                  *, force: bool = False) -> None:
@@ -266,8 +317,10 @@ def run_node(node_class: type[ContractNode], args: list[str] | None = None) -> N
         node.get_logger().info(f"started: pid {os.getpid()}, ROS_DOMAIN_ID {node.context.get_domain_id()}, "
                                + (f"last cycle {node.last_cycle}" if node.last_cycle is not None else "no last cycle"))
         spin_until_done(executor, node.stopped)
-        if node.stopped.done():
+        if node.stopped.done() and node.stopped.result() is not None:
             raise node.stopped.result()
+        if node.stopped.done():
+            node.get_logger().info(f"finished: last cycle {node.last_cycle} done, every output acknowledged")
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except HybridposError as exc:

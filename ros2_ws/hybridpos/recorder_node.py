@@ -5,7 +5,9 @@
 
 Subscribes with the contract QoS and writes the serialized bytes as received (hybridpos.bagwriter).
 `--all` adds every other topic of the graph as it appears, `--topics` records exactly the names given
-(both include remapped contract topics; hybridpos.bagtopics). The program (`--program FILE`, else the
+(both include remapped contract topics; hybridpos.bagtopics). Run under a namespace (`-r __ns:=/m1`) it records
+that machine's contract topics, /m1/machine/command and the rest, under those names, with the namespace in the
+metadata (hybridpos.bagio reads them as the contract names). The program (`--program FILE`, else the
 `program_file` of the graph's trajectory_node), the configuration (`--attach config=FILE`, else sim_node's
 `config_file`) and compensator_node's strategy parameters are attached, the graph's ones as soon as the
 nodes answer, so a bag recorded by hand is scored like one of `hybridpos run`.
@@ -25,6 +27,7 @@ SingleThreadedExecutor fallback) needs about 0.55 core for 500 cycles/s.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 import time
 from collections.abc import Callable
@@ -44,6 +47,7 @@ from hybridpos.bagwriter import (
     CONFIG_ATTACHMENT,
     END_STAMP_KEY,
     LATEST_STAMP,
+    NAMESPACE_KEY,
     PROGRAM_ATTACHMENT,
     PROGRAM_NAME_KEY,
     BagWriter,
@@ -85,7 +89,7 @@ class RecorderNode(Node):
         self._waiting: set[str] = set()
         for topic in contract.TOPICS if wanted is None else [contract.TOPICS_BY_NAME[n] for n in wanted
                                                               if n in contract.TOPICS_BY_NAME]:
-            self._record(topic)
+            self._record(dataclasses.replace(topic, name=self.resolve_topic_name(topic.relative)))
         if wanted is not None or everything:
             self.create_timer(DISCOVERY_PERIOD_S, self._discover)
         self.create_timer(0.05, self._maybe_finish)
@@ -252,6 +256,8 @@ def main(argv: list[str] | None = None) -> int:
         rclpy.init(args=full)
         node = RecorderNode(writer.write if writer else _watch_only(seen), on_topic, args.end_stamp_ns,
                             set(args.topics) if args.topics else None, args.all)
+        if writer is not None and node.get_namespace() != "/":
+            writer.add_metadata({NAMESPACE_KEY: node.get_namespace()})
         facts = GraphFacts(node, writer, need_program=PROGRAM_ATTACHMENT not in attachments,
                            need_config=CONFIG_ATTACHMENT not in attachments,
                            need_strategy="strategy" not in metadata) if writer else None

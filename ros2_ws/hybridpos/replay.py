@@ -9,6 +9,11 @@ variations and faults, as the run gave it: hybridpos.config.node_config), the ru
 the contract (`node_io`): inputs are the topics that list it as a consumer, outputs the per-cycle topics it
 publishes.
 
+Live parameters: a compensator_node run whose parameters were set mid-run has in its bag a status
+"compensator_node: parameters" stamped at the first cycle under the new values (compensator_node.node);
+replay sets those values on the re-run node before it publishes that cycle's inputs, so it changes them at
+the same cycle boundary.
+
 Lockstep, cycle k: publish the recorded inputs stamped t_k (with /clock when recorded), then wait until
 every output stamped t_k is back; a node that does not answer within `timeout_s` ends the replay naming
 the stamp (RunFailed, exit 1). This order suits every node: sim_node's outputs at t_k follow its inputs
@@ -32,8 +37,8 @@ from pathlib import Path
 
 import numpy as np
 
-from compensator_node.strategy import StrategySettings
-from hybridpos import contract
+from compensator_node.strategy import PARAMETERS_STATUS, StrategySettings, setting_from_text
+from hybridpos import cdrread, contract
 from hybridpos.bagio import BagInfo, open_bag
 from hybridpos.bagwriter import (
     CONFIG_ATTACHMENT,
@@ -58,6 +63,7 @@ from hybridpos.launcher import (
 REPLAY_NODE_NAME = "hybridpos_replay"
 REPLAY_DIAGNOSTICS = replace(contract.DIAGNOSTICS, name=contract.replay_name(contract.DIAGNOSTICS))
 SPIN_S = 0.002
+DRAIN_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -90,6 +96,7 @@ class ReplayPlan:
     stamps_ns: np.ndarray  # t_k of the replayed cycles
     inputs: dict[str, dict[int, bytes]]  # recorded input messages (and /clock) by stamp
     parameters: dict[str, object]  # restored node parameters, files excluded
+    changes: dict[int, dict[str, object]]  # live parameters set mid-run: stamp of the first cycle -> values
 
     def expected(self, t_ns: int) -> list[str]:
         """The /replay/... topics the node must answer for t_k (its /clock only where one was recorded)."""
@@ -106,9 +113,18 @@ def _restored_parameters(node: str, metadata: dict[str, str]) -> dict[str, objec
     for f in fields(StrategySettings):
         text = metadata.get(f.name, "")
         if text:
-            kind = type(f.default)
-            out[f.name] = text.lower() == "true" if kind is bool else kind(text)
+            out[f.name] = setting_from_text(f.name, text)
     return out
+
+
+def _live_changes(node: str, info: BagInfo) -> dict[int, dict[str, object]]:
+    """compensator_node's live parameter changes as recorded on /diagnostics (stamp -> values)."""
+    channel = info.messages.get(contract.DIAGNOSTICS.name)
+    if node != contract.COMPENSATOR or channel is None:
+        return {}
+    return {s.stamp_ns: {k: setting_from_text(k, v) for k, v in s.values.items()}
+            for data in channel.data for s in cdrread.diagnostic_array(data)
+            if s.name == f"{contract.COMPENSATOR}: {PARAMETERS_STATUS}"}
 
 
 def plan_replay(info: BagInfo, node: str) -> ReplayPlan:
@@ -139,7 +155,7 @@ def plan_replay(info: BagInfo, node: str) -> ReplayPlan:
     if not stamps:
         raise BagError(f"{info.path}: no stamp at which every input of {node} was recorded")
     return ReplayPlan(info, io, np.array(stamps, dtype=np.int64), inputs,
-                      _restored_parameters(node, info.metadata))
+                      _restored_parameters(node, info.metadata), _live_changes(node, info))
 
 
 @dataclass(frozen=True)
@@ -219,6 +235,7 @@ class _Session:
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
+        from rclpy.parameter_client import AsyncParameterClient
 
         from hybridpos.bagwriter import header_stamp_ns
         from hybridpos.rosio import qos_profile, topic_class
@@ -244,6 +261,7 @@ class _Session:
             subs = [node.create_subscription(topic_class(t), t.name, partial(on_output, t.name), qos_profile(t.qos),
                                              raw=True)
                     for t in (*self.plan.io.replayed, REPLAY_DIAGNOSTICS)]
+            self.parameters = AsyncParameterClient(node, self.plan.io.node) if self.plan.changes else None
             self.child.start(private_environment(lease.domain_id))
             needed = [pubs[t.name] for t in self.plan.io.inputs]
             self._spin_until(executor, lambda: all(p.get_subscription_count() for p in needed)
@@ -265,6 +283,8 @@ class _Session:
             if rate is not None:
                 due = t0_wall + contract.ns_to_seconds(t_ns - stamps[0]) / rate
                 self._spin_until(executor, lambda due=due: time.monotonic() >= due, None, str)
+            if t_ns in self.plan.changes:
+                self._set_parameters(executor, t_ns)
             for name, pub in pubs.items():
                 data = self.plan.inputs[name].get(t_ns)
                 if data is not None:
@@ -273,6 +293,22 @@ class _Session:
                 self._await_answer(executor, t_ns, stamps[k - 1] if k else None)
             if self.progress:
                 self.progress(k + 1, len(stamps))
+
+    def _set_parameters(self, executor: object, t_ns: int) -> None:
+        """Set the live parameters recorded at t_k on the re-run node (it applies them at its next cycle)."""
+        from rclpy.parameter import Parameter
+
+        values = self.plan.changes[t_ns]
+        assert self.parameters is not None
+        self._spin_until(executor, lambda: self.parameters.services_are_ready(), self.startup_s,
+                         lambda: f"{self.plan.io.node}'s parameter services did not come up")
+        future = self.parameters.set_parameters([Parameter(k, value=v) for k, v in values.items()])
+        self._spin_until(executor, future.done, self.timeout_s,
+                         lambda: f"{self.plan.io.node} did not answer the parameter set of stamp {t_ns} ns")
+        refused = [r.reason for r in future.result().results if not r.successful]
+        if refused:
+            raise RunFailed(f"{self.plan.io.node} refused the parameters recorded at stamp {t_ns} ns: "
+                            f"{'; '.join(refused)}")
 
     def _await_answer(self, executor: object, t_ns: int, previous_ns: int | None) -> None:
         expected = self.plan.expected(t_ns)
@@ -290,10 +326,17 @@ class _Session:
 
     def _spin_until(self, executor: object, done: Callable[[], bool], timeout_s: float | None,
                     why: Callable[[], str]) -> None:
-        """Spin until `done()`; RunFailed at the deadline or when the re-run node exits."""
+        """Spin until `done()`; RunFailed at the deadline or when the re-run node exits (exit 0 after its last
+        cycle is its normal end: what it sent, acknowledged before it exited, is taken first)."""
         deadline = None if timeout_s is None else time.monotonic() + timeout_s
         while not done():
             code = self.child.poll()
+            if code == 0:
+                drained = time.monotonic() + DRAIN_S
+                while not done() and time.monotonic() < drained:
+                    executor.spin_once(timeout_sec=SPIN_S)  # type: ignore[attr-defined]
+                if done():
+                    return
             if code is not None:
                 tail = self.child.tail()
                 error = BadInputError if code == 2 else RunFailed

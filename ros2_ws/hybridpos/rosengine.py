@@ -10,6 +10,7 @@ hybridpos.run_failure).
 from __future__ import annotations
 
 import tempfile
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -70,7 +71,7 @@ def plan_graph(program_path: Path, settings: StrategySettings, config: MachineCo
     k_last = last_cycle(duration_s, config)
     stop_time_s = k_last * config.timing.control_period_s
     config_files = write_node_configs(config, run_dir)
-    common = {"stop_time_s": stop_time_s, "extra_subscribers": extra_subscribers}
+    common = {"stop_time_s": stop_time_s, "extra_subscribers": extra_subscribers, "use_sim_time": True}
     params: dict[str, dict[str, object]] = {
         contract.SIM: {**common, **({"mode": mode} if mode else {})},
         contract.TRAJECTORY: {**common, "program_file": str(program_path.resolve()), "interpreter": interpreter},
@@ -95,14 +96,27 @@ def plan_graph(program_path: Path, settings: StrategySettings, config: MachineCo
     return GraphPlan(params, k_last, config_files[contract.SIM], metadata)
 
 
+def namespace_args(namespace: str) -> list[str]:
+    """ROS arguments that put a process under `namespace` (none for the default one), /clock included: rclpy's
+    time source subscribes the absolute /clock, which a namespace does not move."""
+    if not namespace.strip("/"):
+        return []
+    return ["-r", f"__ns:={contract.namespaced('', namespace)}",
+            "-r", f"{contract.CLOCK.name}:={contract.namespaced(contract.CLOCK.name, namespace)}"]
+
+
 def run_ros(program_path: str | Path, settings: StrategySettings, config: MachineConfig, *,
             bag_path: Path | None, mode: str | None = None, interpreter: str = "builtin",
-            live_view: tuple[str, int] | None = None, node_args: dict[str, list[str]] | None = None,
+            live_view: tuple[str, int] | None = None, namespace: str = "", user_ros_args: Sequence[str] = (),
+            domain_id: int | None = None, node_args: dict[str, list[str]] | None = None,
             helpers: dict[str, list[str]] | None = None) -> RosRun:
     """Run the graph to the program's end plus the settle time; the bag (if any) is closed on return.
     `live_view` = (host, port) serves the run to Foxglove (hybridpos.live_view); the graph starts once the live
-    view is subscribed too, so it shows the run from its first cycle. `node_args` and `helpers` go to the
-    launcher (hybridpos.launcher.Graph: remaps, the ROS engine's test fixtures)."""
+    view is subscribed too, so it shows the run from its first cycle. `namespace` runs the machine (nodes,
+    recorder, live view) under it; `user_ros_args` (`-p`, `--params-file FILE`, remaps) go to every node after
+    ours, so they win; the compensator's parameters are then recorded as the node has them (asked by the
+    recorder), not as `settings` says. `domain_id`: that ROS domain instead of a private one. `node_args` and
+    `helpers` go to the launcher (hybridpos.launcher.Graph: remaps, the ROS engine's test fixtures)."""
     program_path = Path(program_path)
     if bag_path is not None:
         writable_file(bag_path, "bag")
@@ -110,17 +124,25 @@ def run_ros(program_path: str | Path, settings: StrategySettings, config: Machin
         run_dir = Path(tmp)
         plan = plan_graph(program_path, settings, config, run_dir, mode=mode, interpreter=interpreter,
                           extra_subscribers=1 if live_view is None else 2)
+        metadata = dict(plan.metadata)
+        if user_ros_args:
+            for key in settings_metadata(settings):
+                metadata.pop(key, None)
         recorder = ["--end-stamp-ns", str(contract.stamp_ns(plan.k_last, config.timing.control_period_ns))]
         if bag_path is None:
             recorder.append("--no-write")
         else:
             recorder += ["--out", str(bag_path), "--program", str(program_path.resolve()),
                          "--attach", f"config={plan.config_file}"]
-        for key, value in plan.metadata.items():
+        for key, value in metadata.items():
             recorder += ["--metadata", f"{key}={value}"]
+        ns = namespace_args(namespace)
+        recorder += ["--ros-args", *ns] if ns else []
         stop_time_s = plan.k_last * config.timing.control_period_s
         timeout_s = RUN_TIMEOUT_MARGIN_S + config.timing.startup_timeout_s + 100.0 * stop_time_s
-        viewer = None if live_view is None else ["--host", live_view[0], "--port", str(live_view[1])]
-        launch = Graph(plan.params, recorder, run_dir / "logs", bag_path, live_view_args=viewer, node_args=node_args,
-                       helpers=helpers).run(timeout_s)
+        viewer = None if live_view is None else ["--host", live_view[0], "--port", str(live_view[1]),
+                                                 *(["--ros-args", *ns] if ns else [])]
+        extra = {node: [*ns, *user_ros_args, *(node_args or {}).get(node, [])] for node in contract.NODES}
+        launch = Graph(plan.params, recorder, run_dir / "logs", bag_path, live_view_args=viewer, node_args=extra,
+                       helpers=helpers).run(timeout_s, domain_id)
     return RosRun(bag_path, plan.k_last + 1, stop_time_s, launch)

@@ -64,10 +64,10 @@ def _point(pva: Pva, t_ns: int) -> JointTrajectoryPoint:
         accelerations=array.array("d", pva.a.tobytes()), time_from_start=Duration(sec=sec, nanosec=nanosec))
 
 
-def pva_to_msg(segment: PvaSegment, joint_names: tuple[str, ...]) -> JointTrajectory:
+def pva_to_msg(segment: PvaSegment, joint_names: tuple[str, ...], frame_id: str = FRAME_ID) -> JointTrajectory:
     msg = JointTrajectory(joint_names=list(joint_names))
     msg.header.stamp = to_time(segment.t0_ns)
-    msg.header.frame_id = FRAME_ID
+    msg.header.frame_id = frame_id
     msg.points = [_point(segment.start, 0), _point(segment.end, round(segment.duration_s * NS_PER_S))]
     return msg
 
@@ -92,7 +92,7 @@ def _fine_fields() -> list[PointField]:
     return [PointField(name=n, offset=8 * i, datatype=PointField.FLOAT64, count=1) for i, n in enumerate(FINE_FIELDS)]
 
 
-def fine_to_msg(stamp_ns: int, t_rel_s: np.ndarray, points_m: np.ndarray) -> PointCloud2:
+def fine_to_msg(stamp_ns: int, t_rel_s: np.ndarray, points_m: np.ndarray, frame_id: str = FRAME_ID) -> PointCloud2:
     """One point per fine time: x, y, z (m) and t (s relative to the stamp, in (−T, 0])."""
     n = len(t_rel_s)
     data = np.empty((n, 4))
@@ -101,7 +101,7 @@ def fine_to_msg(stamp_ns: int, t_rel_s: np.ndarray, points_m: np.ndarray) -> Poi
     msg = PointCloud2(height=1, width=n, fields=_fine_fields(), is_bigendian=False, point_step=FINE_POINT_STEP,
                       row_step=FINE_POINT_STEP * n, is_dense=True)
     msg.header.stamp = to_time(stamp_ns)
-    msg.header.frame_id = FRAME_ID
+    msg.header.frame_id = frame_id
     msg.data = array.array("B", data.tobytes())
     return msg
 
@@ -116,13 +116,14 @@ def msg_to_fine(msg: PointCloud2) -> tuple[np.ndarray, np.ndarray]:
 
 
 def transforms_to_msg(stamp_ns: int, parents: tuple[str, ...], children: tuple[str, ...], translations_m: np.ndarray,
-                      rotations_xyzw: np.ndarray) -> TFMessage:
-    """One TransformStamped per child, all stamped `stamp_ns`: translation (m) and rotation (x, y, z, w)."""
+                      rotations_xyzw: np.ndarray, prefix: str = "") -> TFMessage:
+    """One TransformStamped per child, all stamped `stamp_ns`: translation (m) and rotation (x, y, z, w); frame
+    ids with `prefix` (contract.frame_prefix: the machine's namespace)."""
     stamp = to_time(stamp_ns)
     out = []
     for parent, child, t, q in zip(parents, children, translations_m.tolist(), rotations_xyzw.tolist()):
-        tf = TransformStamped(child_frame_id=child)
-        tf.header.stamp, tf.header.frame_id = stamp, parent
+        tf = TransformStamped(child_frame_id=prefix + child)
+        tf.header.stamp, tf.header.frame_id = stamp, prefix + parent
         tf.transform.translation.x, tf.transform.translation.y, tf.transform.translation.z = t
         tf.transform.rotation.x, tf.transform.rotation.y, tf.transform.rotation.z, tf.transform.rotation.w = q
         out.append(tf)

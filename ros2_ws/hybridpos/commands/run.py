@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import re
 import time
 from pathlib import Path
 
@@ -38,8 +39,31 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_interpreter_option(p)
     p.add_argument("--mode", choices=("lockstep", "realtime"), help="override timing.mode (ROS engine)")
     add_live_view_options(p)
+    p.add_argument("--namespace", default="", metavar="NAME",
+                   help="run the machine under the ROS namespace NAME (its topics, /clock, /tf and /diagnostics "
+                        "as /NAME/..., TF frames NAME/...), so several machines share one ROS domain (ROS engine)")
+    p.add_argument("--domain-id", type=int, metavar="N",
+                   help="run in ROS_DOMAIN_ID N, shared with what else runs there (default: a free private one; "
+                        "give machines in one domain different --namespace; ROS engine)")
+    p.add_argument("--params-file", type=Path, metavar="FILE",
+                   help="ROS parameters YAML given to every node after hybridpos' own (ROS engine)")
     p.add_argument("--json", action="store_true", help="print the score as JSON")
+    p.add_argument("--ros-args", nargs=argparse.REMAINDER, default=[], metavar="ARG",
+                   help="everything after it goes to every node as ROS arguments, after hybridpos' own "
+                        "(e.g. --ros-args -p compensator_node:cutoff_frequency_hz:=5.0; ROS engine; last option)")
     p.set_defaults(func=handle)
+
+
+NAMESPACE_TOKEN = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+
+
+def check_namespace(namespace: str) -> None:
+    """A ROS namespace: tokens of letters, digits and underscores (not starting with a digit) separated by '/'."""
+    tokens = namespace.strip("/").split("/") if namespace.strip("/") else []
+    bad = [t for t in tokens if not NAMESPACE_TOKEN.fullmatch(t)]
+    if bad or "//" in namespace:
+        raise BadInputError(f"--namespace {namespace!r}: not a ROS namespace (tokens of letters, digits and '_', "
+                            "not starting with a digit, separated by '/': e.g. m1 or plant/m1)")
 
 
 def _print_score(recording: object, bag: Path | None, as_json: bool, *, complete: bool) -> None:
@@ -65,6 +89,19 @@ def handle(args: argparse.Namespace) -> int:
                             "or open the bag in Foxglove afterwards)")
     if args.foxglove is not None and not 0 < args.foxglove < 65536:
         raise BadInputError(f"--foxglove {args.foxglove}: not a TCP port (1-65535)")
+    ros_only = [flag for flag, given in (("--namespace", args.namespace), ("--params-file", args.params_file),
+                                         ("--ros-args", args.ros_args), ("--domain-id", args.domain_id is not None))
+                if given]
+    if ros_only and args.engine == "batch":
+        raise BadInputError(f"{', '.join(ros_only)}: for the ROS graph's nodes; the batch engine has none "
+                            "(use --engine ros)")
+    check_namespace(args.namespace)
+    if args.domain_id is not None and not 0 <= args.domain_id <= 232:
+        raise BadInputError(f"--domain-id {args.domain_id}: a ROS domain id is 0-232")
+    if args.params_file is not None and not args.params_file.is_file():
+        raise BadInputError(f"--params-file {args.params_file}: no such file")
+    user_ros_args = [*(["--params-file", str(args.params_file.resolve())] if args.params_file else []),
+                     *args.ros_args]
     config = config_from_args(args)
     settings = validate(StrategySettings(args.strategy, args.filter_order, args.cutoff_frequency_hz,
                                          model_dir=str(args.model_dir or ""),
@@ -106,7 +143,8 @@ def handle(args: argparse.Namespace) -> int:
         print(f"live view: Foxglove -> Open connection -> ws://{live_view[0]}:{live_view[1]}", flush=True)
     try:
         run = run_ros(args.program, settings, config, bag_path=bag, mode=args.mode, interpreter=args.interpreter,
-                      live_view=live_view)
+                      live_view=live_view, namespace=args.namespace, user_ros_args=user_ros_args,
+                      domain_id=args.domain_id)
     except RunFailed:
         if bag is not None and bag.is_file():  # the launcher closed the bag: score what was recorded
             print(f"bag: {bag}")
