@@ -22,7 +22,8 @@ from tests.graph.test_replay import COMMANDS, assert_bit_identical, commands
 PROGRAM = PROGRAM_DIR / "corner_r5.ngc"
 SETTINGS = StrategySettings("frequency_split")
 SET_AT_S = 0.3  # sim time at which the client sets the parameters (the corner runs ~1.4 s)
-REFUSED, ACCEPTED = {"cutoff_frequency_hz": 600.0}, {"cutoff_frequency_hz": 6, "filter_order": 2}
+# 500 Hz is within the descriptor's range (rclpy refuses beyond it itself) but not below the Nyquist limit: StrategySettings
+REFUSED, ACCEPTED = {"cutoff_frequency_hz": 500.0}, {"cutoff_frequency_hz": 6, "filter_order": 2}
 
 
 @pytest.fixture(scope="module")
@@ -82,7 +83,7 @@ def _changes(bag: Path) -> list[tuple[int, dict[str, str]]]:
 
 def test_a_refused_value_is_answered_and_changes_nothing(live_run: tuple[Path, list[object]]) -> None:
     refused, accepted = live_run[1]
-    assert not refused.successful and "'cutoff_frequency_hz' = 600 is out of range" in refused.reason
+    assert not refused.successful and "'cutoff_frequency_hz' = 500 is out of range [0.01, 500) Hz" in refused.reason
     assert accepted.successful
     assert len(_changes(live_run[0])) == 1  # only the accepted set is recorded
 
