@@ -22,7 +22,7 @@ from tests.graph.test_replay import COMMANDS, assert_bit_identical, commands
 PROGRAM = PROGRAM_DIR / "corner_r5.ngc"
 SETTINGS = StrategySettings("frequency_split")
 SET_AT_S = 0.3  # sim time at which the client sets the parameters (the corner runs ~1.4 s)
-# 500 Hz is within the descriptor's range (rclpy refuses beyond it itself) but not below the Nyquist limit: StrategySettings
+# 500 Hz: within the descriptor's range (rclpy refuses beyond it by itself), not below the Nyquist limit
 REFUSED, ACCEPTED = {"cutoff_frequency_hz": 500.0}, {"cutoff_frequency_hz": 6, "filter_order": 2}
 
 
@@ -46,7 +46,7 @@ def live_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[objec
     def target() -> None:
         try:
             run_ros(PROGRAM, SETTINGS, load_config(), bag_path=bag, domain_id=lease.domain_id)
-        except BaseException as exc:  # noqa: BLE001 (reported by the test)
+        except BaseException as exc:  # reported by the test
             failure.append(exc)
 
     thread = threading.Thread(target=target)
