@@ -51,3 +51,16 @@ def test_a_node_by_hand_answers_a_bad_value_with_one_line_and_exit_2() -> None:
     assert done.returncode == 2
     assert done.stderr.strip() == ("compensator_node: error: parameter 'cutoff_frequency_hz' = 0.005 is out of range "
                                    "[0.01, ∞] Hz")
+
+
+def test_only_the_live_settings_can_be_set_at_run_time(ros_context: object) -> None:
+    """A live setting is accepted (an integer for a float too) and waits for the next cycle; every other
+    parameter is read-only."""
+    node = CompensatorNode(context=ros_context, parameter_overrides=[Parameter("strategy", value="frequency_split")])
+    (live,) = node.set_parameters([Parameter("cutoff_frequency_hz", value=5)])
+    assert live.successful and node.get_parameter("cutoff_frequency_hz").value == 5.0
+    assert node.settings.cutoff_frequency_hz == 3.0  # until the next cycle boundary
+    for name, value in (("strategy", "none"), ("stop_time_s", 1.0), ("config_file", "x.yaml")):
+        (result,) = node.set_parameters([Parameter(name, value=value)])
+        assert not result.successful and "read-only" in result.reason
+    node.destroy_node()
