@@ -1,5 +1,6 @@
-"""Two machines in one ROS domain under different namespaces: no crosstalk, each bag as a private run's;
-and the nodes run by hand on sim time end by themselves after stop_time_s (exit 0)."""
+"""Two machines in one ROS domain under different namespaces: no crosstalk, each bag as a private run's (one
+with a parameters file passed through to its nodes); and the nodes run by hand on sim time end by themselves
+after stop_time_s (exit 0)."""
 
 from __future__ import annotations
 
@@ -27,12 +28,16 @@ def test_two_machines_in_one_domain_do_not_hear_each_other(tmp_path: Path) -> No
     config = load_config()
     lease = DomainLease()
     runs = {"m1": StrategySettings("none"), "m2": StrategySettings("frequency_split")}
+    params_file = tmp_path / "params.yaml"  # m2's nodes get it after hybridpos' own arguments: it wins
+    params_file.write_text("/**/compensator_node:\n  ros__parameters:\n    cutoff_frequency_hz: 5\n")
+    user_args = {"m1": [], "m2": ["--params-file", str(params_file)]}
+    ran = {"m1": runs["m1"], "m2": StrategySettings("frequency_split", cutoff_frequency_hz=5.0)}
     failures: list[BaseException] = []
 
     def run(ns: str) -> None:
         try:
             run_ros(PROGRAM, runs[ns], config, bag_path=tmp_path / f"{ns}.mcap", namespace=ns,
-                    domain_id=lease.domain_id)
+                    domain_id=lease.domain_id, user_ros_args=user_args[ns])
         except BaseException as exc:  # reported below
             failures.append(exc)
 
@@ -45,10 +50,11 @@ def test_two_machines_in_one_domain_do_not_hear_each_other(tmp_path: Path) -> No
     finally:
         lease.release()
     assert not failures, failures
-    for ns, settings in runs.items():
+    for ns, settings in ran.items():
         bag = tmp_path / f"{ns}.mcap"
         info = open_bag(bag)
         assert info.metadata[NAMESPACE_KEY] == f"/{ns}"
+        assert info.metadata["cutoff_frequency_hz"] == repr(settings.cutoff_frequency_hz)  # as the node had it
         assert info.topics[contract.MACHINE_COMMAND.name].name == f"/{ns}/machine/command"
         for topic in (contract.CLOCK, contract.TF, contract.TF_STATIC, contract.DIAGNOSTICS):
             assert info.topics[topic.name].name == f"/{ns}{topic.name}"
