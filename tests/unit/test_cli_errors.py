@@ -53,3 +53,17 @@ def test_the_live_view_needs_the_ros_graph_and_a_port(capsys: pytest.CaptureFixt
                                                       message: str) -> None:
     code, err = _run(capsys, "run", "ros2_ws/programs/corner_r5.ngc", "--no-bag", *args)
     assert code == 2 and message in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--namespace", "1st"], "--namespace '1st': not a ROS namespace"),
+    (["--namespace", "m1//a"], "--namespace 'm1//a': not a ROS namespace"),
+    (["--engine", "batch", "--namespace", "m1"], "--namespace: for the ROS graph's nodes"),
+    (["--engine", "batch", "--ros-args", "-p", "x:=1"], "--ros-args: for the ROS graph's nodes"),
+    (["--params-file", "no_such.yaml"], "--params-file no_such.yaml: no such file"),
+    (["--domain-id", "300"], "--domain-id 300: a ROS domain id is 0-232"),
+])
+def test_ros_pass_through_options_are_checked_before_the_run(capsys: pytest.CaptureFixture[str], args: list[str],
+                                                             message: str) -> None:
+    code, err = _run(capsys, "run", "ros2_ws/programs/corner_r5.ngc", "--no-bag", *args)
+    assert code == 2 and message in err and "Traceback" not in err
