@@ -104,6 +104,15 @@ def ros_args(params: dict[str, object]) -> list[str]:
     return args
 
 
+def namespace_args(namespace: str) -> list[str]:
+    """ROS arguments that put a process under `namespace` (none for the default one), /clock included: rclpy's
+    time source subscribes the absolute /clock, which a namespace does not move."""
+    if not namespace.strip("/"):
+        return []
+    return ["-r", f"__ns:={contract.namespaced('', namespace)}",
+            "-r", f"{contract.CLOCK.name}:={contract.namespaced(contract.CLOCK.name, namespace)}"]
+
+
 @dataclass
 class Child:
     name: str

@@ -43,6 +43,7 @@ from hybridpos.bagio import BagInfo, open_bag
 from hybridpos.bagwriter import (
     CONFIG_ATTACHMENT,
     CONTRACT_VERSION_KEY,
+    NAMESPACE_KEY,
     PROGRAM_ATTACHMENT,
     PROGRAM_NAME_KEY,
     BagWriter,
@@ -55,6 +56,7 @@ from hybridpos.launcher import (
     DomainLease,
     console_script,
     loopback_dds_environment,
+    namespace_args,
     private_environment,
     ros_args,
     stop,
@@ -200,7 +202,9 @@ def replay(bag: str | Path, node: str, *, out_path: Path | None = None, rate: fl
         program = work / (plan.info.metadata.get(PROGRAM_NAME_KEY) or "program.ngc")
         program.write_bytes(plan.info.attachments[PROGRAM_ATTACHMENT].data)
         params["program_file"] = str(program)
-    argv = [console_script(node), *ros_args(params), *(["--ros-args", *user_ros_args] if user_ros_args else [])]
+    namespace = plan.info.metadata.get(NAMESPACE_KEY, "")  # a machine recorded under a namespace: re-run in it
+    argv = [console_script(node), *ros_args(params), *namespace_args(namespace),
+            *(["--ros-args", *user_ros_args] if user_ros_args else [])]
     metadata = {**plan.info.metadata, "replay_node": node, "replay_of": str(bag),
                 "replay_mode": "lockstep" if rate is None else f"open_loop_x{rate:g}",
                 "replay_ros_args": " ".join(argv[1:])}
@@ -246,11 +250,12 @@ class _Session:
         rclpy.init(context=context, domain_id=lease.domain_id)
         node = None
         try:
-            node = Node(REPLAY_NODE_NAME, context=context)
+            node = Node(REPLAY_NODE_NAME, context=context,
+                        namespace=self.plan.info.metadata.get(NAMESPACE_KEY) or None)  # names relative to it
             executor = SingleThreadedExecutor(context=context)
             executor.add_node(node)
             order = [t for t in (contract.CLOCK, *self.plan.io.inputs) if t.name in self.plan.inputs]
-            pubs = {t.name: node.create_publisher(topic_class(t), t.name, qos_profile(t.qos))
+            pubs = {t.name: node.create_publisher(topic_class(t), t.relative, qos_profile(t.qos))
                     for t in dict.fromkeys(order)}
 
             def on_output(name: str, data: bytes) -> None:
@@ -258,8 +263,8 @@ class _Session:
                 if name in self.answered:
                     self.answered[name].add(header_stamp_ns(data))
 
-            subs = [node.create_subscription(topic_class(t), t.name, partial(on_output, t.name), qos_profile(t.qos),
-                                             raw=True)
+            subs = [node.create_subscription(topic_class(t), t.relative, partial(on_output, t.name),
+                                             qos_profile(t.qos), raw=True)
                     for t in (*self.plan.io.replayed, REPLAY_DIAGNOSTICS)]
             self.parameters = AsyncParameterClient(node, self.plan.io.node) if self.plan.changes else None
             self.child.start(private_environment(lease.domain_id))

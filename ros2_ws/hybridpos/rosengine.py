@@ -19,7 +19,7 @@ from compensator_node.strategy import StrategySettings, settings_metadata
 from hybridpos import contract
 from hybridpos.config import MACHINE_NODES, MachineConfig, node_config
 from hybridpos.engine import last_cycle
-from hybridpos.launcher import Graph, LaunchResult
+from hybridpos.launcher import Graph, LaunchResult, namespace_args
 from hybridpos.output_path import writable_file
 from trajectory_node.gcode import program_reader
 from trajectory_node.planner import plan_sections
@@ -94,15 +94,6 @@ def plan_graph(program_path: Path, settings: StrategySettings, config: MachineCo
                 "contract_version": str(contract.CONTRACT_VERSION), "program": reader.name,
                 "config_hash": config.config_hash(), "interpreter": interpreter}
     return GraphPlan(params, k_last, config_files[contract.SIM], metadata)
-
-
-def namespace_args(namespace: str) -> list[str]:
-    """ROS arguments that put a process under `namespace` (none for the default one), /clock included: rclpy's
-    time source subscribes the absolute /clock, which a namespace does not move."""
-    if not namespace.strip("/"):
-        return []
-    return ["-r", f"__ns:={contract.namespaced('', namespace)}",
-            "-r", f"{contract.CLOCK.name}:={contract.namespaced(contract.CLOCK.name, namespace)}"]
 
 
 def run_ros(program_path: str | Path, settings: StrategySettings, config: MachineConfig, *,

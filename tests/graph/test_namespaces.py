@@ -17,8 +17,9 @@ from hybridpos import contract, engine
 from hybridpos.bagio import load_recording, open_bag
 from hybridpos.bagwriter import NAMESPACE_KEY
 from hybridpos.config import PROGRAM_DIR, load_config
-from hybridpos.launcher import DomainLease, console_script, private_environment
-from hybridpos.rosengine import namespace_args, run_ros
+from hybridpos.launcher import DomainLease, console_script, namespace_args, private_environment
+from hybridpos.replay import replay
+from hybridpos.rosengine import run_ros
 
 PROGRAM = PROGRAM_DIR / "corner_r5.ngc"
 STORE = get_typestore(Stores.ROS2_JAZZY)
@@ -66,6 +67,10 @@ def test_two_machines_in_one_domain_do_not_hear_each_other(tmp_path: Path) -> No
         stamps = ros.machine_command.stamps_ns
         assert np.all(np.diff(stamps) == config.timing.control_period_ns)  # one machine's cycles, no other's
         np.testing.assert_array_equal(ros.machine_command.p1, batch.machine_command.p1)
+    replayed = replay(tmp_path / "m2.mcap", contract.COMPENSATOR, out_path=tmp_path / "m2_replay.mcap").out_path
+    for topic in (contract.MACHINE_COMMAND, contract.SCANNER_COMMAND):  # re-run in m2: the same bytes, frame ids too
+        assert open_bag(replayed).messages[contract.replay_name(topic)].data == open_bag(
+            tmp_path / "m2.mcap").messages[topic.name].data
 
 
 def test_nodes_by_hand_on_sim_time_end_by_themselves_after_stop_time_s(tmp_path: Path) -> None:
