@@ -39,6 +39,7 @@ class SimNode(ContractNode):
         super().__init__(self.node_name, **node_options)
         if self.get_parameter("use_sim_time").value:  # the launcher gives it to every node; this one makes /clock
             self.set_parameters([Parameter("use_sim_time", value=False)])
+            self.get_logger().info("use_sim_time ignored: sim_node publishes /clock")
         timing = self.config.timing
         self.mode = self.declare("mode", timing.mode, "lockstep waits for every command; realtime paces "
                                  "to the wall clock", choices=("lockstep", "realtime"))

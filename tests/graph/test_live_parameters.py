@@ -78,7 +78,8 @@ def live_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[objec
 
 
 def _changes(bag: Path) -> list[tuple[int, dict[str, str]]]:
-    return [(d.stamp_ns, d.values) for d in load_recording(bag).diagnostics if d.name == PARAMETERS_STATUS]
+    name = f"{contract.COMPENSATOR}: {PARAMETERS_STATUS}"
+    return [(d.stamp_ns, d.values) for d in load_recording(bag).diagnostics if d.name == name]
 
 
 def test_a_refused_value_is_answered_and_changes_nothing(live_run: tuple[Path, list[object]]) -> None:
