@@ -18,27 +18,35 @@ as J_v / J(δ = 0) rises from 0.2 to 0.35. Why: a machine that differs in someth
 (damping) makes δ_v wander for a moment (up to ±2 %) and the blend worse than the identified model (corner r5,
 bridge damping −30 %: 121 µm against 54 µm fixed); measured J_v / J(0) there ≥ 0.37 (5th percentile while
 |δ_v| > 0.5 %), on frequency mismatches ≤ 0.16 (95th percentile; mass +20 %: 0.014); with the gate the damping
-cases are the fixed model's figures. The output is the hat-function blend of the two members around δ̂, which is
-first-order exact between members 2 % apart (measured: the 50/50 blend of δ = ∓2 % on the nominal plant 8.7 µm,
-the exact member 8.9 µm). Residuals:
+cases are the fixed model's figures (gate measured with the B_m × f⁻² family; with this one, 0.1–0.25 or
+0.3–0.5 changed none of ramp −3 %, r18 at 50 m/min −3 %, damping −30 %). The output is the hat-function blend
+of the two members around δ̂. Grid step 1 % (`adaptive_step_percent`): with 2 % the blend of two members is
+further from the member in between, and this family is sharp in frequency (corner r5 at −3 %: f = 0.975 gives
+28.6 µm, 0.97 17.3 µm): the ramp −3 % went from 25.8 to 28.2 µm (memory 0.03 s; mousehole −3 % / −5 %:
+8.8 / 18.4 against 9.2 / 19.0 µm).
+Residuals:
   acc      kinematic: r_i = â_i(t − τ) − sf(t), â_i the second difference of member i's TCP estimate p* + ê_i
            (posterior), τ the accelerometer lag the identified model holds (mode_family.accelerometer_lag_s, x:
            0.212 ms). The accelerometer measures the TCP's acceleration whatever the model, so the member whose
            error estimate moves as the accelerometer says is the right one. The members' own acc innovations do
            not tell it: on a plant with the mode 3 % low their rms is smallest for δ ≈ −1.5 % while the contour
            error is smallest at −3 % (f = 0.985: 0.158 m/s², 0.97: 0.229 m/s²; contour 89 vs 18 µm).
-  current  no accelerometer: the innovation of the linear scale (the scale innovation gave, mousehole nominal /
-           mode −3 % / +3 %: 40.3 / 75.6 / 78.0 µm; the current's innovation 51.6 / 52.8 / 124.1 µm; both 51.4 /
-           92.4 / 113.3 µm; fixed kalman_current 43.7 / 304.6 / 204.8 µm). Biased like acc's innovations
-           (δ̂ −1.4 % for −3 %), so the gain is smaller.
-Memory (`adaptive_memory_s`, 0 = these defaults): acc 0.03 s (mousehole, mode −3 % / +3 % / −5 % / ramp −3 %
-over the cut: 19.0 / 15.6 / 31.5 / 24.6 µm; 0.1 s: 20.4 / 16.4 / 34.4 / 40.3 µm), current 0.1 s (0.03 s: 45.6 /
-90.0 / 93.9 µm; 0.3 s: 39.6 / 81.0 / 81.1 µm for nominal / −3 % / +3 %).
+  current  no accelerometer: the innovation of the current, band-passed like acc's residual (mousehole nominal /
+           mode −3 % / +3 %, memory 0.3 s: 43.7 / 45.0 / 78.8 µm; the linear scale's innovation, used with the
+           B_m × f⁻² family, gives with this family 43.7 / 92.2 / 74.5 µm: it settles on δ̂ ≈ −2.1 % for −3 %,
+           and a member 1.5 % short costs 160 µm; fixed kalman_current 43.7 / 304.6 / 204.8 µm).
+Memory (`adaptive_memory_s`, 0 = these defaults), measured through the batch engine on the recorded plant:
+  acc 0.025 s: ramp −3 % over the cut / mousehole −5 % / corner r2 at −3 %: 24.9 / 22.2 / 23.7 µm; 0.02 s: 25.0 /
+      26.9 / 22.8; 0.03 s: 25.8 / 18.4 / 24.4; 0.04 s: ramp 28.3 (the ramp wants a short memory, the −5 %
+      mousehole a long one). Smoothing δ̂ (first order, 5 or 15 ms) did not help the ramp and cost the corners.
+  current 0.3 s (0.1 s: 43.7 / 47.9 / 79.7 µm).
 Faults (DESIGN §10): the bank is an estimator like the fixed one (compensator_node.kalman_bank), so
 kalman_strategy's fault monitor and degradation act on it unchanged; while a measurement of an axis is left out
 its weights are frozen (the residuals would follow the faulty sensor, a stuck accelerometer's or a NaN scale's).
-Known limits (hybridpos.bench.accuracy_robust): the family has no damping parameter (bridge damping −30 %: 38 µm, the
-fixed model's), and on the corners the residual at −3 % has a slow part the family does not explain (r5: 34 µm).
+Known limits (hybridpos.bench.accuracy_robust): the family has no damping parameter (bridge damping −30 %: 38 µm,
+the fixed model's; mode_family says why a damping dimension did not help), and the r18 corner at 50 m/min at −3 %
+stays at 35 µm: the exact member f = 0.97 alone gives 29.6 µm there (0.965 / 0.975: 69.3 / 57.8), so the
+family, not the tracker, limits it (the identified model on the nominal plant: 10.7 µm).
 """
 
 from __future__ import annotations
@@ -178,10 +186,10 @@ class KalmanAdaptive(KalmanEstimation):
     """Shared body of the adaptive strategies; `models` maps axis index → the nominal machine's model; a
     `memory_s` of 0 takes the class' measured `default_memory_s`."""
 
-    default_memory_s = 0.03
+    default_memory_s = 0.025
 
     def __init__(self, config: MachineConfig, models: dict[int, StateSpaceModel], max_hold_cycles: int = 5,
-                 tuning: KalmanTuning = KalmanTuning(), offsets: Sequence[float] = tuple(bank_offsets(8.0, 2.0)),
+                 tuning: KalmanTuning = KalmanTuning(), offsets: Sequence[float] = tuple(bank_offsets(8.0, 1.0)),
                  memory_s: float = 0.0) -> None:
         super().__init__(config, models, max_hold_cycles, tuning)
         self._sigma = measurement_std(config, self.signal)
@@ -214,17 +222,17 @@ class KalmanAdaptive(KalmanEstimation):
             r = f.kinematic_residual(float(setpoint.start.p[axis]), float(sensors.specific_force_m_s2[axis]) - g,
                                      self.period_s)
             return None if r is None else r / self._sigma[1]
-        return f.estimator.innovations[:, 0] / self._sigma[0]
+        return f.estimator.innovations[:, 1] / self._sigma[1]
 
 
 class KalmanAccAdaptive(KalmanAdaptive):
     name, signal = "kalman_acc_adaptive", "acc"
-    default_memory_s = 0.03
+    default_memory_s = 0.025
 
 
 class KalmanCurrentAdaptive(KalmanAdaptive):
     name, signal = "kalman_current_adaptive", "current"
-    default_memory_s = 0.1
+    default_memory_s = 0.3
 
 
 def make_adaptive(settings: StrategySettings, config: MachineConfig, models: dict[int, StateSpaceModel],

@@ -12,19 +12,27 @@ frequency |s|/2π ≤ `max_frequency_hz` and a damping ratio −Re s/|s| ≤ `ma
 
 Member at frequency scale f (`moved_model`), in modal form A = V Λ V⁻¹, B_m = V⁻¹ B, C_m = C V:
     λ → exp(f s T)                    natural frequency × f, damping ratio kept;
-    B_m row × f⁻²                     the mode's response to the motion (a base-excited mode's displacement);
-    C_m column of the 2nd output × f²  acceleration (acc) or spring force (cur) of that displacement;
+    B_m row × f⁻¹                     a base-excited mode q̈ + 2ζω q̇ + ω² q = −β ẍ has the residue −β/(2jω_d)
+                                      at its pole: the displacement's residue goes with 1/ω (its static gain
+                                      with 1/ω², the pole's move giving the other 1/ω);
+    C_m column of the 2nd output × f²  acceleration (acc) or spring force (cur) of that displacement (∝ ω² q);
     then the velocity input's static gain restored to the identified one (identify.with_dc_gain): it comes from the
     ±v0 runs' means and the slow poles, not from the mode (the acceleration's static gain moves with the mode).
-Chosen by measurement (kalman_acc's estimator on one member, mousehole 21 m/min, batch engine, noise on, the
-plant's first bridge mode −3 % / +3 %, max contour µm; the nominal model gives 169.6 / 90.4):
-    residues kept (λ only), f = 0.97:                       146.3 / —
-    B_m × f⁻², f = 0.97:                                    121.2 / —
-    B_m × f⁻², 2nd output × f², f = 0.97 / 1.03:             21.1 / 56.2
-    the same, both inputs' static gains restored:            18.2 / 16.5
-    the same, the velocity's static gain restored (this):    17.1 / 16.3
-Damping: scaling ζ (also with the residue rotated as a model identified on a −30 %-damping plant shows) changed
-the −30 % case by < 2 µm either way, so the family has one parameter, f.
+Chosen by measurement (kalman_acc's estimator on one member, batch engine, noise on, the plant's first bridge mode
+−3 % / +3 %, max contour µm, mousehole 21 m/min and corner r5; the nominal model gives 169.6 / 90.4 and 158.2 on r5):
+    residues kept (λ only), f = 0.97:                            146.3 / —
+    B_m × f⁻², f = 0.97:                                         121.2 / —
+    B_m × f⁻², 2nd output × f², f = 0.97 / 1.03:                  21.1 / 56.2
+    the same, the velocity's static gain restored:               17.1 / 16.3,  r5 33.0
+    B_m × f⁻¹, 2nd output × f², velocity's static gain (this):     8.9 /  8.8,  r5 17.3 (without the static gain
+                                                                 restored 22.6 / —, r5 27.8; B_m × f⁻³: 26.6, r5 49.5)
+    (mousehole ±5 % with f = 0.95 / 1.05: 14.7 / 13.6). kalman_current, f = 0.97 at −3 % / 1.03 at +3 %: 46.5 / 90.0
+    (B_m × f⁻²: 48.8 / 141.3).
+Damping: a member with ζ × 0.866 (the ratio a model identified on the bridge-damping −30 % plant shows; its
+response to a motion then matches that model's within 2 % from 3 to 80 Hz) gives 39.9 µm on that plant against
+38.1 for the identified model (ζ × 0.6 / 0.7 / 0.8: 47.5 / 43.5 / 40.9 µm), while the model identified there
+gives 8.9 µm (52.8 µm on the nominal plant): what it gets right is not the mode's response to the motion, so
+the family has one parameter, f.
 """
 
 from __future__ import annotations
@@ -66,7 +74,7 @@ def moved_model(model: StateSpaceModel, frequency_scale: float, max_frequency_hz
         if abs(s.imag) == 0.0 or abs(s) / (2 * np.pi) > max_frequency_hz or -s.real / abs(s) > max_damping_ratio:
             continue
         lam[i] = np.exp(f * s * T)
-        B_m[i] *= f**-2
+        B_m[i] *= f**-1
         C_m[second, i] *= f**2
     moved = StateSpaceModel((V @ np.diag(lam) @ V_inv).real, (V @ B_m).real, (C_m @ V_inv).real, model.D, T,
                             model.input_names, model.output_names, dict(model.metadata))

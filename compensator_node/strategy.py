@@ -81,12 +81,12 @@ class StrategySettings:
         "scheduled Kalman: grid of model positions; empty = the default grid", -10.0, 10.0, unit="m"))
     adaptive_range_percent: float = _setting(8.0, SettingSpec(
         "adaptive Kalman: the bank's models span the identified mode frequency ± this", 0.1, 30.0, unit="%"))
-    adaptive_step_percent: float = _setting(2.0, SettingSpec(
+    adaptive_step_percent: float = _setting(1.0, SettingSpec(
         "adaptive Kalman: frequency step between the bank's models (<= adaptive_range_percent)", 0.1, 30.0,
         unit="%"))
     adaptive_memory_s: float = _setting(0.0, SettingSpec(
-        "adaptive Kalman: forgetting time of the cost that picks the models; 0 = measured default (acc 0.03 s, "
-        "current 0.1 s)", 0.0, 10.0, unit="s"))
+        "adaptive Kalman: forgetting time of the cost that picks the models; 0 = measured default (acc 0.025 s, "
+        "current 0.3 s)", 0.0, 10.0, unit="s"))
 
     def __post_init__(self) -> None:
         for f in fields(self):

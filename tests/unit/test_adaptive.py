@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.signal import cont2discrete
 
 from compensator_node.adaptive import KalmanAccAdaptive, ModeScaleTracker, bank_offsets, make_adaptive
 from compensator_node.identify import dc_gain
@@ -42,6 +43,28 @@ def test_the_family_moves_the_structural_mode_and_keeps_the_rest() -> None:
         assert np.min(np.abs(continuous_poles(moved)[1] - s)) < 1e-6 * max(1.0, abs(s))
     np.testing.assert_allclose(dc_gain(moved, "v_cmd"), dc_gain(model, "v_cmd"), rtol=1e-9, atol=1e-12)
     assert moved.metadata["frequency_scale"] == 0.97
+
+
+def _base_excited(frequency_hz: float, damping_ratio: float = 0.05) -> StateSpaceModel:
+    """A mode carried by a commanded motion: q̈ + 2ζω q̇ + ω² q = −a*, outputs (lin = 0, acc = q̈, err = q)."""
+    w = 2 * np.pi * frequency_hz
+    a = np.array([[0.0, 1.0], [-w * w, -2 * damping_ratio * w]])
+    b = np.array([[0.0, 0.0], [-1.0, 0.0]])
+    c = np.array([[0.0, 0.0], a[1], [1.0, 0.0]])
+    d = np.array([[0.0, 0.0], [-1.0, 0.0], [0.0, 0.0]])
+    A, B, C, D, _ = cont2discrete((a, b, c, d), T, method="zoh")
+    meta = {"output_means": [0.0, 0.0, 0.0], "input_mean": [0.0, 0.0]}
+    return StateSpaceModel(A, B, C, D, T, ("a_cmd", "v_cmd"), ("lin", "acc", "err"), meta)
+
+
+@pytest.mark.parametrize("scale", [0.95, 0.97, 1.03, 1.05])
+def test_a_member_is_the_same_mode_on_a_softer_or_stiffer_structure(scale: float) -> None:
+    """The displacement's residue goes with 1/ω, the acceleration's with ω (mode_family): the member at scale f
+    answers a motion as the mode with ω × f does (the rule B_m × f⁻² was off by f⁻¹ on both outputs)."""
+    frequencies_hz = np.array([3.0, 10.0, 14.0, 16.0, 18.0, 25.0, 60.0])
+    moved = moved_model(_base_excited(16.0), scale).frequency_response(frequencies_hz)[:, 1:, 0]
+    truth = _base_excited(16.0 * scale).frequency_response(frequencies_hz)[:, 1:, 0]
+    np.testing.assert_allclose(moved, truth, rtol=2e-2)  # measured ≤ 1.6 % (the hold); f⁻²: ≥ 3 %
 
 
 def test_bank_offsets_span_the_range_in_steps_and_refuse_a_step_beyond_it() -> None:

@@ -41,11 +41,11 @@ def test_the_adaptive_strategy_keeps_nominal_accuracy_and_holds_a_mode_3_percent
     assert _mousehole(config, Variation("", 0), ("kalman_acc_adaptive",))["kalman_acc_adaptive"] <= 10 * UM  # 8.8
     for percent in (-3, 3):
         errors = _mousehole(config, Variation("first_mode", percent), ("kalman_acc", "kalman_acc_adaptive"))
-        assert errors["kalman_acc_adaptive"] <= 20 * UM < errors["kalman_acc"]  # 19.0 / 15.6 µm; fixed 170 / 90
+        assert errors["kalman_acc_adaptive"] <= 20 * UM < errors["kalman_acc"]  # 10.3 / 8.7 µm; fixed 170 / 90
 
 
 def test_the_adaptive_current_variant_stays_within_twice_its_nominal_error(config) -> None:  # type: ignore[no-untyped-def]
     nominal = _mousehole(config, Variation("", 0), ("kalman_current_adaptive",))["kalman_current_adaptive"]
     for percent in (-3, 3):
         varied = _mousehole(config, Variation("first_mode", percent), ("kalman_current_adaptive",))
-        assert varied["kalman_current_adaptive"] <= 2.0 * nominal  # 75.6 / 78.0 vs 40.3 µm
+        assert varied["kalman_current_adaptive"] <= 2.0 * nominal  # 44.1 / 80.5 vs 43.7 µm
