@@ -40,6 +40,8 @@ Memory (`adaptive_memory_s`, 0 = these defaults), measured through the batch eng
       26.9 / 22.8; 0.03 s: 25.8 / 18.4 / 24.4; 0.04 s: ramp 28.3 (the ramp wants a short memory, the −5 %
       mousehole a long one). Smoothing δ̂ (first order, 5 or 15 ms) did not help the ramp and cost the corners.
   current 0.3 s (0.1 s: 43.7 / 47.9 / 79.7 µm).
+Band of the residual: [f_m/2, 2 f_m] gives ramp −3 % / r18 at 50 m/min −3 % / mousehole −5 % / r2 −3 %: 24.9 /
+34.8 / 22.2 / 23.7 µm; [0.7, 1.4] f_m 25.2 / 33.5 / 15.5 / 29.7; [0.35, 3] f_m 21.8 / 34.1 / 23.1 / 29.3.
 Faults (DESIGN §10): the bank is an estimator like the fixed one (compensator_node.kalman_bank), so
 kalman_strategy's fault monitor and degradation act on it unchanged; while a measurement of an axis is left out
 its weights are frozen (the residuals would follow the faulty sensor, a stuck accelerometer's or a NaN scale's).

@@ -28,6 +28,11 @@ Chosen by measurement (kalman_acc's estimator on one member, batch engine, noise
                                                                  restored 22.6 / —, r5 27.8; B_m × f⁻³: 26.6, r5 49.5)
     (mousehole ±5 % with f = 0.95 / 1.05: 14.7 / 13.6). kalman_current, f = 0.97 at −3 % / 1.03 at +3 %: 46.5 / 90.0
     (B_m × f⁻²: 48.8 / 141.3).
+    The coupled mode is not quite a base-excited one: B_m × f^−0.5 matches the model identified on the −3 % plant
+    better (its mode ×0.9726, residue on err ×1.013 and on acc ×0.958; f^−0.5 gives 1.014 / 0.959, f⁻¹ 1.028 /
+    0.946) and its exact members are better (mousehole −5 % / +5 % 13.0 / 10.8, r5 12.4, r18 at 50 m/min 21.9,
+    r2 22.1 µm against 14.7 / 13.6, 17.3, 29.6, 30.2), but in the adaptive bank it made the ramp −3 % 27.0 µm
+    (memory 0.015–0.03 s: 26.8–28.6; with f⁻¹ 24.9) for corners r2–r20 18.5–8.9 µm and r18 at 50 m/min 27.7.
 Damping: a member with ζ × 0.866 (the ratio a model identified on the bridge-damping −30 % plant shows; its
 response to a motion then matches that model's within 2 % from 3 to 80 Hz) gives 39.9 µm on that plant against
 38.1 for the identified model (ζ × 0.6 / 0.7 / 0.8: 47.5 / 43.5 / 40.9 µm), while the model identified there
