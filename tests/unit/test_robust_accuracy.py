@@ -38,10 +38,10 @@ def _mousehole(config, variation: Variation, strategies: tuple[str, ...]) -> dic
 
 
 def test_the_adaptive_strategy_keeps_nominal_accuracy_and_holds_a_mode_3_percent_off(config) -> None:  # type: ignore[no-untyped-def]
-    assert _mousehole(config, Variation("", 0), ("kalman_acc_adaptive",))["kalman_acc_adaptive"] <= 10 * UM  # 8.8
+    assert _mousehole(config, Variation("", 0), ("kalman_acc_adaptive",))["kalman_acc_adaptive"] <= 10 * UM  # 8.5
     for percent in (-3, 3):
         errors = _mousehole(config, Variation("first_mode", percent), ("kalman_acc", "kalman_acc_adaptive"))
-        assert errors["kalman_acc_adaptive"] <= 20 * UM < errors["kalman_acc"]  # 10.3 / 8.7 µm; fixed 170 / 90
+        assert errors["kalman_acc_adaptive"] <= 20 * UM < errors["kalman_acc"]  # 9.7 / 8.3 µm; fixed 170 / 90
 
 
 def test_the_adaptive_current_variant_stays_within_twice_its_nominal_error(config) -> None:  # type: ignore[no-untyped-def]
