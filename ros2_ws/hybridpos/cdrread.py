@@ -167,8 +167,9 @@ def stamps(datas: Sequence[bytes]) -> np.ndarray:
     return _column(heads, 0, 1, "time").reshape(-1)
 
 
-def joint_trajectory(datas: Sequence[bytes], joints: Sequence[str]) -> dict[str, np.ndarray]:
-    """trajectory_msgs/JointTrajectory with two points: stamps (K,), p0 v0 a0 p1 v1 a1 (K, n), t1_ns (K,)."""
+def describe_joint_trajectory(joints: Sequence[str]) -> Callable[[Cursor], list[int]]:
+    """The walk of a two-point trajectory_msgs/JointTrajectory: values stamp, p0 v0 a0 p1 v1 a1 (joint order
+    of the message), effort0/1, t0/t1; returns the permutation into `joints`."""
 
     def describe(c: Cursor) -> list[int]:
         c.header()
@@ -184,6 +185,70 @@ def joint_trajectory(datas: Sequence[bytes], joints: Sequence[str]) -> dict[str,
             c.value(f"t{i}", "time", 1)
         return perm
 
+    return describe
+
+
+def describe_joint_state(joints: Sequence[str]) -> Callable[[Cursor], list[int]]:
+    """The walk of a sensor_msgs/JointState: values stamp, position, velocity, effort (each empty or one per
+    joint); returns the permutation into `joints`."""
+
+    def describe(c: Cursor) -> list[int]:
+        c.header()
+        perm = _permutation(c.strings(), joints)
+        for f in ("position", "velocity", "effort"):
+            if c.f64_seq(f) not in (0, len(joints)):
+                raise ValueError(f"JointState.{f} has the wrong length")
+        return perm
+
+    return describe
+
+
+def describe_imu(c: Cursor) -> None:
+    """sensor_msgs/Imu: values stamp and acc (linear_acceleration)."""
+    c.header()
+    c.skip("f8", 4 + 9 + 3 + 9)  # orientation, its covariance, angular velocity, its covariance
+    c.value("acc", "f8", 3)
+
+
+def describe_vector3_stamped(c: Cursor) -> None:
+    """geometry_msgs/Vector3Stamped: values stamp and vec."""
+    c.header()
+    c.value("vec", "f8", 3)
+
+
+def describe_point_cloud_xyzt(c: Cursor) -> tuple[int, int, dict[str, int]]:
+    """sensor_msgs/PointCloud2 with FLOAT64 fields x, y, z, t: value data; returns (points, point_step,
+    {field: byte offset in a point})."""
+    c.header()
+    height, width = c.u32(), c.u32()
+    fields = {}
+    for _ in range(c.u32()):
+        name, offset, datatype, count = c.string(), c.u32(), c.u8(), c.u32()
+        fields[name] = offset if datatype == POINT_FIELD_FLOAT64 and count == 1 else -1
+    if c.u8():
+        raise ValueError("big-endian PointCloud2 data")
+    step, _row_step = c.u32(), c.u32()
+    if step < 32:
+        raise ValueError(f"PointCloud2 point_step {step} is too small for four FLOAT64 fields")
+    missing = [f for f in "xyzt" if fields.get(f, -1) < 0]
+    if missing:
+        raise ValueError(f"PointCloud2 lacks FLOAT64 fields {missing}")
+    n = c.u32()
+    if n != height * width * step:
+        raise ValueError(f"PointCloud2 data has {n} bytes for {height}x{width} points of {step} bytes")
+    c.value("data", "u1", n)
+    return height * width, step, fields
+
+
+def cloud_xyzt(rows: np.ndarray, fields: dict[str, int]) -> list[np.ndarray]:
+    """x, y, z, t columns of PointCloud2 points given as a (N, point_step) byte matrix."""
+    return [np.ascontiguousarray(rows[:, fields[f] : fields[f] + 8]).view("<f8")[:, 0] for f in "xyzt"]
+
+
+def joint_trajectory(datas: Sequence[bytes], joints: Sequence[str]) -> dict[str, np.ndarray]:
+    """trajectory_msgs/JointTrajectory with two points: stamps (K,), p0 v0 a0 p1 v1 a1 (K, n), t1_ns (K,)."""
+
+    describe = describe_joint_trajectory(joints)
     groups = decode_groups(datas, describe)
     for g in groups:
         for f in ("p0", "v0", "a0", "p1", "v1", "a1"):
@@ -199,14 +264,7 @@ def joint_trajectory(datas: Sequence[bytes], joints: Sequence[str]) -> dict[str,
 def joint_state(datas: Sequence[bytes], joints: Sequence[str]) -> dict[str, np.ndarray]:
     """sensor_msgs/JointState: stamps (K,), position, velocity, effort (K, n), NaN where a field is empty."""
 
-    def describe(c: Cursor) -> list[int]:
-        c.header()
-        perm = _permutation(c.strings(), joints)
-        for f in ("position", "velocity", "effort"):
-            if c.f64_seq(f) not in (0, len(joints)):
-                raise ValueError(f"JointState.{f} has the wrong length")
-        return perm
-
+    describe = describe_joint_state(joints)
     groups = decode_groups(datas, describe)
     for g in groups:
         for f in ("position", "velocity", "effort"):
@@ -222,22 +280,13 @@ def joint_state(datas: Sequence[bytes], joints: Sequence[str]) -> dict[str, np.n
 def imu_linear_acceleration(datas: Sequence[bytes]) -> dict[str, np.ndarray]:
     """sensor_msgs/Imu: stamps (K,) and linear_acceleration (K, 3)."""
 
-    def describe(c: Cursor) -> None:
-        c.header()
-        c.skip("f8", 4 + 9 + 3 + 9)  # orientation, its covariance, angular velocity, its covariance
-        c.value("acc", "f8", 3)
-
-    return _simple(datas, describe, "acc")
+    return _simple(datas, describe_imu, "acc")
 
 
 def vector3_stamped(datas: Sequence[bytes]) -> dict[str, np.ndarray]:
     """geometry_msgs/Vector3Stamped: stamps (K,) and values (K, 3)."""
 
-    def describe(c: Cursor) -> None:
-        c.header()
-        c.value("vec", "f8", 3)
-
-    return _simple(datas, describe, "vec")
+    return _simple(datas, describe_vector3_stamped, "vec")
 
 
 def _simple(datas: Sequence[bytes], describe: Callable[[Cursor], None], name: str) -> dict[str, np.ndarray]:
@@ -259,33 +308,12 @@ def point_cloud_xyzt(datas: Sequence[bytes]) -> dict[str, np.ndarray]:
     points in message order.
     """
 
-    def describe(c: Cursor) -> tuple[int, int, dict[str, int]]:
-        c.header()
-        height, width = c.u32(), c.u32()
-        fields = {}
-        for _ in range(c.u32()):
-            name, offset, datatype, count = c.string(), c.u32(), c.u8(), c.u32()
-            fields[name] = offset if datatype == POINT_FIELD_FLOAT64 and count == 1 else -1
-        if c.u8():
-            raise ValueError("big-endian PointCloud2 data")
-        step, _row_step = c.u32(), c.u32()
-        if step < 32:
-            raise ValueError(f"PointCloud2 point_step {step} is too small for four FLOAT64 fields")
-        missing = [f for f in "xyzt" if fields.get(f, -1) < 0]
-        if missing:
-            raise ValueError(f"PointCloud2 lacks FLOAT64 fields {missing}")
-        n = c.u32()
-        if n != height * width * step:
-            raise ValueError(f"PointCloud2 data has {n} bytes for {height}x{width} points of {step} bytes")
-        c.value("data", "u1", n)
-        return height * width, step, fields
-
-    groups = decode_groups(datas, describe)
+    groups = decode_groups(datas, describe_point_cloud_xyzt)
     msg_stamp, msg_index, times, points = [], [], [], []
     for g in groups:
         count, step, fields = g.info
         rows = np.ascontiguousarray(g.columns["data"]).reshape(-1, step)
-        xyzt = [np.ascontiguousarray(rows[:, fields[f] : fields[f] + 8]).view("<f8")[:, 0] for f in "xyzt"]
+        xyzt = cloud_xyzt(rows, fields)
         stamp = np.repeat(g.columns["stamp"].reshape(-1), count)
         msg_stamp.append(stamp)
         msg_index.append(np.repeat(g.index, count))
@@ -337,3 +365,64 @@ def diagnostic_array(data: bytes) -> list[Status]:
             values[key] = c.string()
         out.append(Status(stamp, level, name, message, hardware_id, values))
     return out
+
+
+def _merged(ranges: list[tuple[int, int]]) -> list[tuple[int, int]]:
+    out: list[tuple[int, int]] = []
+    for start, end in sorted(ranges):
+        if out and start <= out[-1][1]:
+            out[-1] = (out[-1][0], max(end, out[-1][1]))
+        else:
+            out.append((start, end))
+    return out
+
+
+class MessageReader:
+    """Single messages of one topic, one at a time (the nodes' per-cycle path): the first message is walked
+    by `describe` (one of the describe_* functions); a later one with the same length and the same layout
+    bytes is read at the same offsets (every float64 value in one gather), any other is walked again. `read`
+    returns (what `describe` returned, {value name: float64 or uint8 array (a copy), or int ns for a 'time'
+    value})."""
+
+    def __init__(self, describe: Callable[[Cursor], Any]) -> None:
+        self._describe = describe
+        self._ref = b""
+        self._fixed: list[tuple[int, int]] = []
+        self._info: Any = None
+        self._gather = np.zeros(0, dtype=np.intp)  # the bytes of every f8 value, in order
+        self._f8: list[tuple[str, int, int]] = []  # (name, first, end) in the gathered float64 values
+        self._other: list[tuple[str, int, int, str]] = []  # (name, offset, count, kind) of time and u1 values
+
+    def _walk(self, data: bytes) -> None:
+        cursor = Cursor(data)
+        self._info = self._describe(cursor)
+        self._ref, self._fixed = data, _merged(cursor.fixed)
+        gather, self._f8, self._other, n = [], [], [], 0
+        for name, (offset, count, kind) in cursor.values.items():
+            if kind == "f8":
+                gather.append(np.arange(offset, offset + 8 * count))
+                self._f8.append((name, n, n + count))
+                n += count
+            else:
+                self._other.append((name, offset, count, kind))
+        self._gather = np.concatenate(gather) if gather else np.zeros(0, dtype=np.intp)
+
+    def read(self, data: bytes) -> tuple[Any, dict[str, Any]]:
+        ref = self._ref
+        if len(data) != len(ref) or not all(data[a:b] == ref[a:b] for a, b in self._fixed):
+            self._walk(data)
+        f8 = np.frombuffer(data, dtype=np.uint8)[self._gather].view("<f8")
+        out: dict[str, Any] = {name: f8[first:end] for name, first, end in self._f8}
+        for name, offset, count, kind in self._other:
+            if kind == "time":
+                sec, nanosec = struct.unpack_from("<iI", data, offset)
+                out[name] = sec * NS_PER_S + nanosec
+            else:
+                out[name] = np.frombuffer(data, dtype=np.uint8, count=count, offset=offset).copy()
+        return self._info, out
+
+
+def stamp(data: bytes, offset: int = 4) -> int:
+    """The builtin_interfaces/Time at byte `offset` of one message (4: header.stamp or Clock.clock)."""
+    sec, nanosec = struct.unpack_from("<iI", data, offset)
+    return int(sec * NS_PER_S + nanosec)

@@ -119,25 +119,35 @@ def _f64(values: np.ndarray) -> np.ndarray:
 # --- one function per contract type: K messages of one topic as a (K, L) byte matrix ------------------
 
 
-def clock_rows(stamps_ns: np.ndarray) -> np.ndarray:
+def clock_layout() -> Layout:
     """rosgraph_msgs/Clock."""
     layout = Layout()
     layout.time(0, STAMP)
-    return layout.rows(stamps_ns, {})
+    return layout
+
+
+def clock_rows(stamps_ns: np.ndarray) -> np.ndarray:
+    return clock_layout().rows(stamps_ns, {})
+
+
+def joint_state_layout(names: Sequence[str], fields: Sequence[str]) -> Layout:
+    """sensor_msgs/JointState with the arrays `fields` (among position, velocity, effort) set, the others empty."""
+    layout = Layout()
+    layout.header(0)
+    layout.strings(names)
+    for field in ("position", "velocity", "effort"):
+        layout.f64_array(np.zeros(len(names)) if field in fields else np.zeros(0), field)
+    return layout
 
 
 def joint_state_rows(stamps_ns: np.ndarray, names: Sequence[str], **columns: np.ndarray) -> np.ndarray:
     """sensor_msgs/JointState; `columns` among position, velocity, effort, each (K, n); the others empty."""
     k = len(stamps_ns)
-    layout = Layout()
-    layout.header(0)
-    layout.strings(names)
-    for field in ("position", "velocity", "effort"):
-        layout.f64_array(np.zeros(len(names)) if field in columns else np.zeros(0), field)
-    return layout.rows(stamps_ns, {f: _f64(v).reshape(k, -1) for f, v in columns.items()})
+    return joint_state_layout(names, tuple(columns)).rows(stamps_ns, {f: _f64(v).reshape(k, -1)
+                                                                      for f, v in columns.items()})
 
 
-def imu_rows(stamps_ns: np.ndarray, linear_acceleration: np.ndarray) -> np.ndarray:
+def imu_layout() -> Layout:
     """sensor_msgs/Imu with only linear_acceleration set (identity orientation, covariance[0] = −1)."""
     layout = Layout()
     layout.header(0)
@@ -148,23 +158,27 @@ def imu_rows(stamps_ns: np.ndarray, linear_acceleration: np.ndarray) -> np.ndarr
     layout.f64_array(np.zeros(9), sequence=False)
     layout.f64_array(np.zeros(3), "linear_acceleration", sequence=False)
     layout.f64_array(np.zeros(9), sequence=False)
-    return layout.rows(stamps_ns, {"linear_acceleration": _f64(linear_acceleration)})
+    return layout
 
 
-def vector3_stamped_rows(stamps_ns: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+def imu_rows(stamps_ns: np.ndarray, linear_acceleration: np.ndarray) -> np.ndarray:
+    return imu_layout().rows(stamps_ns, {"linear_acceleration": _f64(linear_acceleration)})
+
+
+def vector3_stamped_layout() -> Layout:
     """geometry_msgs/Vector3Stamped."""
     layout = Layout()
     layout.header(0)
     layout.f64_array(np.zeros(3), "vector", sequence=False)
-    return layout.rows(stamps_ns, {"vector": _f64(vectors)})
+    return layout
 
 
-def fine_cloud_rows(stamps_ns: np.ndarray, t_rel_s: np.ndarray, points_m: np.ndarray) -> np.ndarray:
-    """sensor_msgs/PointCloud2 of n fine samples per message (FLOAT64 x, y, z, t; see hybridpos.rosio).
+def vector3_stamped_rows(stamps_ns: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+    return vector3_stamped_layout().rows(stamps_ns, {"vector": _f64(vectors)})
 
-    t_rel_s (n,) is the same in every message; points_m is (K·n, 3), message after message.
-    """
-    k, n = len(stamps_ns), len(t_rel_s)
+
+def fine_cloud_layout(n: int) -> Layout:
+    """sensor_msgs/PointCloud2 of n fine samples (FLOAT64 x, y, z, t; see hybridpos.rosio); slot `data`."""
     step = 8 * len(FINE_FIELDS)
     layout = Layout()
     layout.header(0)
@@ -181,29 +195,47 @@ def fine_cloud_rows(stamps_ns: np.ndarray, t_rel_s: np.ndarray, points_m: np.nda
     layout.u32(step * n)
     layout.u8_sequence(bytes(step * n), "data")
     layout.u8(1)  # is_dense
-    data = np.empty((k, n, 4), dtype="<f8")
-    data[:, :, :3] = np.asarray(points_m).reshape(k, n, 3)
-    data[:, :, 3] = t_rel_s
-    return layout.rows(stamps_ns, {"data": data})
+    return layout
+
+
+def fine_cloud_data(t_rel_s: np.ndarray, points_m: np.ndarray) -> np.ndarray:
+    """The (..., n, 4) float64 x, y, z, t block of fine clouds: points_m (..., n, 3), t_rel_s (n,)."""
+    points_m = np.asarray(points_m)
+    data = np.empty((*points_m.shape[:-1], 4), dtype="<f8")
+    data[..., :3] = points_m
+    data[..., 3] = t_rel_s
+    return data
+
+
+def fine_cloud_rows(stamps_ns: np.ndarray, t_rel_s: np.ndarray, points_m: np.ndarray) -> np.ndarray:
+    """K fine clouds; t_rel_s (n,) is the same in every message; points_m is (K·n, 3), message after message."""
+    k, n = len(stamps_ns), len(t_rel_s)
+    data = fine_cloud_data(t_rel_s, np.asarray(points_m).reshape(k, n, 3))
+    return fine_cloud_layout(n).rows(stamps_ns, {"data": data})
+
+
+def joint_trajectory_layout(names: Sequence[str], duration_ns: int = 0) -> Layout:
+    """trajectory_msgs/JointTrajectory with two PVA points (time_from_start 0 and `duration_ns`, slot `t1`);
+    slots p0 v0 a0 p1 v1 a1."""
+    layout = Layout()
+    layout.header(0)
+    layout.strings(names)
+    layout.u32(2)
+    for i, t_ns in enumerate((0, duration_ns)):
+        for quantity in ("p", "v", "a"):
+            layout.f64_array(np.zeros(len(names)), f"{quantity}{i}")
+        layout.f64_array(np.zeros(0))  # effort
+        layout.time(t_ns, f"t{i}")
+    return layout
 
 
 def joint_trajectory_rows(stamps_ns: np.ndarray, names: Sequence[str], duration_ns: int,
                           start: tuple[np.ndarray, np.ndarray, np.ndarray],
                           end: tuple[np.ndarray, np.ndarray, np.ndarray]) -> np.ndarray:
-    """trajectory_msgs/JointTrajectory with two PVA points (time_from_start 0 and `duration_ns`);
-    `start` and `end` are (p, v, a), each (K, n)."""
-    layout = Layout()
-    layout.header(0)
-    layout.strings(names)
-    layout.u32(2)
-    values = {}
-    for i, (point, t_ns) in enumerate(((start, 0), (end, duration_ns))):
-        for quantity, column in zip(("p", "v", "a"), point):
-            layout.f64_array(np.zeros(len(names)), f"{quantity}{i}")
-            values[f"{quantity}{i}"] = _f64(column)
-        layout.f64_array(np.zeros(0))  # effort
-        layout.time(t_ns)
-    return layout.rows(stamps_ns, values)
+    """K two-point commands; `start` and `end` are (p, v, a), each (K, n)."""
+    values = {f"{quantity}{i}": _f64(column) for i, point in enumerate((start, end))
+              for quantity, column in zip(("p", "v", "a"), point)}
+    return joint_trajectory_layout(names, duration_ns).rows(stamps_ns, values)
 
 
 def diagnostic_array(stamp_ns: int, statuses: Sequence[tuple[int, str, str, str, Mapping[str, str]]]) -> bytes:
@@ -260,3 +292,25 @@ def string(text: str) -> bytes:
     layout = Layout()
     layout.string(text)
     return layout.data()
+
+
+class Template:
+    """One message of a Layout written again per cycle with a new stamp and new slot values: the nodes'
+    per-cycle path (a copy of the first message's bytes, the slots overwritten; no message object)."""
+
+    def __init__(self, layout: Layout) -> None:
+        self._buf = layout.data()
+        self._slots = dict(layout.slots)
+        self._stamp = layout.slots[STAMP][0]
+
+    def message(self, stamp_ns: int, values: Mapping[str, np.ndarray | bytes]) -> bytes:
+        """The message stamped `stamp_ns` with each slot's value (float64 values or raw bytes)."""
+        buf = bytearray(self._buf)
+        struct.pack_into("<iI", buf, self._stamp, *divmod(stamp_ns, NS_PER_S))
+        for name, value in values.items():
+            start, size = self._slots[name]
+            raw = value if isinstance(value, bytes) else np.asarray(value, dtype="<f8").tobytes()
+            if len(raw) != size:
+                raise ValueError(f"slot {name} holds {size} bytes per message, got {len(raw)}")
+            buf[start : start + size] = raw
+        return bytes(buf)

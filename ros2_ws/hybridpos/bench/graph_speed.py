@@ -1,5 +1,8 @@
-"""`hybridpos bench graph`: lockstep cycles per second of the four node processes with the recorder on.
-Required (a bound row, hybridpos.bench.bounds): >= 250 cycles/s; the batch figures carry their own.
+"""`hybridpos bench graph`: lockstep cycles per second of the four node processes with the recorder on,
+against the bare four-process rclpy ring of hybridpos.bench.chain_reference measured in the same run (just
+before and just after the graph; their mean is the reference). Required (a bound row,
+hybridpos.bench.bounds): graph cycles/s ÷ ring steps/s >= GRAPH_OVER_CHAIN_REQUIRED; absolute rates depend on
+the load of the machine and are reported only. The batch figures carry their own bounds.
 
 The rate is measured from the bag itself: the wall receive times (MCAP publish_time) of the first and
 the last /clock message, so process start-up and discovery are left out. CPU per process comes from
@@ -18,10 +21,12 @@ from mcap.reader import make_reader
 from compensator_node.strategy import StrategySettings
 from hybridpos import contract
 from hybridpos.bench.bounds import judge
+from hybridpos.bench.chain_reference import bench_chain
 from hybridpos.config import PROGRAM_DIR, MachineConfig, load_config
 from hybridpos.rosengine import run_ros
 
 DEFAULT_PROGRAM = PROGRAM_DIR / "mousehole.ngc"
+GRAPH_OVER_CHAIN_REQUIRED = 0.6
 
 
 def clock_receive_times_s(bag_path: Path) -> list[float]:
@@ -60,14 +65,20 @@ def bench_graph(program: Path = DEFAULT_PROGRAM, strategy: str = "frequency_spli
 
 
 def bench_graph_and_batch() -> dict[str, Any]:
-    """`hybridpos bench graph`: the ROS engine's lockstep rate, the batch engine's, and their ratio."""
+    """`hybridpos bench graph`: the ROS engine's lockstep rate against the bare ring's, and the batch engine's."""
     from hybridpos.bench.batch_speed import bench_batch
 
+    before = bench_chain()
     ros = bench_graph()
+    after = bench_chain()
     batch = bench_batch()
+    chain_steps_per_s = (before["steps_per_s"] + after["steps_per_s"]) / 2
+    ratio = ros["cycles_per_s"] / chain_steps_per_s
     ros_rtf = ros["realtime_factor"]
-    return {"ros": ros, "batch": batch, "batch_over_ros_realtime_factor": {
-        "no_bag": round(batch["batch"]["realtime_factor"] / ros_rtf, 1),
-        "with_bag": round(batch["batch_with_bag"]["realtime_factor"] / ros_rtf, 1)},
-        "required": [judge("lockstep rate, four node processes + recorder", ros["cycles_per_s"], lower=250.0,
-                           unit="cycles/s")]}
+    return {"ros": ros, "chain_reference": {"before": before, "after": after,
+                                            "steps_per_s": round(chain_steps_per_s, 1)},
+            "graph_over_chain": round(ratio, 3), "batch": batch, "batch_over_ros_realtime_factor": {
+                "no_bag": round(batch["batch"]["realtime_factor"] / ros_rtf, 1),
+                "with_bag": round(batch["batch_with_bag"]["realtime_factor"] / ros_rtf, 1)},
+            "required": [judge("lockstep cycles/s ÷ bare 4-process rclpy ring steps/s (same run)", ratio,
+                               lower=GRAPH_OVER_CHAIN_REQUIRED, unit="x", digits=3)]}
