@@ -20,14 +20,7 @@ from hybridpos.errors import HybridposError
 from hybridpos.lockstep import StampQueue, missing
 from hybridpos.nodebase import ContractNode, run_node
 from hybridpos.pva import PvaSegment
-from hybridpos.rosio import from_time, msg_to_pva, pva_to_msg
-
-
-def _frame(stamp_ns: int, scale: object, imu: object, current: object) -> SensorFrame:
-    acc = imu.linear_acceleration
-    return SensorFrame(stamp_ns, np.array(scale.position), np.array(scale.velocity), np.array([acc.x, acc.y, acc.z]),
-                       np.array(current.effort))
-
+from hybridpos.rawio import ImuReader, JointStateReader, PvaReader, PvaWriter, stamp_of
 
 ROS_SETTINGS = tuple(name for name in SETTING_SPECS if name != "schedule_y_m")  # a list parameter is awkward
 
@@ -41,11 +34,14 @@ class CompensatorNode(ContractNode):
         self.strategy = make_strategy(self.settings, self.config)
         self._machine = self.contract_publisher(contract.MACHINE_COMMAND)
         self._scanner = self.contract_publisher(contract.SCANNER_COMMAND)
+        self._machine_writer, self._scanner_writer = PvaWriter(contract.AXES), PvaWriter(contract.SCANNER_JOINTS)
+        self._setpoint_reader, self._imu_reader = PvaReader(contract.AXES), ImuReader()
+        self._scale_reader, self._current_reader = JointStateReader(contract.AXES), JointStateReader(contract.AXES)
         inputs = (contract.SETPOINT, *contract.SENSOR_TOPICS)
-        self._queues = {t.name: StampQueue(t.name, self.period_ns) for t in inputs}
+        self._queues: dict[str, StampQueue[bytes]] = {t.name: StampQueue(t.name, self.period_ns) for t in inputs}
         self.k = 0
         for topic in inputs:
-            self.subscribe(topic, lambda msg, name=topic.name: self._on_input(name, msg))
+            self.subscribe(topic, lambda data, name=topic.name: self._on_input(name, data), raw=True)
 
     def _declare_setting(self, name: str) -> Any:
         """A strategy setting as a ROS parameter: description and range from its SettingSpec."""
@@ -62,28 +58,32 @@ class CompensatorNode(ContractNode):
             StrategySettings(cutoff_frequency_hz=value).check_for_period(self.period_s)
         return value
 
-    def _on_input(self, name: str, msg: object) -> None:
-        stamp_ns = from_time(msg.header.stamp)
-        self._queues[name].put(stamp_ns, msg)
+    def _frame(self, stamp_ns: int) -> SensorFrame:
+        q = self._queues
+        _, scale = self._scale_reader.read(q[contract.LINEAR_SCALE.name].pop(stamp_ns))
+        _, acc = self._imu_reader.read(q[contract.ACCELEROMETER.name].pop(stamp_ns))
+        _, current = self._current_reader.read(q[contract.DRIVE_CURRENT.name].pop(stamp_ns))
+        return SensorFrame(stamp_ns, scale["position"], scale["velocity"], acc, current["effort"])
+
+    def _on_input(self, name: str, data: bytes) -> None:
+        self._queues[name].put(stamp_of(data), data)
         self.watchdog.progress(time.monotonic())
         q = self._queues
         while not self.finished(self.k):
             t_ns = contract.stamp_ns(self.k, self.period_ns)
             if missing(q.values(), t_ns):
                 return
-            setpoint = msg_to_pva(q[contract.SETPOINT.name].pop(t_ns))
-            frame = _frame(t_ns, q[contract.LINEAR_SCALE.name].pop(t_ns), q[contract.ACCELEROMETER.name].pop(t_ns),
-                           q[contract.DRIVE_CURRENT.name].pop(t_ns))
+            setpoint = self._setpoint_reader.read(q[contract.SETPOINT.name].pop(t_ns))
+            frame = self._frame(t_ns)
             try:
                 axes, scanner = self.strategy.step(setpoint, frame)
             except HybridposError as exc:  # a strategy that cannot go on: scanner to zero, controlled stop
-                self._scanner.publish(pva_to_msg(PvaSegment.hold(t_ns, self.period_s, np.zeros(3)),
-                                                 contract.SCANNER_JOINTS))
+                self._scanner.publish(self._scanner_writer.message(PvaSegment.hold(t_ns, self.period_s, np.zeros(3))))
                 self.fail(t_ns, exc)
             for status in cycle_reports(self.strategy, t_ns, self.status_log):  # fault statuses at once
                 self.publish_status(status)
-            self._machine.publish(pva_to_msg(axes, contract.AXES))
-            self._scanner.publish(pva_to_msg(scanner, contract.SCANNER_JOINTS))
+            self._machine.publish(self._machine_writer.message(axes))  # sim_node waits for this one
+            self._scanner.publish(self._scanner_writer.message(scanner))
             self.k += 1
 
     def waiting_for(self) -> tuple[list[str], int]:

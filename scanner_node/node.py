@@ -11,23 +11,12 @@ from __future__ import annotations
 import time
 from typing import Any
 
-import numpy as np
-from geometry_msgs.msg import Vector3Stamped
-
 from hybridpos import contract
 from hybridpos.errors import HybridposError
 from hybridpos.lockstep import StampQueue
 from hybridpos.nodebase import ContractNode, run_node
-from hybridpos.rosio import fine_to_msg, from_time, msg_to_fine, msg_to_pva, to_time
+from hybridpos.rawio import FineReader, FineWriter, PvaReader, Vector3Writer, stamp_of
 from scanner_node.scanner import Scanner, ScannerFault
-
-
-def _vector(stamp_ns: int, v: np.ndarray) -> Vector3Stamped:
-    msg = Vector3Stamped()
-    msg.header.stamp = to_time(stamp_ns)
-    msg.header.frame_id = contract.FRAME_ID
-    msg.vector.x, msg.vector.y, msg.vector.z = (float(c) for c in v)
-    return msg
 
 
 class ScannerNode(ContractNode):
@@ -39,11 +28,13 @@ class ScannerNode(ContractNode):
         self._state = self.contract_publisher(contract.SCANNER_STATE)
         self._actual = self.contract_publisher(contract.TCP_ACTUAL)
         self._error = self.contract_publisher(contract.TCP_ERROR)
+        self._vector_writer, self._fine_writer, self._fine_reader = Vector3Writer(), FineWriter(), FineReader()
+        self._setpoint_reader, self._command_reader = PvaReader(contract.AXES), PvaReader(contract.SCANNER_JOINTS)
         inputs = (contract.TCP_TRUE, contract.SETPOINT, contract.SCANNER_COMMAND)
-        self._queues = {t.name: StampQueue(t.name, self.period_ns) for t in inputs}
+        self._queues: dict[str, StampQueue[bytes]] = {t.name: StampQueue(t.name, self.period_ns) for t in inputs}
         self.k = 0
         for topic in inputs:
-            self.subscribe(topic, lambda msg, name=topic.name: self._on_input(name, msg))
+            self.subscribe(topic, lambda data, name=topic.name: self._on_input(name, data), raw=True)
 
     def _needed(self, k: int) -> list[tuple[StampQueue, int]]:
         t_ns = contract.stamp_ns(k, self.period_ns)
@@ -52,8 +43,8 @@ class ScannerNode(ContractNode):
             needed.append((self._queues[contract.SCANNER_COMMAND.name], t_ns - self.period_ns))
         return needed
 
-    def _on_input(self, name: str, msg: object) -> None:
-        self._queues[name].put(from_time(msg.header.stamp), msg)
+    def _on_input(self, name: str, data: bytes) -> None:
+        self._queues[name].put(stamp_of(data), data)
         self.watchdog.progress(time.monotonic())
         while not self.finished(self.k) and all(q.has(t) for q, t in self._needed(self.k)):
             self._cycle(self.k)
@@ -62,9 +53,10 @@ class ScannerNode(ContractNode):
     def _cycle(self, k: int) -> None:
         t_ns = contract.stamp_ns(k, self.period_ns)
         q = self._queues
-        tcp_time_s, tcp_true_m = msg_to_fine(q[contract.TCP_TRUE.name].pop(t_ns))
-        setpoint = msg_to_pva(q[contract.SETPOINT.name].pop(t_ns))
-        command = msg_to_pva(q[contract.SCANNER_COMMAND.name].pop(t_ns - self.period_ns)) if k > 0 else None
+        _, tcp_time_s, tcp_true_m = self._fine_reader.read(q[contract.TCP_TRUE.name].pop(t_ns))
+        setpoint = self._setpoint_reader.read(q[contract.SETPOINT.name].pop(t_ns))
+        command = (self._command_reader.read(q[contract.SCANNER_COMMAND.name].pop(t_ns - self.period_ns))
+                   if k > 0 else None)
         try:
             out = self.scanner.step(command, tcp_time_s, tcp_true_m)
         except ScannerFault as exc:
@@ -72,9 +64,9 @@ class ScannerNode(ContractNode):
             self.fail(t_ns, exc)
         except HybridposError as exc:
             self.fail(t_ns, exc)
-        self._state.publish(_vector(t_ns, out.state_m))
-        self._actual.publish(fine_to_msg(t_ns, tcp_time_s, out.tcp_actual_m))
-        self._error.publish(_vector(t_ns, out.tcp_actual_m[-1] - setpoint.start.p))
+        self._actual.publish(self._fine_writer.message(t_ns, tcp_time_s, out.tcp_actual_m))  # sim_node's bound lag
+        self._state.publish(self._vector_writer.message(t_ns, out.state_m))
+        self._error.publish(self._vector_writer.message(t_ns, out.tcp_actual_m[-1] - setpoint.start.p))
         for status in self.scanner.reports(out, t_ns, self.status_log):
             self.publish_status(status)
 

@@ -13,17 +13,16 @@ import time
 from typing import Any
 
 import numpy as np
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import String
 
-from hybridpos import contract
+from hybridpos import cdrwrite, contract
 from hybridpos.diagnostics import OK, RUN_END
 from hybridpos.errors import HybridposError
 from hybridpos.lockstep import StampQueue
 from hybridpos.nodebase import ContractNode, run_node
 from hybridpos.pva import PvaSegment
-from hybridpos.rosio import fine_to_msg, from_time, msg_to_pva, to_time, transforms_to_msg
+from hybridpos.rawio import ClockWriter, FineWriter, ImuWriter, JointStateWriter, PvaReader, stamp_of
+from hybridpos.rosio import transforms_to_msg
 from sim_node.frames import FRAME_NAMES, MachineFrames
 from sim_node.plant import Plant, PlantOutput
 from sim_node.urdf import build_urdf
@@ -48,8 +47,12 @@ class SimNode(ContractNode):
         self.max_lag = self.declare("max_lag_cycles", 2, "cycle k+1 goes out only once /tcp/actual of cycle "
                                     "k+1-max_lag_cycles is in: bounds how far scanner_node may lag", lo=1, hi=50)
         self._tcp_actual: StampQueue[None] = StampQueue(contract.TCP_ACTUAL.name, self.period_ns)
-        self.subscribe(contract.MACHINE_COMMAND, self._on_command)
-        self.subscribe(contract.TCP_ACTUAL, self._on_tcp_actual)
+        self._clock_writer, self._fine_writer, self._imu_writer = ClockWriter(), FineWriter(), ImuWriter()
+        self._scale_writer = JointStateWriter(contract.AXES, ("position", "velocity"))
+        self._current_writer = JointStateWriter(contract.AXES, ("effort",))
+        self._command_reader = PvaReader(contract.AXES)
+        self.subscribe(contract.MACHINE_COMMAND, self._on_command, raw=True)
+        self.subscribe(contract.TCP_ACTUAL, self._on_tcp_actual, raw=True)
         self._frames = MachineFrames(self.plant.gantry)
         self._publish_model()
         self._publish_cycle(self.plant.initial_output())
@@ -69,35 +72,26 @@ class SimNode(ContractNode):
     def _publish_view(self, stamp_ns: int) -> None:
         """/tf of the moving frames and /joint_states of the drives at t_k."""
         now = self._frames.sample()
-        self._pub[contract.TF.name].publish(transforms_to_msg(stamp_ns, *self._frames.transforms(now, static=False)))
-        joints = JointState(name=list(contract.AXES), position=now.joint_position_m.tolist(),
-                            velocity=now.joint_velocity_m_s.tolist())
-        joints.header.stamp = to_time(stamp_ns)
-        joints.header.frame_id = contract.FRAME_ID
-        self._pub[contract.JOINT_STATES.name].publish(joints)
+        parents, children, translations_m, rotations_xyzw = self._frames.transforms(now, static=False)
+        tf = cdrwrite.transform_rows(np.array([stamp_ns]), parents, children, translations_m[None],
+                                     rotations_xyzw[None])
+        self._pub[contract.TF.name].publish(tf[0].tobytes())
+        self._pub[contract.JOINT_STATES.name].publish(self._scale_writer.message(
+            stamp_ns, position=now.joint_position_m, velocity=now.joint_velocity_m_s))
 
     def _publish_cycle(self, out: PlantOutput) -> None:
         stamp_ns = contract.stamp_ns(self.k, self.period_ns)
-        stamp = to_time(stamp_ns)
         if contract.is_view_cycle(self.k, self.last_cycle):
             self._publish_view(stamp_ns)
         if self.k % self.config.timing.clock_every_cycles == 0 or self.k == self.last_cycle:
-            self._pub[contract.CLOCK.name].publish(Clock(clock=stamp))
-        scale = JointState(name=list(contract.AXES), position=out.scale_position_m.tolist(),
-                           velocity=out.scale_velocity_m_s.tolist())
-        scale.header.stamp = stamp
-        scale.header.frame_id = contract.FRAME_ID
-        self._pub[contract.LINEAR_SCALE.name].publish(scale)
-        imu = Imu()
-        imu.header = scale.header
-        imu.orientation_covariance[0] = -1.0
-        imu.linear_acceleration.x, imu.linear_acceleration.y, imu.linear_acceleration.z = (
-            float(v) for v in out.specific_force_m_s2)
-        self._pub[contract.ACCELEROMETER.name].publish(imu)
-        current = JointState(name=list(contract.AXES), effort=out.drive_current_a.tolist())
-        current.header = scale.header
-        self._pub[contract.DRIVE_CURRENT.name].publish(current)
-        self._pub[contract.TCP_TRUE.name].publish(fine_to_msg(stamp_ns, out.tcp_time_s, out.tcp_true_m))
+            self._pub[contract.CLOCK.name].publish(self._clock_writer.message(stamp_ns))
+        # the compensator's inputs first: they are on the lockstep's critical path, /machine/tcp_true is not
+        self._pub[contract.LINEAR_SCALE.name].publish(self._scale_writer.message(
+            stamp_ns, position=out.scale_position_m, velocity=out.scale_velocity_m_s))
+        self._pub[contract.ACCELEROMETER.name].publish(self._imu_writer.message(stamp_ns, out.specific_force_m_s2))
+        self._pub[contract.DRIVE_CURRENT.name].publish(self._current_writer.message(
+            stamp_ns, effort=out.drive_current_a))
+        self._pub[contract.TCP_TRUE.name].publish(self._fine_writer.message(stamp_ns, out.tcp_time_s, out.tcp_true_m))
         self.watchdog.progress(time.monotonic())
         if self.k == self.last_cycle:
             self.watchdog.pause()
@@ -112,8 +106,8 @@ class SimNode(ContractNode):
         self.k += 1
         self._publish_cycle(out)
 
-    def _on_command(self, msg: object) -> None:
-        command = msg_to_pva(msg)
+    def _on_command(self, data: bytes) -> None:
+        command = self._command_reader.read(data)
         if not np.all(np.isfinite([command.start.p, command.end.p])):
             self.fail(command.t0_ns, HybridposError(
                 f"non-finite value on {contract.MACHINE_COMMAND.name} stamped {command.t0_ns} ns: "
@@ -124,8 +118,8 @@ class SimNode(ContractNode):
         self._commands.put(command.t0_ns, command)
         self._advance_while_ready()
 
-    def _on_tcp_actual(self, msg: object) -> None:
-        self._tcp_actual.put(from_time(msg.header.stamp), None)  # contiguity check; only the stamp counts
+    def _on_tcp_actual(self, data: bytes) -> None:
+        self._tcp_actual.put(stamp_of(data), None)  # contiguity check; only the stamp counts
         self._advance_while_ready()
 
     def _scanner_caught_up(self) -> bool:

@@ -22,7 +22,8 @@ from hybridpos import contract
 from hybridpos.config import PROGRAM_DIR
 from hybridpos.lockstep import StampQueue
 from hybridpos.nodebase import ContractNode, run_node
-from hybridpos.rosio import from_time, pva_to_msg, to_time
+from hybridpos.rawio import PvaWriter, stamp_of
+from hybridpos.rosio import to_time
 from trajectory_node.gcode import INTERPRETERS, program_reader
 from trajectory_node.planner import PathStatus, PathStream, plan_sections
 from trajectory_node.section import path_points
@@ -43,11 +44,12 @@ class TrajectoryNode(ContractNode):
         self._setpoint = self.contract_publisher(contract.SETPOINT)  # discovery goes on while the program is read
         self._status = self.contract_publisher(contract.STATUS)
         self._path_pub = self.contract_publisher(contract.PATH)
+        self._setpoint_writer = PvaWriter(contract.AXES)
         self._clock: StampQueue[None] = StampQueue(
             contract.CLOCK.name, self.period_ns * self.config.timing.clock_every_cycles)
         self.next_k = 0
         self._last_status: PathStatus | None = None
-        self.subscribe(contract.CLOCK, self._on_clock)  # no callback runs before the constructor returns
+        self.subscribe(contract.CLOCK, self._on_clock, raw=True)  # no callback runs before the constructor returns
         reader = program_reader(program_file, travel=self.config.travel,
                                 kerf_widths_m=self.config.kerf.kerf_width_m, interpreter=interpreter)
         limits = self.config.path_limits
@@ -69,8 +71,8 @@ class TrajectoryNode(ContractNode):
             msg.poses.append(pose)
         self._path_pub.publish(msg)
 
-    def _on_clock(self, msg: object) -> None:
-        stamp_ns = from_time(msg.clock)
+    def _on_clock(self, data: bytes) -> None:
+        stamp_ns = stamp_of(data)
         k = contract.cycle_of(stamp_ns, self.period_ns)
         if k % self.config.timing.clock_every_cycles == 0:  # the run's last clock may lie off that grid
             self._clock.put(stamp_ns, None)  # contiguity check
@@ -82,7 +84,7 @@ class TrajectoryNode(ContractNode):
 
     def _publish_setpoint(self, k: int) -> None:
         segment = setpoint_segment(self.path, k, self.period_ns)
-        self._setpoint.publish(pva_to_msg(segment, contract.AXES))
+        self._setpoint.publish(self._setpoint_writer.message(segment))
         status = self.path.status_at(contract.ns_to_seconds(segment.t0_ns))
         if status != self._last_status:
             self._last_status = status

@@ -35,7 +35,8 @@ WATCHDOG_PERIOD_S = 0.05
 
 
 class ContractPublisher:
-    """A publisher on a contract topic that holds messages until `required` subscribers are matched."""
+    """A publisher on a contract topic that holds messages until `required` subscribers are matched; a message
+    is a message object or its serialized CDR bytes (hybridpos.rawio), which rclpy publishes as they are."""
 
     def __init__(self, node: Node, topic: Topic, name: str, required: int) -> None:
         self.topic = topic
@@ -158,8 +159,10 @@ class ContractNode(Node):
         self._contract_pubs.append(pub)
         return pub
 
-    def subscribe(self, topic: Topic, callback: Callable[[Any], None]) -> None:
-        self.create_subscription(topic_class(topic), topic.name, self.guarded(callback), qos_profile(topic.qos))
+    def subscribe(self, topic: Topic, callback: Callable[[Any], None], *, raw: bool = False) -> None:
+        """`raw`: the callback gets the serialized CDR bytes (hybridpos.rawio decodes them), no message object."""
+        self.create_subscription(topic_class(topic), topic.name, self.guarded(callback), qos_profile(topic.qos),
+                                 raw=raw)
 
     def finished(self, k: int) -> bool:
         """True once cycle k lies beyond the run's last cycle."""

@@ -19,7 +19,8 @@ from compensator_node.node import CompensatorNode
 from compensator_node.strategy import SensorFrame
 from hybridpos import contract
 from hybridpos.pva import Pva, PvaSegment
-from hybridpos.rosio import from_time, msg_to_pva, pva_to_msg, qos_profile, to_time, topic_class
+from hybridpos.rawio import stamp_of
+from hybridpos.rosio import msg_to_pva, pva_to_msg, qos_profile, to_time, topic_class
 from tests.conftest import consumer_peers, spin_until
 
 T_NS = 1_000_000
@@ -98,9 +99,9 @@ def test_setpoint_and_sensors_are_paired_by_stamp_whatever_the_arrival_order(
     arrived: list[tuple[str, int]] = []
     on_input = node._on_input
 
-    def log_arrival(name: str, msg: object) -> None:  # the node's own input callback, with a log of arrivals
-        arrived.append((name, from_time(msg.header.stamp) // T_NS))
-        on_input(name, msg)
+    def log_arrival(name: str, data: bytes) -> None:  # the node's own input callback (serialized messages)
+        arrived.append((name, stamp_of(data) // T_NS))
+        on_input(name, data)
 
     monkeypatch.setattr(node, "_on_input", log_arrival)
     peer = Node("peer", context=ros_context)
