@@ -81,17 +81,18 @@ class SimNode(ContractNode):
 
     def _publish_cycle(self, out: PlantOutput) -> None:
         stamp_ns = contract.stamp_ns(self.k, self.period_ns)
-        if contract.is_view_cycle(self.k, self.last_cycle):
-            self._publish_view(stamp_ns)
-        if self.k % self.config.timing.clock_every_cycles == 0 or self.k == self.last_cycle:
-            self._pub[contract.CLOCK.name].publish(self._clock_writer.message(stamp_ns))
-        # the compensator's inputs first: they are on the lockstep's critical path, /machine/tcp_true is not
+        # the compensator's inputs first: only they are on the lockstep's critical path (trajectory_node runs
+        # lead_cycles ahead of /clock, scanner_node max_lag_cycles behind)
         self._pub[contract.LINEAR_SCALE.name].publish(self._scale_writer.message(
             stamp_ns, position=out.scale_position_m, velocity=out.scale_velocity_m_s))
         self._pub[contract.ACCELEROMETER.name].publish(self._imu_writer.message(stamp_ns, out.specific_force_m_s2))
         self._pub[contract.DRIVE_CURRENT.name].publish(self._current_writer.message(
             stamp_ns, effort=out.drive_current_a))
         self._pub[contract.TCP_TRUE.name].publish(self._fine_writer.message(stamp_ns, out.tcp_time_s, out.tcp_true_m))
+        if self.k % self.config.timing.clock_every_cycles == 0 or self.k == self.last_cycle:
+            self._pub[contract.CLOCK.name].publish(self._clock_writer.message(stamp_ns))
+        if contract.is_view_cycle(self.k, self.last_cycle):
+            self._publish_view(stamp_ns)
         self.watchdog.progress(time.monotonic())
         if self.k == self.last_cycle:
             self.watchdog.pause()

@@ -8,6 +8,7 @@ completes is lost; sim_node's first cycle therefore goes out only when every sub
 
 from __future__ import annotations
 
+import gc
 import os
 import sys
 import time
@@ -257,6 +258,14 @@ def spin_until_done(executor: Any, future: Future) -> None:
             return
 
 
+def freeze_heap() -> None:
+    """Move every object alive after start-up (numpy, scipy, MuJoCo, the config) out of the cyclic garbage
+    collector's reach: measured, its passes over that heap took a quarter of compensator_node's CPU per cycle
+    (perf, `hybridpos bench graph`); what the cycles allocate is still collected."""
+    gc.collect()
+    gc.freeze()
+
+
 def run_node(node_class: type[ContractNode], args: list[str] | None = None) -> None:
     """The ROS 2 demos' main(): init, spin, clean shutdown; hybridpos errors exit with their code."""
     rclpy.init(args=args)
@@ -266,6 +275,7 @@ def run_node(node_class: type[ContractNode], args: list[str] | None = None) -> N
         node = node_class()
         executor = _executor(node)
         executor.add_node(node)
+        freeze_heap()
         node.get_logger().info(f"started: pid {os.getpid()}, ROS_DOMAIN_ID {node.context.get_domain_id()}, "
                                + (f"last cycle {node.last_cycle}" if node.last_cycle is not None else "no last cycle"))
         spin_until_done(executor, node.stopped)

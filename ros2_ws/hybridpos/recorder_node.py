@@ -52,7 +52,7 @@ from hybridpos.bagwriter import (
 )
 from hybridpos.diagnostics import RUN_END_NAME
 from hybridpos.graphfacts import GraphFacts
-from hybridpos.nodebase import spin_until_done
+from hybridpos.nodebase import freeze_heap, spin_until_done
 from hybridpos.outcome import OUTCOME_KEY, OUTCOME_MESSAGE_KEY, run_outcome
 from hybridpos.recording import Diagnostic
 from hybridpos.rosio import msg_class, qos_profile
@@ -257,6 +257,7 @@ def main(argv: list[str] | None = None) -> int:
                            need_strategy="strategy" not in metadata) if writer else None
         executor = make_executor(args.executor)
         executor.add_node(node)
+        freeze_heap()
         node.get_logger().info(f"recording {len(seen)} topics{' and the graph' if args.all else ''} to "
                                f"{args.out or 'nowhere (--no-write)'}"
                                + (f" until stamp {args.end_stamp_ns} ns" if args.end_stamp_ns else ""))

@@ -4,9 +4,9 @@ before and just after the graph; their mean is the reference). Required (a bound
 hybridpos.bench.bounds): graph cycles/s ÷ ring steps/s >= GRAPH_OVER_CHAIN_REQUIRED; absolute rates depend on
 the load of the machine and are reported only. The batch figures carry their own bounds.
 
-The rate is measured from the bag itself: the wall receive times (MCAP publish_time) of the first and
-the last /clock message, so process start-up and discovery are left out. CPU per process comes from
-/proc at the end of the run.
+The rate is measured from the bag itself: the wall receive times (MCAP publish_time) of the /clock
+messages, so process start-up and discovery are left out; `steady` leaves out the first WARMUP_STEPS cycles
+too, as the ring does (the ratio is taken there). CPU per process comes from /proc, sampled by the launcher.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from mcap.reader import make_reader
 from compensator_node.strategy import StrategySettings
 from hybridpos import contract
 from hybridpos.bench.bounds import judge
-from hybridpos.bench.chain_reference import bench_chain
+from hybridpos.bench.chain_reference import WARMUP_STEPS, bench_chain
 from hybridpos.config import PROGRAM_DIR, MachineConfig, load_config
 from hybridpos.rosengine import run_ros
 
@@ -45,23 +45,30 @@ def lockstep_cpu_s(timeline: list[tuple[float, dict[str, float]]], start_s: floa
 
 def bench_graph(program: Path = DEFAULT_PROGRAM, strategy: str = "frequency_split",
                 config: MachineConfig | None = None) -> dict[str, Any]:
+    """The whole lockstep (first to last /clock) and its steady part (from cycle WARMUP_STEPS on, as the ring
+    leaves out its first WARMUP_STEPS steps): cycles/s, real-time factor, CPU µs per cycle of each process."""
     config = config or load_config()
     with tempfile.TemporaryDirectory() as tmp:
         bag = Path(tmp) / "bench.mcap"
         run = run_ros(program, StrategySettings(strategy), config, bag_path=bag)
         times = clock_receive_times_s(bag)
+    timeline = run.launch.cpu_timeline
+    steady = times[WARMUP_STEPS:] if len(times) > 2 * WARMUP_STEPS else times
+    return {"program": program.name, "strategy": strategy, "cycles": len(times),
+            "run_wall_s_with_startup": round(run.launch.wall_time_s, 2),
+            "executor": os.environ.get("HYBRIDPOS_EXECUTOR", "events"),
+            "lockstep": _rates(times, lockstep_cpu_s(timeline, times[0]), config),
+            "steady": {"from_cycle": len(times) - len(steady),
+                       **_rates(steady, lockstep_cpu_s(timeline, steady[0]), config)}}
+
+
+def _rates(times: list[float], cpu: dict[str, float], config: MachineConfig) -> dict[str, Any]:
     cycles, wall_s = len(times), times[-1] - times[0]
-    cpu = lockstep_cpu_s(run.launch.cpu_timeline, times[0])
-    return {
-        "program": program.name, "strategy": strategy, "cycles": cycles, "lockstep_wall_s": round(wall_s, 3),
-        "cycles_per_s": round((cycles - 1) / wall_s, 1), "realtime_factor": round(
-            (cycles - 1) * config.timing.control_period_s / wall_s, 3),
-        "run_wall_s_with_startup": round(run.launch.wall_time_s, 2),
-        "lockstep_cpu_s": {name: round(v, 2) for name, v in cpu.items()},
-        "lockstep_cpu_us_per_cycle": {name: round(1e6 * v / cycles, 1) for name, v in cpu.items()},
-        "cpu_share_of_2_cores_percent": round(100 * sum(cpu.values()) / (2 * wall_s), 1),
-        "executor": os.environ.get("HYBRIDPOS_EXECUTOR", "events"),
-    }
+    return {"cycles_per_s": round((cycles - 1) / wall_s, 1), "wall_s": round(wall_s, 3),
+            "realtime_factor": round((cycles - 1) * config.timing.control_period_s / wall_s, 3),
+            "cpu_us_per_cycle": {name: round(1e6 * v / cycles, 1) for name, v in cpu.items()},
+            "cpu_us_per_cycle_all": round(1e6 * sum(cpu.values()) / cycles, 1),
+            "cpu_share_of_2_cores_percent": round(100 * sum(cpu.values()) / (2 * wall_s), 1)}
 
 
 def bench_graph_and_batch() -> dict[str, Any]:
@@ -73,12 +80,12 @@ def bench_graph_and_batch() -> dict[str, Any]:
     after = bench_chain()
     batch = bench_batch()
     chain_steps_per_s = (before["steps_per_s"] + after["steps_per_s"]) / 2
-    ratio = ros["cycles_per_s"] / chain_steps_per_s
-    ros_rtf = ros["realtime_factor"]
+    ratio = ros["steady"]["cycles_per_s"] / chain_steps_per_s
+    ros_rtf = ros["lockstep"]["realtime_factor"]
     return {"ros": ros, "chain_reference": {"before": before, "after": after,
                                             "steps_per_s": round(chain_steps_per_s, 1)},
             "graph_over_chain": round(ratio, 3), "batch": batch, "batch_over_ros_realtime_factor": {
                 "no_bag": round(batch["batch"]["realtime_factor"] / ros_rtf, 1),
                 "with_bag": round(batch["batch_with_bag"]["realtime_factor"] / ros_rtf, 1)},
-            "required": [judge("lockstep cycles/s ÷ bare 4-process rclpy ring steps/s (same run)", ratio,
+            "required": [judge("steady lockstep cycles/s ÷ bare 4-process rclpy ring steps/s (same run)", ratio,
                                lower=GRAPH_OVER_CHAIN_REQUIRED, unit="x", digits=3)]}
