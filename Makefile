@@ -30,7 +30,7 @@ lint: $(STAMP)
 	$(BIN)/mypy
 
 bench: $(STAMP)
-	for b in graph batch plant gcode score compensator sweep accuracy bagread; do $(BIN)/hybridpos bench $$b || exit 1; done
+	for b in graph realtime batch plant gcode score compensator sweep accuracy bagread; do $(BIN)/hybridpos bench $$b || exit 1; done
 
 clean:
 	rm -rf $(VENV) build *.egg-info

@@ -1,10 +1,12 @@
 """sim_node: owns simulation time; publishes /clock and the sensor topics, integrates on /machine/command.
 
 Lockstep cycle k (DESIGN §3): publish /clock and every sensor topic stamped t_k, wait for /machine/command
-stamped t_k, integrate the plant to t_k+1, repeat. `realtime` mode paces itself to the wall clock and uses
-the latest command instead of waiting. For viewers it publishes the machine itself: robot_description (the URDF,
-sim_node.urdf) and /tf_static once, /tf and /joint_states every contract.VIEW_EVERY_CYCLES cycles
-(sim_node.frames: the MuJoCo poses, ground truth).
+stamped t_k, integrate the plant to t_k+1, repeat. `realtime` mode paces itself to the wall clock: cycle k+1
+goes out when it is due, with the command stamped t_k if it came in time, else holding the latest one (a
+deadline miss); misses and the lag behind the wall clock (sim_node.realtime) go to /diagnostics, and a run
+that fell behind by more than `max_lag_cycles` ends with an ERROR status saying so. For viewers it publishes
+the machine itself: robot_description (the URDF, sim_node.urdf) and /tf_static once, /tf and /joint_states
+every contract.VIEW_EVERY_CYCLES cycles (sim_node.frames: the MuJoCo poses, ground truth).
 """
 
 from __future__ import annotations
@@ -25,9 +27,10 @@ from hybridpos.rawio import ClockWriter, FineWriter, ImuWriter, JointStateWriter
 from hybridpos.rosio import transforms_to_msg
 from sim_node.frames import FRAME_NAMES, MachineFrames
 from sim_node.plant import Plant, PlantOutput
+from sim_node.realtime import RealtimePacer
 from sim_node.urdf import build_urdf
 
-REALTIME_TICK_S = 0.005
+REALTIME_TICKS_PER_CYCLE = 2  # realtime mode checks for due cycles this often per control period
 
 
 class SimNode(ContractNode):
@@ -44,8 +47,10 @@ class SimNode(ContractNode):
                      if t is not contract.DIAGNOSTICS}
         self._commands: StampQueue[PvaSegment] = StampQueue(contract.MACHINE_COMMAND.name, self.period_ns)
         self._latest: PvaSegment | None = None
-        self.max_lag = self.declare("max_lag_cycles", 2, "cycle k+1 goes out only once /tcp/actual of cycle "
-                                    "k+1-max_lag_cycles is in: bounds how far scanner_node may lag", lo=1, hi=50)
+        self.max_lag = self.declare("max_lag_cycles", timing.max_lag_cycles, "lockstep: cycle k+1 goes out only "
+                                    "once /tcp/actual of cycle k+1-max_lag_cycles is in (bounds how far scanner_node "
+                                    "may lag); realtime: the largest lag behind the wall clock of a run that kept up",
+                                    lo=1, hi=50)
         self._tcp_actual: StampQueue[None] = StampQueue(contract.TCP_ACTUAL.name, self.period_ns)
         self._clock_writer, self._fine_writer, self._imu_writer = ClockWriter(), FineWriter(), ImuWriter()
         self._scale_writer = JointStateWriter(contract.AXES, ("position", "velocity"))
@@ -56,11 +61,10 @@ class SimNode(ContractNode):
         self._frames = MachineFrames(self.plant.gantry)
         self._publish_model()
         self._publish_cycle(self.plant.initial_output())
+        self.pacer = RealtimePacer(self.period_s, self.max_lag)
         if self.mode == "realtime":
             self.timer_driven = True
-            self._t0_wall: float | None = None  # set once every subscriber is matched and t_0 is out
-            # a coarse tick that catches up on the due cycles leaves the executor time for the commands
-            self.create_timer(REALTIME_TICK_S, self.guarded(self._on_realtime_tick))
+            self.create_timer(self.period_s / REALTIME_TICKS_PER_CYCLE, self.guarded(self._advance_realtime))
 
     def _publish_model(self) -> None:
         """robot_description and /tf_static (the static frames at the start), latched."""
@@ -115,6 +119,7 @@ class SimNode(ContractNode):
                 f"{command.start.p.tolist()} -> {command.end.p.tolist()}; axes stopped"))
         if self.mode == "realtime":
             self._latest = command
+            self._advance_realtime()
             return
         self._commands.put(command.t0_ns, command)
         self._advance_while_ready()
@@ -132,22 +137,31 @@ class SimNode(ContractNode):
                and self._commands.has(contract.stamp_ns(self.k, self.period_ns))):
             self._advance(self._commands.pop(contract.stamp_ns(self.k, self.period_ns)))
 
-    def _on_realtime_tick(self) -> None:
-        if self._t0_wall is None:
-            if not self.outputs_matched:
+    def _advance_realtime(self) -> None:
+        """Every cycle that is due goes out (on the tick, or at once when its command comes in late)."""
+        now = time.monotonic()
+        if self.pacer.start_s is None:
+            if self._latest is None:
                 return
-            self._t0_wall = time.monotonic()
-        due = int((time.monotonic() - self._t0_wall) / self.period_s)
-        while self.k < due and self.k != self.last_cycle:
+            self.pacer.start(now)  # the wall clock starts with the loop closed: the first command is in
+        while self.k != self.last_cycle and self.pacer.due(self.k + 1, now):
             t0 = contract.stamp_ns(self.k, self.period_ns)
             latest = self._latest
+            on_time = latest is not None and latest.t0_ns == t0
             if latest is None:
                 command = PvaSegment.hold(t0, self.period_s, np.zeros(3))  # the machine starts at the origin
-            elif latest.t0_ns == t0:
+            elif on_time:
                 command = latest
             else:  # the compensator is late: hold the end of its latest command
                 command = PvaSegment(t0, self.period_s, latest.end, latest.end)
+            self.pacer.record(self.k + 1, now, on_time)
+            last = self.k + 1 == self.last_cycle
+            if last or self.pacer.misses or self.pacer.fell_behind:  # the verdict before the last cycle's topics,
+                level, message = self.pacer.verdict()  # which end the recording
+                self.diagnose(contract.stamp_ns(self.k + 1, self.period_ns), level, "realtime", message,
+                              self.pacer.summary(), force=last)
             self._advance(command)
+            now = time.monotonic()
 
     def waiting_for(self) -> tuple[list[str], int]:
         if self.mode == "realtime" or self.k == self.last_cycle:

@@ -12,6 +12,7 @@ timing:
   settle_time_s: 0.05          # the run goes on this long after the program's end
   clock_every_cycles: 1        # /clock every N cycles (N * T <= 10 ms)
   mode: lockstep               # lockstep | realtime
+  max_lag_cycles: 2            # lockstep: scanner_node's lag; realtime: most cycles behind the wall clock
 
 travel:                        # machine frame, origin at the work zero (middle of the working area)
   x_m: [-1.5, 1.5]

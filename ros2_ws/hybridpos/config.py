@@ -102,6 +102,7 @@ class Timing(StrictModel):
     settle_time_s: Annotated[float, In(0.0, 10.0, "s")]
     clock_every_cycles: Annotated[int, In(1, 10)]
     mode: Literal["lockstep", "realtime"]
+    max_lag_cycles: Annotated[int, In(1, 50)] = 2
 
     @property
     def control_period_ns(self) -> int:

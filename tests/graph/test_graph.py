@@ -23,6 +23,7 @@ from hybridpos.engine import last_cycle
 from hybridpos.errors import RunFailed
 from hybridpos.launcher import console_script
 from hybridpos.programs import corner_gcode
+from hybridpos.realtime_status import realtime_status
 from hybridpos.rosengine import run_ros
 from hybridpos.scoring import score_recording
 from trajectory_node.gcode import load_program
@@ -253,7 +254,8 @@ def test_a_stop_signal_to_the_launcher_stops_the_run_cleanly(tmp_path: Path, ros
 def test_a_realtime_run_finishes_with_a_complete_readable_bag(tmp_path: Path, config) -> None:  # type: ignore[no-untyped-def]
     """`--mode realtime` paces sim_node to the wall clock and uses the latest command; on a loaded machine the
     graph may lag behind the wall clock, so only what is deterministic is asserted: the run ends, the bag is
-    closed and holds one message per per-cycle topic for every cycle through the last, and it decodes."""
+    closed and holds one message per per-cycle topic for every cycle through the last, it decodes, and sim_node's
+    final realtime status counts every cycle and is an ERROR exactly when the lag exceeded max_lag_cycles."""
     program = tmp_path / "corner_short.ngc"
     program.write_text(corner_gcode(5.0, leg_mm=10.0))
     bag = tmp_path / "realtime.mcap"
@@ -267,6 +269,11 @@ def test_a_realtime_run_finishes_with_a_complete_readable_bag(tmp_path: Path, co
     recording = load_recording(bag)
     for series in (recording.setpoint, recording.machine_command, recording.scanner_command):
         np.testing.assert_array_equal(series.stamps_ns, np.arange(cycles) * recording.control_period_ns)
+    status = realtime_status(recording)  # the verdict: counted, never silent
+    assert status is not None and status.values["cycles"] == str(cycles - 1)
+    lag, allowed = int(status.values["max_lag_cycles_seen"]), int(status.values["max_lag_cycles"])
+    assert (status.level == 2) == (lag > allowed)
+    assert (status.level == 0) == (lag <= allowed and status.values["deadline_misses"] == "0")
 
 
 @pytest.mark.slow

@@ -1,5 +1,5 @@
-"""`hybridpos bench graph|batch|identify|study|plant|gcode|score|compensator|sweep|accuracy|faults|bagread`: figures
-as a table and JSON.
+"""`hybridpos bench graph|realtime|batch|identify|study|plant|gcode|score|compensator|sweep|accuracy|faults|bagread`:
+figures as a table and JSON.
 
 Exit 1 when any bound row of the result (hybridpos.bench.bounds: a dict with `met_required` False, anywhere in
 it) misses its required bound; each such row is printed. Any benchmark gets this by returning bound rows.
@@ -19,6 +19,7 @@ from hybridpos.bench.bounds import bound_failures
 # benchmark name -> (module, function); each function returns a flat-ish dict of measured figures
 BENCHMARKS = {
     "graph": ("hybridpos.bench.graph_speed", "bench_graph_and_batch"),
+    "realtime": ("hybridpos.bench.realtime_speed", "bench_realtime"),
     "batch": ("hybridpos.bench.batch_speed", "bench_batch"),
     "identify": ("hybridpos.bench.coldstart_speed", "bench_identify"),
     "study": ("hybridpos.bench.coldstart_speed", "bench_study"),
@@ -35,9 +36,10 @@ BENCHMARKS = {
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("bench", help="speed benchmarks (table + JSON in reports/bench/)",
-                       description="Measure speed: graph (lockstep cycles/s of the node processes), batch "
-                                   "(the batch engine against the plant alone), identify and study (cold start into "
-                                   "an empty temporary model cache), plant "
+                       description="Measure speed: graph (lockstep cycles/s of the node processes against a bare "
+                                   "4-process rclpy ring), realtime (--mode realtime: lateness, deadline misses, "
+                                   "lag), batch (the batch engine against the plant alone), identify and study (cold "
+                                   "start into an empty temporary model cache), plant "
                                    "(real-time factor), gcode (parse + plan), score (scoring per simulated second), "
                                    "compensator (filter step), accuracy (every accuracy table), faults (the fault "
                                    "tables of accuracy alone), bagread (a "
