@@ -31,6 +31,7 @@ from sim_node.realtime import RealtimePacer
 from sim_node.urdf import build_urdf
 
 REALTIME_TICKS_PER_CYCLE = 2  # realtime mode checks for due cycles this often per control period
+REALTIME_STATUS_EVERY_CYCLES = 100  # a realtime run that misses deadlines says so this often (and at its end)
 
 
 class SimNode(ContractNode):
@@ -156,9 +157,9 @@ class SimNode(ContractNode):
                 command = PvaSegment(t0, self.period_s, latest.end, latest.end)
             self.pacer.record(self.k + 1, now, on_time)
             last = self.k + 1 == self.last_cycle
-            if last or self.pacer.misses or self.pacer.fell_behind:  # the verdict before the last cycle's topics,
-                level, message = self.pacer.verdict()  # which end the recording
-                self.diagnose(contract.stamp_ns(self.k + 1, self.period_ns), level, "realtime", message,
+            if last or ((self.pacer.misses or self.pacer.fell_behind) and self.k % REALTIME_STATUS_EVERY_CYCLES == 0):
+                level, message = self.pacer.verdict()  # the verdict before the last cycle's topics (they end
+                self.diagnose(contract.stamp_ns(self.k + 1, self.period_ns), level, "realtime", message,  # the bag)
                               self.pacer.summary(), force=last)
             self._advance(command)
             now = time.monotonic()

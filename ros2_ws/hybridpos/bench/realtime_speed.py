@@ -2,7 +2,7 @@
 
 Per case: cycle lateness (ms behind each cycle's due time, p50/p99/max) as sim_node sent the cycles (its
 final `realtime` status, sim_node.realtime) and as the recorder received /clock (receive time of /clock k
-minus that of /clock 0 minus k·T), deadline misses (commands that came too late and were held), the lag in
+minus that of /clock 1 minus (k − 1)·T), deadline misses (commands that came too late and were held), the lag in
 cycles, the verdict and the contour error of the run. Required (bound rows): the run is honest, i.e. its
 verdict is an ERROR exactly when its lag exceeded max_lag_cycles, never a clean result while behind. Reported
 against the stretch goal: misses <= 1 % and lag <= max_lag_cycles.
@@ -46,7 +46,8 @@ def bench_realtime_case(label: str, program: Path, config: MachineConfig, strate
         clock_s = np.array(clock_receive_times_s(bag))
     status = realtime_status(recording)
     period_s = config.timing.control_period_s
-    received_late_ms = 1e3 * np.maximum(clock_s - clock_s[0] - np.arange(len(clock_s)) * period_s, 0.0)
+    paced_s = clock_s[1:]  # /clock 0 goes out at matching; the pacing starts when cycle 0's command is in
+    received_late_ms = 1e3 * np.maximum(paced_s - paced_s[0] - np.arange(len(paced_s)) * period_s, 0.0)
     values = status.values if status else {}
     cycles = int(values.get("cycles", 0))
     misses = int(values.get("deadline_misses", 0))
