@@ -54,7 +54,7 @@ class SimNode(ContractNode):
                                     lo=1, hi=50)
         self._tcp_actual: StampQueue[None] = StampQueue(contract.TCP_ACTUAL.name, self.period_ns)
         self._clock_writer, self._fine_writer, self._imu_writer = ClockWriter(), FineWriter(), ImuWriter()
-        self._scale_writer = JointStateWriter(contract.AXES, ("position", "velocity"))
+        self._position_velocity_writer = JointStateWriter(contract.AXES, ("position", "velocity"))
         self._current_writer = JointStateWriter(contract.AXES, ("effort",))
         self._command_reader = PvaReader(contract.AXES)
         self.subscribe(contract.MACHINE_COMMAND, self._on_command, raw=True)
@@ -81,14 +81,14 @@ class SimNode(ContractNode):
         tf = cdrwrite.transform_rows(np.array([stamp_ns]), parents, children, translations_m[None],
                                      rotations_xyzw[None])
         self._pub[contract.TF.name].publish(tf[0].tobytes())
-        self._pub[contract.JOINT_STATES.name].publish(self._scale_writer.message(
+        self._pub[contract.JOINT_STATES.name].publish(self._position_velocity_writer.message(
             stamp_ns, position=now.joint_position_m, velocity=now.joint_velocity_m_s))
 
     def _publish_cycle(self, out: PlantOutput) -> None:
         stamp_ns = contract.stamp_ns(self.k, self.period_ns)
         # the compensator's inputs first: only they are on the lockstep's critical path (trajectory_node runs
         # lead_cycles ahead of /clock, scanner_node max_lag_cycles behind)
-        self._pub[contract.LINEAR_SCALE.name].publish(self._scale_writer.message(
+        self._pub[contract.LINEAR_SCALE.name].publish(self._position_velocity_writer.message(
             stamp_ns, position=out.scale_position_m, velocity=out.scale_velocity_m_s))
         self._pub[contract.ACCELEROMETER.name].publish(self._imu_writer.message(stamp_ns, out.specific_force_m_s2))
         self._pub[contract.DRIVE_CURRENT.name].publish(self._current_writer.message(
