@@ -10,10 +10,12 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 NODE_PACKAGES = ("sim_node", "trajectory_node", "compensator_node", "scanner_node")
-# hybridpos modules a node package may import: the contract and what every node shares (DESIGN §1)
+# hybridpos modules a node package may import: the contract and what every node shares (DESIGN §1), the
+# contract's messages as objects (rosio) and as serialized CDR (rawio on cdrwrite and cdrread) included
 HYBRIDPOS_BASE = {"hybridpos", "hybridpos.contract", "hybridpos.config", "hybridpos.errors", "hybridpos.pva",
                   "hybridpos.lockstep", "hybridpos.nodebase", "hybridpos.rosio", "hybridpos.geometry",
-                  "hybridpos.diagnostics", "hybridpos.recording"}
+                  "hybridpos.diagnostics", "hybridpos.recording", "hybridpos.rawio", "hybridpos.cdrwrite",
+                  "hybridpos.cdrread"}
 
 
 def _imports(path: Path) -> list[tuple[int, str]]:
