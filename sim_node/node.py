@@ -18,7 +18,7 @@ import numpy as np
 from std_msgs.msg import String
 
 from hybridpos import cdrwrite, contract
-from hybridpos.diagnostics import OK, RUN_END
+from hybridpos.diagnostics import OK, REALTIME, RUN_END
 from hybridpos.errors import HybridposError
 from hybridpos.lockstep import StampQueue
 from hybridpos.nodebase import ContractNode, run_node
@@ -159,7 +159,7 @@ class SimNode(ContractNode):
             last = self.k + 1 == self.last_cycle
             if last or ((self.pacer.misses or self.pacer.fell_behind) and self.k % REALTIME_STATUS_EVERY_CYCLES == 0):
                 level, message = self.pacer.verdict()  # the verdict before the last cycle's topics (they end
-                self.diagnose(contract.stamp_ns(self.k + 1, self.period_ns), level, "realtime", message,  # the bag)
+                self.diagnose(contract.stamp_ns(self.k + 1, self.period_ns), level, REALTIME, message,  # the bag)
                               self.pacer.summary(), force=last)
             self._advance(command)
             now = time.monotonic()

@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-OK, WARN, ERROR = 0, 1, 2  # diagnostic_msgs/DiagnosticStatus levels
+from hybridpos.diagnostics import ERROR, OK, WARN
 
 
 class RealtimePacer:

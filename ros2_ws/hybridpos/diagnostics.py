@@ -19,6 +19,13 @@ EVERY_CYCLES = 100
 OK, WARN, ERROR = 0, 1, 2
 RUN_END = ("run", "last cycle published")  # sim_node's status at the run's last stamp: it closes the run
 RUN_END_NAME = f"{SIM}: {RUN_END[0]}"
+REALTIME = "realtime"  # sim_node's status of a realtime run: ERROR when it fell behind (sim_node.realtime)
+REALTIME_NAME = f"{SIM}: {REALTIME}"
+
+
+def fell_behind(status: Diagnostic) -> bool:
+    """sim_node's verdict that a realtime run fell behind the wall clock by more than max_lag_cycles."""
+    return status.name == REALTIME_NAME and status.level >= ERROR
 
 
 def is_fault(status: Diagnostic) -> bool:

@@ -274,6 +274,7 @@ def test_a_realtime_run_finishes_with_a_complete_readable_bag(tmp_path: Path, co
     lag, allowed = int(status.values["max_lag_cycles_seen"]), int(status.values["max_lag_cycles"])
     assert (status.level == 2) == (lag > allowed)
     assert (status.level == 0) == (lag <= allowed and status.values["deadline_misses"] == "0")
+    assert score_recording(recording).outcome == ("degraded" if lag > allowed else "completed")
 
 
 @pytest.mark.slow

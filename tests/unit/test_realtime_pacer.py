@@ -1,8 +1,12 @@
-"""Realtime mode's bookkeeping (sim_node.realtime): due times, deadline misses, lag and the verdict."""
+"""Realtime mode's bookkeeping (sim_node.realtime): due times, deadline misses, lag, the verdict, and the outcome
+of a run that fell behind (degraded, never a clean result)."""
 
 from __future__ import annotations
 
-from sim_node.realtime import ERROR, OK, WARN, RealtimePacer
+from hybridpos.diagnostics import ERROR, OK, REALTIME_NAME, WARN
+from hybridpos.outcome import run_outcome
+from hybridpos.recording import Diagnostic
+from sim_node.realtime import RealtimePacer
 
 T = 1e-3
 
@@ -38,3 +42,21 @@ def test_held_commands_are_misses_and_a_lag_beyond_max_lag_cycles_is_an_error() 
     assert message.startswith("fell behind the wall clock: lag up to 3 cycles > max_lag_cycles 2")
     pacer.record(4, 4 * T, command_on_time=True)  # caught up again: the run still fell behind once
     assert pacer.lag_cycles == 0 and pacer.verdict()[0] == ERROR
+
+
+def _status(pacer: RealtimePacer) -> Diagnostic:
+    level, message = pacer.verdict()
+    return Diagnostic(pacer.cycles * 1_000_000, "sim_node", level, REALTIME_NAME, message, pacer.summary())
+
+
+def test_the_outcome_of_a_realtime_run_that_fell_behind_is_degraded() -> None:
+    pacer = RealtimePacer(T, max_lag_cycles=2)
+    pacer.start(0.0)
+    pacer.record(1, 1 * T + 2e-4, command_on_time=False)
+    missed = _status(pacer)
+    assert run_outcome([missed], True) == ("completed", "")  # misses within the lag bound: reported, not degraded
+    pacer.record(2, 2 * T + 5.5e-3, command_on_time=False)
+    outcome, message = run_outcome([missed, _status(pacer)], True)
+    assert outcome == "degraded"
+    assert message.startswith("sim_node: realtime: fell behind the wall clock: lag up to 5 cycles")
+    assert run_outcome([_status(pacer)], False) == ("failed", "the run did not reach its last stamp")
