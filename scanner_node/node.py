@@ -28,7 +28,8 @@ class ScannerNode(ContractNode):
         self._state = self.contract_publisher(contract.SCANNER_STATE)
         self._actual = self.contract_publisher(contract.TCP_ACTUAL)
         self._error = self.contract_publisher(contract.TCP_ERROR)
-        self._vector_writer, self._fine_writer, self._fine_reader = Vector3Writer(), FineWriter(), FineReader()
+        self._vector_writer, self._fine_writer = Vector3Writer(self.frame_id), FineWriter(self.frame_id)
+        self._fine_reader = FineReader()
         self._setpoint_reader, self._command_reader = PvaReader(contract.AXES), PvaReader(contract.SCANNER_JOINTS)
         inputs = (contract.TCP_TRUE, contract.SETPOINT, contract.SCANNER_COMMAND)
         self._queues: dict[str, StampQueue[bytes]] = {t.name: StampQueue(t.name, self.period_ns) for t in inputs}
@@ -69,6 +70,9 @@ class ScannerNode(ContractNode):
         self._error.publish(self._vector_writer.message(t_ns, out.tcp_actual_m[-1] - setpoint.start.p))
         for status in self.scanner.reports(out, t_ns, self.status_log):
             self.publish_status(status)
+
+    def done(self) -> bool:
+        return self.finished(self.k)
 
     def waiting_for(self) -> tuple[list[str], int]:
         if self.finished(self.k):

@@ -15,6 +15,7 @@ import time
 from typing import Any
 
 import numpy as np
+from rclpy.parameter import Parameter
 from std_msgs.msg import String
 
 from hybridpos import cdrwrite, contract
@@ -39,6 +40,9 @@ class SimNode(ContractNode):
 
     def __init__(self, **node_options: Any) -> None:
         super().__init__(self.node_name, **node_options)
+        if self.get_parameter("use_sim_time").value:  # the launcher gives it to every node; this one makes /clock
+            self.set_parameters([Parameter("use_sim_time", value=False)])
+            self.get_logger().info("use_sim_time ignored: sim_node publishes /clock")
         timing = self.config.timing
         self.mode = self.declare("mode", timing.mode, "lockstep waits for every command; realtime paces "
                                  "to the wall clock", choices=("lockstep", "realtime"))
@@ -53,9 +57,10 @@ class SimNode(ContractNode):
                                     "may lag); realtime: the largest lag behind the wall clock of a run that kept up",
                                     lo=1, hi=50)
         self._tcp_actual: StampQueue[None] = StampQueue(contract.TCP_ACTUAL.name, self.period_ns)
-        self._clock_writer, self._fine_writer, self._imu_writer = ClockWriter(), FineWriter(), ImuWriter()
-        self._position_velocity_writer = JointStateWriter(contract.AXES, ("position", "velocity"))
-        self._current_writer = JointStateWriter(contract.AXES, ("effort",))
+        self._clock_writer = ClockWriter()
+        self._fine_writer, self._imu_writer = FineWriter(self.frame_id), ImuWriter(self.frame_id)
+        self._position_velocity_writer = JointStateWriter(contract.AXES, ("position", "velocity"), self.frame_id)
+        self._current_writer = JointStateWriter(contract.AXES, ("effort",), self.frame_id)
         self._command_reader = PvaReader(contract.AXES)
         self.subscribe(contract.MACHINE_COMMAND, self._on_command, raw=True)
         self.subscribe(contract.TCP_ACTUAL, self._on_tcp_actual, raw=True)
@@ -65,20 +70,21 @@ class SimNode(ContractNode):
         self.pacer = RealtimePacer(self.period_s, self.max_lag)
         if self.mode == "realtime":
             self.timer_driven = True
-            self.create_timer(self.period_s / REALTIME_TICKS_PER_CYCLE, self.guarded(self._advance_realtime))
+            self.steady_timer(self.period_s / REALTIME_TICKS_PER_CYCLE, self._advance_realtime)
 
     def _publish_model(self) -> None:
         """robot_description and /tf_static (the static frames at the start), latched."""
         urdf = build_urdf(self.config, dict(zip(FRAME_NAMES, self._frames.static)))
         self._pub[contract.ROBOT_DESCRIPTION.name].publish(String(data=urdf))
         rest = self._frames.transforms(self._frames.sample(), static=True)
-        self._pub[contract.TF_STATIC.name].publish(transforms_to_msg(0, *rest))
+        self._pub[contract.TF_STATIC.name].publish(transforms_to_msg(0, *rest, prefix=self.frame_prefix))
 
     def _publish_view(self, stamp_ns: int) -> None:
         """/tf of the moving frames and /joint_states of the drives at t_k."""
         now = self._frames.sample()
         parents, children, translations_m, rotations_xyzw = self._frames.transforms(now, static=False)
-        tf = cdrwrite.transform_rows(np.array([stamp_ns]), parents, children, translations_m[None],
+        tf = cdrwrite.transform_rows(np.array([stamp_ns]), [self.frame_prefix + p for p in parents],
+                                     [self.frame_prefix + c for c in children], translations_m[None],
                                      rotations_xyzw[None])
         self._pub[contract.TF.name].publish(tf[0].tobytes())
         self._pub[contract.JOINT_STATES.name].publish(self._position_velocity_writer.message(
@@ -163,6 +169,9 @@ class SimNode(ContractNode):
                               self.pacer.summary(), force=last)
             self._advance(command)
             now = time.monotonic()
+
+    def done(self) -> bool:
+        return self.k == self.last_cycle
 
     def waiting_for(self) -> tuple[list[str], int]:
         if self.mode == "realtime" or self.k == self.last_cycle:

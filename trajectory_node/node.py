@@ -44,7 +44,7 @@ class TrajectoryNode(ContractNode):
         self._setpoint = self.contract_publisher(contract.SETPOINT)  # discovery goes on while the program is read
         self._status = self.contract_publisher(contract.STATUS)
         self._path_pub = self.contract_publisher(contract.PATH)
-        self._setpoint_writer = PvaWriter(contract.AXES)
+        self._setpoint_writer = PvaWriter(contract.AXES, self.frame_id)
         self._clock: StampQueue[None] = StampQueue(
             contract.CLOCK.name, self.period_ns * self.config.timing.clock_every_cycles)
         self.next_k = 0
@@ -62,10 +62,10 @@ class TrajectoryNode(ContractNode):
 
     def _publish_path(self, points: np.ndarray) -> None:
         msg = Path()
-        msg.header.frame_id = contract.FRAME_ID
+        msg.header.frame_id = self.frame_id
         for p in points:
             pose = PoseStamped()
-            pose.header.frame_id = contract.FRAME_ID
+            pose.header.frame_id = self.frame_id
             pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (float(v) for v in p)
             pose.pose.orientation.w = 1.0
             msg.poses.append(pose)
@@ -81,6 +81,9 @@ class TrajectoryNode(ContractNode):
         while self.next_k <= horizon:
             self._publish_setpoint(self.next_k)
             self.next_k += 1
+
+    def done(self) -> bool:
+        return self.finished(self.next_k)
 
     def _publish_setpoint(self, k: int) -> None:
         segment = setpoint_segment(self.path, k, self.period_ns)

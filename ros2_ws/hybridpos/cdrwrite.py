@@ -130,10 +130,10 @@ def clock_rows(stamps_ns: np.ndarray) -> np.ndarray:
     return clock_layout().rows(stamps_ns, {})
 
 
-def joint_state_layout(names: Sequence[str], fields: Sequence[str]) -> Layout:
+def joint_state_layout(names: Sequence[str], fields: Sequence[str], frame_id: str = FRAME_ID) -> Layout:
     """sensor_msgs/JointState with the arrays `fields` (among position, velocity, effort) set, the others empty."""
     layout = Layout()
-    layout.header(0)
+    layout.header(0, frame_id)
     layout.strings(names)
     for field in ("position", "velocity", "effort"):
         layout.f64_array(np.zeros(len(names)) if field in fields else np.zeros(0), field)
@@ -147,10 +147,10 @@ def joint_state_rows(stamps_ns: np.ndarray, names: Sequence[str], **columns: np.
                                                                       for f, v in columns.items()})
 
 
-def imu_layout() -> Layout:
+def imu_layout(frame_id: str = FRAME_ID) -> Layout:
     """sensor_msgs/Imu with only linear_acceleration set (identity orientation, covariance[0] = −1)."""
     layout = Layout()
-    layout.header(0)
+    layout.header(0, frame_id)
     for v in (0.0, 0.0, 0.0, 1.0):  # orientation x, y, z, w
         layout.f64(v)
     layout.f64_array(np.array([-1.0] + [0.0] * 8), sequence=False)
@@ -165,10 +165,10 @@ def imu_rows(stamps_ns: np.ndarray, linear_acceleration: np.ndarray) -> np.ndarr
     return imu_layout().rows(stamps_ns, {"linear_acceleration": _f64(linear_acceleration)})
 
 
-def vector3_stamped_layout() -> Layout:
+def vector3_stamped_layout(frame_id: str = FRAME_ID) -> Layout:
     """geometry_msgs/Vector3Stamped."""
     layout = Layout()
-    layout.header(0)
+    layout.header(0, frame_id)
     layout.f64_array(np.zeros(3), "vector", sequence=False)
     return layout
 
@@ -177,11 +177,11 @@ def vector3_stamped_rows(stamps_ns: np.ndarray, vectors: np.ndarray) -> np.ndarr
     return vector3_stamped_layout().rows(stamps_ns, {"vector": _f64(vectors)})
 
 
-def fine_cloud_layout(n: int) -> Layout:
+def fine_cloud_layout(n: int, frame_id: str = FRAME_ID) -> Layout:
     """sensor_msgs/PointCloud2 of n fine samples (FLOAT64 x, y, z, t; see hybridpos.rosio); slot `data`."""
     step = 8 * len(FINE_FIELDS)
     layout = Layout()
-    layout.header(0)
+    layout.header(0, frame_id)
     layout.u32(1)
     layout.u32(n)
     layout.u32(len(FINE_FIELDS))
@@ -214,11 +214,11 @@ def fine_cloud_rows(stamps_ns: np.ndarray, t_rel_s: np.ndarray, points_m: np.nda
     return fine_cloud_layout(n).rows(stamps_ns, {"data": data})
 
 
-def joint_trajectory_layout(names: Sequence[str], duration_ns: int = 0) -> Layout:
+def joint_trajectory_layout(names: Sequence[str], duration_ns: int = 0, frame_id: str = FRAME_ID) -> Layout:
     """trajectory_msgs/JointTrajectory with two PVA points (time_from_start 0 and `duration_ns`, slot `t1`);
     slots p0 v0 a0 p1 v1 a1."""
     layout = Layout()
-    layout.header(0)
+    layout.header(0, frame_id)
     layout.strings(names)
     layout.u32(2)
     for i, t_ns in enumerate((0, duration_ns)):

@@ -16,7 +16,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from hybridpos import cdrread, cdrwrite
-from hybridpos.contract import NS_PER_S
+from hybridpos.contract import FRAME_ID, NS_PER_S
 from hybridpos.pva import Pva, PvaSegment
 
 stamp_of = cdrread.stamp  # the header stamp (or Clock.clock) of a message, ns
@@ -29,8 +29,8 @@ def _time_bytes(t_ns: int) -> bytes:
 class PvaWriter:
     """Two-point PVA commands (trajectory_msgs/JointTrajectory) over `joints`."""
 
-    def __init__(self, joints: Sequence[str]) -> None:
-        self._template = cdrwrite.Template(cdrwrite.joint_trajectory_layout(joints))
+    def __init__(self, joints: Sequence[str], frame_id: str = FRAME_ID) -> None:
+        self._template = cdrwrite.Template(cdrwrite.joint_trajectory_layout(joints, frame_id=frame_id))
 
     def message(self, segment: PvaSegment) -> bytes:
         start, end = segment.start, segment.end
@@ -57,8 +57,8 @@ class PvaReader:
 class JointStateWriter:
     """sensor_msgs/JointState over `joints` with the arrays `fields` set (position, velocity, effort)."""
 
-    def __init__(self, joints: Sequence[str], fields: Sequence[str]) -> None:
-        self._template = cdrwrite.Template(cdrwrite.joint_state_layout(joints, fields))
+    def __init__(self, joints: Sequence[str], fields: Sequence[str], frame_id: str = FRAME_ID) -> None:
+        self._template = cdrwrite.Template(cdrwrite.joint_state_layout(joints, fields, frame_id))
 
     def message(self, stamp_ns: int, **arrays: np.ndarray) -> bytes:
         return self._template.message(stamp_ns, arrays)
@@ -80,8 +80,8 @@ class JointStateReader:
 class ImuWriter:
     """sensor_msgs/Imu with only linear_acceleration set (as hybridpos.cdrwrite.imu_layout)."""
 
-    def __init__(self) -> None:
-        self._template = cdrwrite.Template(cdrwrite.imu_layout())
+    def __init__(self, frame_id: str = FRAME_ID) -> None:
+        self._template = cdrwrite.Template(cdrwrite.imu_layout(frame_id))
 
     def message(self, stamp_ns: int, linear_acceleration: np.ndarray) -> bytes:
         return self._template.message(stamp_ns, {"linear_acceleration": linear_acceleration})
@@ -101,8 +101,8 @@ class ImuReader:
 class Vector3Writer:
     """geometry_msgs/Vector3Stamped."""
 
-    def __init__(self) -> None:
-        self._template = cdrwrite.Template(cdrwrite.vector3_stamped_layout())
+    def __init__(self, frame_id: str = FRAME_ID) -> None:
+        self._template = cdrwrite.Template(cdrwrite.vector3_stamped_layout(frame_id))
 
     def message(self, stamp_ns: int, vector: np.ndarray) -> bytes:
         return self._template.message(stamp_ns, {"vector": vector})
@@ -121,13 +121,14 @@ class ClockWriter:
 class FineWriter:
     """Fine-sample clouds (sensor_msgs/PointCloud2, FLOAT64 x, y, z, t; hybridpos.rosio.fine_to_msg)."""
 
-    def __init__(self) -> None:
+    def __init__(self, frame_id: str = FRAME_ID) -> None:
+        self._frame_id = frame_id
         self._templates: dict[int, cdrwrite.Template] = {}
 
     def message(self, stamp_ns: int, t_rel_s: np.ndarray, points_m: np.ndarray) -> bytes:
         n = len(t_rel_s)
         if n not in self._templates:
-            self._templates[n] = cdrwrite.Template(cdrwrite.fine_cloud_layout(n))
+            self._templates[n] = cdrwrite.Template(cdrwrite.fine_cloud_layout(n, self._frame_id))
         data = cdrwrite.fine_cloud_data(t_rel_s, points_m).tobytes()
         return self._templates[n].message(stamp_ns, {"data": data})
 
