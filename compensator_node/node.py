@@ -39,14 +39,7 @@ from hybridpos.errors import BadInputError, HybridposError
 from hybridpos.lockstep import StampQueue, missing
 from hybridpos.nodebase import ContractNode, run_node
 from hybridpos.pva import PvaSegment
-from hybridpos.rosio import from_time, msg_to_pva, pva_to_msg
-
-
-def _frame(stamp_ns: int, scale: object, imu: object, current: object) -> SensorFrame:
-    acc = imu.linear_acceleration
-    return SensorFrame(stamp_ns, np.array(scale.position), np.array(scale.velocity), np.array([acc.x, acc.y, acc.z]),
-                       np.array(current.effort))
-
+from hybridpos.rawio import ImuReader, JointStateReader, PvaReader, PvaWriter, stamp_of
 
 ROS_SETTINGS = tuple(name for name in SETTING_SPECS if name != "schedule_y_m")  # a list parameter is awkward
 
@@ -61,11 +54,15 @@ class CompensatorNode(ContractNode):
         self._pending: StrategySettings | None = None  # accepted live settings, applied at the next cycle
         self._machine = self.contract_publisher(contract.MACHINE_COMMAND)
         self._scanner = self.contract_publisher(contract.SCANNER_COMMAND)
+        self._machine_writer = PvaWriter(contract.AXES, self.frame_id)
+        self._scanner_writer = PvaWriter(contract.SCANNER_JOINTS, self.frame_id)
+        self._setpoint_reader, self._imu_reader = PvaReader(contract.AXES), ImuReader()
+        self._scale_reader, self._current_reader = JointStateReader(contract.AXES), JointStateReader(contract.AXES)
         inputs = (contract.SETPOINT, *contract.SENSOR_TOPICS)
-        self._queues = {t.name: StampQueue(t.name, self.period_ns) for t in inputs}
+        self._queues: dict[str, StampQueue[bytes]] = {t.name: StampQueue(t.name, self.period_ns) for t in inputs}
         self.k = 0
         for topic in inputs:
-            self.subscribe(topic, lambda msg, name=topic.name: self._on_input(name, msg))
+            self.subscribe(topic, lambda data, name=topic.name: self._on_input(name, data), raw=True)
 
     def _declare_setting(self, name: str) -> Any:
         """A strategy setting as a ROS parameter: description and range from its SettingSpec."""
@@ -103,9 +100,15 @@ class CompensatorNode(ContractNode):
         self.settings = new
         self.diagnose(t_ns, OK, PARAMETERS_STATUS, PARAMETERS_MESSAGE, live_values(new), force=True)
 
-    def _on_input(self, name: str, msg: object) -> None:
-        stamp_ns = from_time(msg.header.stamp)
-        self._queues[name].put(stamp_ns, msg)
+    def _frame(self, stamp_ns: int) -> SensorFrame:
+        q = self._queues
+        _, scale = self._scale_reader.read(q[contract.LINEAR_SCALE.name].pop(stamp_ns))
+        _, acc = self._imu_reader.read(q[contract.ACCELEROMETER.name].pop(stamp_ns))
+        _, current = self._current_reader.read(q[contract.DRIVE_CURRENT.name].pop(stamp_ns))
+        return SensorFrame(stamp_ns, scale["position"], scale["velocity"], acc, current["effort"])
+
+    def _on_input(self, name: str, data: bytes) -> None:
+        self._queues[name].put(stamp_of(data), data)
         self.watchdog.progress(time.monotonic())
         q = self._queues
         while not self.finished(self.k):
@@ -114,19 +117,17 @@ class CompensatorNode(ContractNode):
                 return
             if self._pending is not None:
                 self._apply_pending(t_ns)
-            setpoint = msg_to_pva(q[contract.SETPOINT.name].pop(t_ns))
-            frame = _frame(t_ns, q[contract.LINEAR_SCALE.name].pop(t_ns), q[contract.ACCELEROMETER.name].pop(t_ns),
-                           q[contract.DRIVE_CURRENT.name].pop(t_ns))
+            setpoint = self._setpoint_reader.read(q[contract.SETPOINT.name].pop(t_ns))
+            frame = self._frame(t_ns)
             try:
                 axes, scanner = self.strategy.step(setpoint, frame)
             except HybridposError as exc:  # a strategy that cannot go on: scanner to zero, controlled stop
-                self._scanner.publish(pva_to_msg(PvaSegment.hold(t_ns, self.period_s, np.zeros(3)),
-                                                 contract.SCANNER_JOINTS, self.frame_id))
+                self._scanner.publish(self._scanner_writer.message(PvaSegment.hold(t_ns, self.period_s, np.zeros(3))))
                 self.fail(t_ns, exc)
             for status in cycle_reports(self.strategy, t_ns, self.status_log):  # fault statuses at once
                 self.publish_status(status)
-            self._machine.publish(pva_to_msg(axes, contract.AXES, self.frame_id))
-            self._scanner.publish(pva_to_msg(scanner, contract.SCANNER_JOINTS, self.frame_id))
+            self._machine.publish(self._machine_writer.message(axes))  # sim_node waits for this one
+            self._scanner.publish(self._scanner_writer.message(scanner))
             self.k += 1
 
     def done(self) -> bool:

@@ -17,6 +17,7 @@ for the ones a node declares `live` (compensator_node's strategy settings that m
 
 from __future__ import annotations
 
+import gc
 import os
 import sys
 import time
@@ -47,7 +48,8 @@ WATCHDOG_PERIOD_S = 0.05
 
 
 class ContractPublisher:
-    """A publisher on a contract topic that holds messages until `required` subscribers are matched."""
+    """A publisher on a contract topic that holds messages until `required` subscribers are matched; a message
+    is a message object or its serialized CDR bytes (hybridpos.rawio), which rclpy publishes as they are."""
 
     def __init__(self, node: Node, topic: Topic, name: str, required: int) -> None:
         self.topic = topic
@@ -191,8 +193,10 @@ class ContractNode(Node):
         self._contract_pubs.append(pub)
         return pub
 
-    def subscribe(self, topic: Topic, callback: Callable[[Any], None]) -> None:
-        self.create_subscription(topic_class(topic), topic.relative, self.guarded(callback), qos_profile(topic.qos))
+    def subscribe(self, topic: Topic, callback: Callable[[Any], None], *, raw: bool = False) -> None:
+        """`raw`: the callback gets the serialized CDR bytes (hybridpos.rawio decodes them), no message object."""
+        self.create_subscription(topic_class(topic), topic.relative, self.guarded(callback), qos_profile(topic.qos),
+                                 raw=raw)
 
     def finished(self, k: int) -> bool:
         """True once cycle k lies beyond the run's last cycle."""
@@ -305,6 +309,14 @@ def spin_until_done(executor: Any, future: Future) -> None:
             return
 
 
+def freeze_heap() -> None:
+    """Move every object alive after start-up (numpy, scipy, MuJoCo, the config) out of the cyclic garbage
+    collector's reach: measured, its passes over that heap took a quarter of compensator_node's CPU per cycle
+    (perf, `hybridpos bench graph`); what the cycles allocate is still collected."""
+    gc.collect()
+    gc.freeze()
+
+
 def run_node(node_class: type[ContractNode], args: list[str] | None = None) -> None:
     """The ROS 2 demos' main(): init, spin, clean shutdown; hybridpos errors exit with their code."""
     rclpy.init(args=args)
@@ -314,6 +326,7 @@ def run_node(node_class: type[ContractNode], args: list[str] | None = None) -> N
         node = node_class()
         executor = _executor(node)
         executor.add_node(node)
+        freeze_heap()
         node.get_logger().info(f"started: pid {os.getpid()}, ROS_DOMAIN_ID {node.context.get_domain_id()}, "
                                + (f"last cycle {node.last_cycle}" if node.last_cycle is not None else "no last cycle"))
         spin_until_done(executor, node.stopped)
