@@ -30,7 +30,9 @@ lint: $(STAMP)
 	$(BIN)/mypy
 
 bench: $(STAMP)
-	for b in graph realtime batch plant gcode score compensator sweep accuracy bagread; do $(BIN)/hybridpos bench $$b || exit 1; done
+	@missed=""; for b in graph realtime batch plant gcode score compensator sweep accuracy bagread; do \
+		$(BIN)/hybridpos bench $$b || missed="$$missed $$b"; done; \
+	test -z "$$missed" || { echo "make bench: required bounds missed in:$$missed" >&2; exit 1; }
 
 clean:
 	rm -rf $(VENV) build *.egg-info
