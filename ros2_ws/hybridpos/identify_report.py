@@ -135,10 +135,18 @@ def _plot_bode(row: IdentifiedAxis, response: Response, path: Path) -> None:
         coh.set_xlabel("frequency, Hz")
         for ax in (mag, ph, coh):
             ax.grid(True, which="both", alpha=0.3)
-    axes[0, 0].legend(fontsize=8)
-    fig.suptitle(f"{stem(row)}: response to the commanded acceleration (grey lines: model natural frequencies)")
+    _save(fig, axes[0, 0], f"{stem(row)}: response to the commanded acceleration (grey lines: model natural "
+          "frequencies)", path, dpi=110)
+
+
+def _save(fig: Any, legend_axis: Any, title: str, path: Path, *, dpi: int) -> None:
+    """Legend on one panel, the title, and the figure written to `path` and closed."""
+    import matplotlib.pyplot as plt
+
+    legend_axis.legend(fontsize=8)
+    fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=dpi)
     plt.close(fig)
 
 
@@ -166,11 +174,7 @@ def _plot_runs(row: IdentifiedAxis, path: Path) -> None:
                 ax.set_ylabel(UNITS.get(name, ""))
                 ax.grid(True, alpha=0.3)
         axes[-1, 2 * c].set_xlabel("t, s")
-    axes[0, 0].legend(fontsize=8)
-    fig.suptitle(f"{stem(row)}: measured and simulated outputs (means removed)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    _save(fig, axes[0, 0], f"{stem(row)}: measured and simulated outputs (means removed)", path, dpi=100)
 
 
 def _plot_fits(row: IdentifiedAxis, path: Path) -> None:
