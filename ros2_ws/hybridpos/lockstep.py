@@ -64,9 +64,16 @@ class Watchdog:
         self.first_timeout_s = timeout_s if first_timeout_s is None else first_timeout_s
         self._first_name = "lockstep_timeout_s" if first_timeout_s is None else "startup_timeout_s"
         self._since_s: float | None = None
+        self._started = False
 
     def progress(self, now_s: float) -> None:
-        self._since_s = now_s
+        self._since_s, self._started = now_s, True
+
+    def start(self, now_s: float) -> None:
+        """Start-up is complete: wait from now on if nothing has come yet (a node that never receives its
+        first input times out as well)."""
+        if not self._started:
+            self.progress(now_s)
 
     def pause(self) -> None:
         """Stop waiting (before start-up is complete or after the last stamp)."""

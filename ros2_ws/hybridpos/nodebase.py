@@ -230,6 +230,8 @@ class ContractNode(Node):
             raise LockstepError(f"{self.get_name()}: start-up timeout: no subscriber matched on "
                                 f"{', '.join(unmatched)} within {self.config.timing.startup_timeout_s:g} s "
                                 "(startup_timeout_s); is every node running in the same ROS_DOMAIN_ID?")
+        if self.outputs_matched:
+            self.watchdog.start(now)
         topics, stamp = self.waiting_for()
         self.watchdog.check(now, topics, stamp)
 

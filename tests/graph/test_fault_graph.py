@@ -24,6 +24,7 @@ from tests.graph.test_graph import _child_pids
 MOUSEHOLE = PROGRAM_DIR / "mousehole.ngc"
 SPLIT = StrategySettings("frequency_split")  # moves the scanner, needs no model
 STUCK = {"faults": [{"signal": "scanner", "axis": "x", "kind": "stuck", "start_s": 0.55}]}
+STARTUP_S = 15.0  # the first stamp: every node is running and matched when it starts counting
 TIMEOUT_S = 6.0  # short, but above the start-up of the first setpoint on a loaded machine (measured > 2 s)
 
 
@@ -134,14 +135,15 @@ def test_a_topic_arriving_cycles_late_stops_the_lockstep_naming_topic_and_stamp(
     """Transport fault: /machine/accelerometer relayed 3 messages late (tests/graph/late_relay.py)."""
     import sys
 
-    config = load_config(overrides={"timing": {"lockstep_timeout_s": TIMEOUT_S}})
+    config = load_config(overrides={"timing": {"lockstep_timeout_s": TIMEOUT_S, "startup_timeout_s": STARTUP_S}})
     source = "/late/accelerometer"
     bag = tmp_path / "late.mcap"
     relay = [sys.executable, "-m", "tests.graph.late_relay", contract.ACCELEROMETER.name, source, "3"]
     started = time.monotonic()
     # the first node whose watchdog fires is named (downstream ones starve as well): no hang, a stamp, exit 1
+    # (a node starved of its first stamp waits startup_timeout_s, one starved later lockstep_timeout_s)
     with pytest.raises(RunFailed, match=r"exited with code 1 before the run ended(.|\n)*lockstep timeout: no "
-                                        r"message stamped \d+ ns .* within 6 s"):
+                                        rf"message stamped \d+ ns .* within ({TIMEOUT_S:g}|{STARTUP_S:g}) s"):
         run_ros(MOUSEHOLE, SPLIT, config, bag_path=bag, helpers={"late_relay": relay},
                 node_args={contract.SIM: ["-r", f"{contract.ACCELEROMETER.name}:={source}"]})
     assert time.monotonic() - started < 120  # no hang

@@ -49,3 +49,15 @@ def test_watchdog_gives_the_first_stamp_the_start_up_timeout() -> None:
         w.check(70.1, ["/trajectory/setpoint"], 0)
     with pytest.raises(LockstepError, match=r"within 2 s \(lockstep_timeout_s\)"):
         w.check(12.1, ["/trajectory/setpoint"], P)
+
+
+def test_a_watchdog_started_at_the_end_of_start_up_fires_though_nothing_ever_came() -> None:
+    w = Watchdog(timeout_s=2.0, first_timeout_s=60.0)
+    w.start(10.0)  # every output matched: from now on the node waits (it had hung when no input ever came)
+    w.check(69.9, ["/machine/accelerometer"], 0)
+    with pytest.raises(LockstepError, match=r"stamped 0 ns .* within 60 s"):
+        w.check(70.1, ["/machine/accelerometer"], 0)
+    w.progress(80.0)
+    w.start(200.0)  # only the first start counts: later progress is the inputs' business
+    with pytest.raises(LockstepError, match=r"within 2 s"):
+        w.check(82.1, ["/machine/accelerometer"], P)
