@@ -131,9 +131,9 @@ def test_the_estimators_fault_statuses_reach_replay_diagnostics(tmp_path: Path) 
     assert sorted(replayed, key=str) == sorted(recorded, key=str)
 
 
-# Slow tier only, for now: run after the replay test in the same pytest process, this graph hangs (no node's
-# watchdog fires; the launcher ends it at its deadline, 266 s) although alone it passes in 14-29 s. Not found
-# yet: not the DDS environment replay() sets (passes with it exported); an open bug of the late-topic case.
+# Slow tier only, for now: in full runs (after the replay test in the same pytest process) this graph hung in
+# 4 of 6 tries this session: no node's watchdog fired and the launcher ended it at its deadline (266 s); alone
+# it passes in 14-29 s. Cause not found (not the DDS environment replay() sets): an open bug.
 @pytest.mark.slow
 def test_a_topic_arriving_cycles_late_stops_the_lockstep_naming_topic_and_stamp(tmp_path: Path) -> None:
     """Transport fault: /machine/accelerometer relayed 3 messages late (tests/graph/late_relay.py)."""
