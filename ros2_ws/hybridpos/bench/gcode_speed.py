@@ -17,6 +17,7 @@ from __future__ import annotations
 import tempfile
 import time
 import tracemalloc
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -65,10 +66,11 @@ def _parse_and_plan(text: str, limits: PathLimits) -> tuple[float, float, float,
     return t1 - t0, t2 - t1, c2 - c0, path
 
 
-def _peak_memory_mb(text: str, limits: PathLimits) -> float:
+def _peak_memory_mb(run: Callable[[], object]) -> float:
+    """Peak traced Python memory of `run()`, MB."""
     tracemalloc.start()
     try:
-        _parse_and_plan(text, limits)
+        run()
         return tracemalloc.get_traced_memory()[1] / 1e6
     finally:
         tracemalloc.stop()
@@ -85,15 +87,6 @@ def _streamed_check(path: Path, limits: PathLimits) -> tuple[float, float]:
     return time.perf_counter() - t0, time.process_time() - c0
 
 
-def _streamed_peak_memory_mb(path: Path, limits: PathLimits) -> float:
-    tracemalloc.start()
-    try:
-        _streamed_check(path, limits)
-        return tracemalloc.get_traced_memory()[1] / 1e6
-    finally:
-        tracemalloc.stop()
-
-
 def _streamed(text: str, small: str, limits: PathLimits) -> dict:
     """The streamed check of the program (best of 3) and its peak memory at n/10 and n lines."""
     with tempfile.TemporaryDirectory() as tmp:
@@ -101,7 +94,7 @@ def _streamed(text: str, small: str, limits: PathLimits) -> dict:
         big_file.write_text(text)
         small_file.write_text(small)
         wall_s, cpu_s = min(_streamed_check(big_file, limits) for _ in range(3))
-        mem_small, mem_large = _streamed_peak_memory_mb(small_file, limits), _streamed_peak_memory_mb(big_file, limits)
+        mem_small, mem_large = (_peak_memory_mb(lambda f=f: _streamed_check(f, limits)) for f in (small_file, big_file))
     lines = len(text.splitlines())
     return {"check_s": wall_s, "check_cpu_s": cpu_s,
             "peak_memory_mb": {str(lines // 10): mem_small, str(lines): mem_large},
@@ -153,7 +146,7 @@ def bench_gcode(n_lines: int = 100_000) -> dict:
     t0 = time.perf_counter()
     path.sample(t_run)
     batch_s = time.perf_counter() - t0
-    mem_small, mem_large = _peak_memory_mb(small, limits), _peak_memory_mb(text, limits)
+    mem_small, mem_large = (_peak_memory_mb(lambda t=t: _parse_and_plan(t, limits)) for t in (small, text))
     return {
         "lines": n_lines,
         "moves": len(path.program.moves),
