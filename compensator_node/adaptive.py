@@ -58,8 +58,14 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.signal import butter
 
-from compensator_node.kalman_bank import BankEstimator
-from compensator_node.kalman_strategy import AxisFilter, KalmanEstimation, KalmanTuning, measurement_std
+from compensator_node.kalman_bank import BankAxisFilter
+from compensator_node.kalman_strategy import (
+    DEFAULT_TUNING,
+    AxisFilter,
+    KalmanEstimation,
+    KalmanTuning,
+    measurement_std,
+)
 from compensator_node.mode_family import accelerometer_lag_s, moved_model, structural_modes
 from compensator_node.scheduled import schedule_weights
 from compensator_node.statespace import StateSpaceModel
@@ -141,19 +147,14 @@ class ModeScaleTracker:
         return w
 
 
-class _AdaptiveAxisFilter:
-    """Stands in for kalman_strategy's per-axis filter (as scheduled's does): the bank of one axis' members,
-    means handled per member inside the bank, weights from the tracker."""
+class _AdaptiveAxisFilter(BankAxisFilter):
+    """The bank of one axis' members (kalman_bank.BankAxisFilter), weights from the tracker."""
 
     def __init__(self, model: StateSpaceModel, signal: str, config: MachineConfig, tuning: KalmanTuning,
                  offsets: np.ndarray, memory_s: float) -> None:
         modes = structural_modes(model)
         self.offsets = offsets if modes else np.zeros(1)
-        self.estimator = BankEstimator([AxisFilter(moved_model(model, 1.0 + d), signal, config, tuning)
-                                        for d in self.offsets])
-        self.meas_mean, self.u_mean, self.err_mean = np.zeros(2), np.zeros(2), 0.0
-        self.started = False
-        self.previous: float | None = None
+        super().__init__([AxisFilter(moved_model(model, 1.0 + d), signal, config, tuning) for d in self.offsets])
         T = config.timing.control_period_s
         self.tracker = (ModeScaleTracker(self.offsets, modes[0][0], T, memory_s) if modes else None)
         self.lag_s = accelerometer_lag_s(model, modes[0][0]) if modes and signal == "acc" else 0.0
@@ -161,12 +162,6 @@ class _AdaptiveAxisFilter:
         self._tcp = np.zeros((4, len(self.offsets)))  # TCP estimates p* + ê_i at t_k−3 … t_k
         self._sf = np.zeros(2)  # accelerometer at t_k−1, t_k
         self._filled = 0
-
-    def start(self, y: np.ndarray, u_rest: np.ndarray) -> None:
-        for f in self.estimator.filters:
-            f.start(y, u_rest)
-        self.estimator.load_states()
-        self.started = True
 
     def kinematic_residual(self, setpoint_m: float, specific_force_m_s2: float, period_s: float,
                            ) -> np.ndarray | None:
@@ -191,7 +186,7 @@ class KalmanAdaptive(KalmanEstimation):
     default_memory_s = 0.025
 
     def __init__(self, config: MachineConfig, models: dict[int, StateSpaceModel], max_hold_cycles: int = 5,
-                 tuning: KalmanTuning = KalmanTuning(), offsets: Sequence[float] = tuple(bank_offsets(8.0, 1.0)),
+                 tuning: KalmanTuning = DEFAULT_TUNING, offsets: Sequence[float] = tuple(bank_offsets(8.0, 1.0)),
                  memory_s: float = 0.0) -> None:
         super().__init__(config, models, max_hold_cycles, tuning)
         self._sigma = measurement_std(config, self.signal)
@@ -241,5 +236,5 @@ def make_adaptive(settings: StrategySettings, config: MachineConfig, models: dic
                   cls: type[KalmanAdaptive]) -> KalmanAdaptive:
     """The adaptive strategy `cls` under `settings` on the nominal machine's models."""
     offsets = bank_offsets(settings.adaptive_range_percent, settings.adaptive_step_percent)
-    return cls(config, models, max_hold_cycles=settings.max_hold_cycles, offsets=tuple(offsets),
-               memory_s=settings.adaptive_memory_s)
+    return cls(config, models, max_hold_cycles=settings.max_hold_cycles, tuning=KalmanTuning.of(settings),
+               offsets=tuple(offsets), memory_s=settings.adaptive_memory_s)

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from compensator_node.kalman_strategy import AxisFilter
+from compensator_node.kalman_strategy import AxisFilter, KalmanTuning
 
 
 class BankEstimator:
@@ -62,6 +62,13 @@ class BankEstimator:
             start += dim
         self._stacks[rows] = W, c
         return W, c
+
+    def retune(self, tuning: KalmanTuning) -> None:
+        """Every member under `tuning` (AxisFilter.retune), the stacked states going on."""
+        for f in self.filters:
+            f.retune(tuning)
+        self._stacks = {}
+        self._W, self._c = self._stack(self._all_rows)
 
     def load_states(self) -> None:
         """Take the priors z_k|k−1 of the member estimators (e.g. after their start)."""
@@ -110,3 +117,23 @@ class BankEstimator:
 
     def hold(self, u: np.ndarray) -> tuple[float, float, float]:
         return self.step(np.zeros(self._p), u, ())
+
+
+class BankAxisFilter:
+    """Stands in for kalman_strategy's per-axis filter (AxisFilter) with a bank of members: the means are
+    handled per member inside the bank."""
+
+    def __init__(self, filters: list[AxisFilter]) -> None:
+        self.estimator = BankEstimator(filters)
+        self.meas_mean, self.u_mean, self.err_mean = np.zeros(2), np.zeros(2), 0.0
+        self.started = False
+        self.previous: float | None = None
+
+    def start(self, y: np.ndarray, u_rest: np.ndarray) -> None:
+        for f in self.estimator.filters:
+            f.start(y, u_rest)
+        self.estimator.load_states()
+        self.started = True
+
+    def retune(self, tuning: KalmanTuning) -> None:
+        self.estimator.retune(tuning)

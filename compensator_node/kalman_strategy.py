@@ -15,8 +15,8 @@ Every estimator starts settled at the first stamp (`AxisFilter.start`; the machi
 DESIGN §5): steady-state covariance, model state at rest, disturbances explaining the first measurement.
 Faults (DESIGN §10): before each update compensator_node.fault_monitor tests both measurements of every axis
 (non-finite, flat line, innovation) and names the rows the update may use; a row it leaves out is bridged by the
-update without it (the steady-state gain of the reduced H); when a row is excluded or re-admitted the estimate
-fades to its new source over 20 ms (compensator_node.fade); the cycles whose samples already showed the fault are
+update without it (the steady-state gain of the reduced H); when a row is excluded or re-admitted, or a live
+tuning takes effect (`retune`), the estimate fades to its new source over 20 ms (compensator_node.fade); the cycles whose samples already showed the fault are
 re-run from the state before them without the row (the last `REPLAY_CYCLES` cycles are kept); `take_events` hands
 over the fault reports. Any estimator with `innovation(y)`, `innovation_covariance`, `step(y, u, rows)`, `state`
 and `set_state` gets this (fixed, scheduled).
@@ -26,13 +26,13 @@ The strategy never sees tcp_true.
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
 from compensator_node.fade import Fade
 from compensator_node.fault_monitor import FaultEvent, FaultMonitor, MonitorSettings
-from compensator_node.kalman import NoiseModel, SteadyStateEstimator, augment
+from compensator_node.kalman import AugmentedSystem, NoiseModel, SteadyStateEstimator, augment
 from compensator_node.statespace import StateSpaceModel
 from compensator_node.strategy import SensorFrame, StrategySettings
 from compensator_node.stribeck_fit import StribeckParams, stribeck_force_n
@@ -47,7 +47,8 @@ REPLAY_CYCLES = 64  # > the longest onset the monitor reports (its flat run, its
 
 @dataclass(frozen=True)
 class KalmanTuning:
-    """Process noise per cycle (the Q of the method in the module doc).
+    """Process noise per cycle (the Q of the method in the module doc): the `kalman_*` strategy settings, whose
+    defaults are the values measured best.
 
     kalman_acc, batch engine, reference plant, max contour error mousehole / corners r2 r5 r10 r20 at 21 m/min /
     r18 at 50 m/min: (σ_u, q_d, q_β) = (5e-4, 2e-7, 1e-4) gave 11.9 / 6.7 6.5 5.9 6.3 / 11.1 µm; σ_u = 2e-4:
@@ -60,12 +61,28 @@ class KalmanTuning:
     (2e-4, 5e-7) R of the current ×0.3 / ×3: not better (72 / 80 µm at the shared values).
     """
 
-    input_std_m_s2: float = 0.0005  # model error, as noise on the commanded acceleration
-    force_step_std_m: float = 2e-7  # increments of the quasi-static force displacement d
-    acc_bias_step_std_m_s2: float = 1e-4
-    current_bias_step_std_a: float = 0.005
-    current_input_std_m_s2: float = 0.0002  # σ_u and q_d of kalman_current
-    current_force_step_std_m: float = 5e-7
+    kalman_acc_input_std_m_s2: float  # model error, as noise on the commanded acceleration
+    kalman_acc_force_step_std_m: float  # increments of the quasi-static force displacement d
+    kalman_acc_bias_step_std_m_s2: float
+    kalman_current_input_std_m_s2: float
+    kalman_current_force_step_std_m: float
+    kalman_current_bias_step_std_a: float
+
+    @classmethod
+    def of(cls, settings: StrategySettings) -> KalmanTuning:
+        """The tuning in `settings`."""
+        return cls(**{f.name: getattr(settings, f.name) for f in fields(cls)})
+
+    def noise(self, signal: str) -> tuple[float, float, float]:
+        """(σ_u, q_d, q_β) of the strategies on `signal` ("acc" or "current")."""
+        if signal == "acc":
+            return (self.kalman_acc_input_std_m_s2, self.kalman_acc_force_step_std_m,
+                    self.kalman_acc_bias_step_std_m_s2)
+        return (self.kalman_current_input_std_m_s2, self.kalman_current_force_step_std_m,
+                self.kalman_current_bias_step_std_a)
+
+
+DEFAULT_TUNING = KalmanTuning.of(StrategySettings())
 
 
 def measurement_std(config: MachineConfig, signal: str) -> tuple[float, float]:
@@ -84,23 +101,25 @@ class AxisFilter:
     """The steady-state estimator of one axis on its identified model, with the model's means."""
 
     def __init__(self, model: StateSpaceModel, signal: str, config: MachineConfig, tuning: KalmanTuning) -> None:
-        names = model.output_names
-        d_cols = np.zeros(len(names))
-        d_cols[[model.output_index("lin"), model.output_index("err")]] = 1.0
-        if signal == "acc":
-            input_std, force_step, bias_step = (tuning.input_std_m_s2, tuning.force_step_std_m,
-                                                tuning.acc_bias_step_std_m_s2)
-        else:
-            input_std, force_step, bias_step = (tuning.current_input_std_m_s2, tuning.current_force_step_std_m,
-                                                tuning.current_bias_step_std_a)
-        noise = NoiseModel(measurement_std(config, signal), input_std, force_step, bias_step)
-        system = augment(model, names[:2], "err", np.zeros(model.order), noise, d_cols, names[1])
-        self.estimator = SteadyStateEstimator(system)
+        self.model, self.signal, self.config = model, signal, config
+        self.estimator = SteadyStateEstimator(self._system(tuning))
         means = np.asarray(model.metadata["output_means"], dtype=float)
         self.meas_mean, self.err_mean = means[:2], float(means[2])
         self.u_mean = np.asarray(model.metadata["input_mean"], dtype=float)
         self.started = False
         self.previous: float | None = None
+
+    def _system(self, tuning: KalmanTuning) -> AugmentedSystem:
+        model = self.model
+        names = model.output_names
+        d_cols = np.zeros(len(names))
+        d_cols[[model.output_index("lin"), model.output_index("err")]] = 1.0
+        noise = NoiseModel(measurement_std(self.config, self.signal), *tuning.noise(self.signal))
+        return augment(model, names[:2], "err", np.zeros(model.order), noise, d_cols, names[1])
+
+    def retune(self, tuning: KalmanTuning) -> None:
+        """The steady-state estimator of `tuning` from the next step on, from the current state."""
+        self.estimator = SteadyStateEstimator(self._system(tuning), self.estimator.state)
 
     def start(self, y: np.ndarray, u_rest: np.ndarray) -> None:
         """Start settled (the machine stands at rest before the first stamp): the model state at rest under the
@@ -136,9 +155,9 @@ class KalmanEstimation:
     signal = ""
 
     def __init__(self, config: MachineConfig, models: dict[int, StateSpaceModel], max_hold_cycles: int = 5,
-                 tuning: KalmanTuning = KalmanTuning(), monitor: MonitorSettings = MONITOR_SETTINGS) -> None:
+                 tuning: KalmanTuning = DEFAULT_TUNING, monitor: MonitorSettings = MONITOR_SETTINGS) -> None:
         self.config, self.period_s = config, config.timing.control_period_s
-        self._axes = sorted(models)
+        self._axes, self.tuning = sorted(models), tuning
         self._filters = {a: AxisFilter(models[a], self.signal, config, tuning) for a in self._axes}
         self._stribeck = {a: (StribeckParams(**models[a].metadata["stribeck"]),
                               float(models[a].metadata["motor_constant_n_a"]))
@@ -152,11 +171,18 @@ class KalmanEstimation:
         self._history: dict[int, deque[tuple[np.ndarray, np.ndarray, np.ndarray, tuple[int, ...]]]] = {
             a: deque(maxlen=REPLAY_CYCLES) for a in self._axes}
         self._row_names = ("linear_scale", SECOND_SIGNAL[self.signal])
+        self._retuned = False  # a new tuning from this step on: the estimates fade to it as to a new source
         self.status = "ok"
 
     def retune(self, settings: StrategySettings) -> None:
-        """The live setting of the estimators: `max_hold_cycles`, from the next cycle on."""
+        """The live settings of the estimators, `max_hold_cycles` and the tuning, from the next cycle on (a new
+        tuning: every estimator's steady-state gain recomputed, its state going on)."""
         self.monitor.max_hold_cycles = settings.max_hold_cycles
+        tuning = KalmanTuning.of(settings)
+        if tuning != self.tuning:
+            self.tuning, self._retuned = tuning, True
+            for f in self._filters.values():
+                f.retune(tuning)
 
     def take_events(self) -> list[FaultEvent]:
         """The fault reports of the monitor since the last call."""
@@ -221,11 +247,12 @@ class KalmanEstimation:
             self._rerun(axis, self.monitor.onset_cycles(axis, sensors.stamp_ns), excluded)
             self._history[axis].append((f.estimator.state, y - f.meas_mean, u, rows))
             out = f.estimator.step(y - f.meas_mean, u, rows)
-            switched, self._excluded[axis] = excluded != self._excluded[axis], excluded
+            switched, self._excluded[axis] = excluded != self._excluded[axis] or self._retuned, excluded
             e[1:, axis] = self._fades[axis].apply(np.array(out) + f.err_mean, switched)
             e[0, axis] = e[1, axis] if f.previous is None else f.previous
             f.previous = e[1, axis]
             left_out += [f"{name} {contract.AXES[axis]}" for i, name in enumerate(self._row_names) if i not in rows]
+        self._retuned = False
         self.status = "ok" if not left_out else f"estimating without {', '.join(left_out)}"
         v0, v1 = (e[2] - e[0]) / (2 * T), (e[3] - e[1]) / (2 * T)
         a0, a1 = (e[2] - 2 * e[1] + e[0]) / T**2, (e[3] - 2 * e[2] + e[1]) / T**2

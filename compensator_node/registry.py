@@ -14,7 +14,7 @@ import numpy as np
 from compensator_node.adaptive import KalmanAccAdaptive, KalmanAdaptive, KalmanCurrentAdaptive, make_adaptive
 from compensator_node.frequency_split import FrequencySplit, NoCompensation
 from compensator_node.input_shaper import InputShaper, make_input_shaper
-from compensator_node.kalman_strategy import KalmanAcc, KalmanCurrent
+from compensator_node.kalman_strategy import KalmanAcc, KalmanCurrent, KalmanTuning
 from compensator_node.model_store import SCHEDULE_Y_M, load_axis_models, model_dir_for
 from compensator_node.precompensation import Precompensated, ScannerInverse
 from compensator_node.scheduled import KalmanAccScheduled, KalmanCurrentScheduled, make_scheduled
@@ -29,7 +29,7 @@ Builder = Callable[[StrategySettings, MachineConfig, np.ndarray], Strategy]
 def _kalman(cls: type[KalmanAcc] | type[KalmanCurrent]) -> Builder:
     def build(settings: StrategySettings, config: MachineConfig, start_m: np.ndarray) -> Strategy:
         models = load_axis_models(config, cls.signal, Path(settings.model_dir) if settings.model_dir else None)
-        return cls(config, models, max_hold_cycles=settings.max_hold_cycles)
+        return cls(config, models, max_hold_cycles=settings.max_hold_cycles, tuning=KalmanTuning.of(settings))
 
     return build
 

@@ -44,8 +44,8 @@ from pathlib import Path
 
 import numpy as np
 
-from compensator_node.kalman_bank import BankEstimator
-from compensator_node.kalman_strategy import AxisFilter, KalmanEstimation, KalmanTuning
+from compensator_node.kalman_bank import BankAxisFilter
+from compensator_node.kalman_strategy import DEFAULT_TUNING, AxisFilter, KalmanEstimation, KalmanTuning
 from compensator_node.model_store import load_schedule, model_dir_for, schedule_timing_path
 from compensator_node.sensor_timing import LagCorrector, load_timings
 from compensator_node.statespace import StateSpaceModel
@@ -76,27 +76,11 @@ def schedule_weights(y_m: float, grid_m: Sequence[float], mode: str = "blend") -
     return w
 
 
-class _ScheduledAxisFilter:
-    """Stands in for kalman_strategy's per-axis filter: means are handled per grid model inside the bank."""
-
-    def __init__(self, filters: list[AxisFilter]) -> None:
-        self.estimator = BankEstimator(filters)
-        self.meas_mean, self.u_mean, self.err_mean = np.zeros(2), np.zeros(2), 0.0
-        self.started = False
-        self.previous: float | None = None
-
-    def start(self, y: np.ndarray, u_rest: np.ndarray) -> None:
-        for f in self.estimator.filters:
-            f.start(y, u_rest)
-        self.estimator.load_states()
-        self.started = True
-
-
 class KalmanScheduled(KalmanEstimation):
     """Shared body of the scheduled strategies; `bank` maps grid y (m) → {axis index → model}."""
 
     def __init__(self, config: MachineConfig, bank: dict[float, dict[int, StateSpaceModel]],
-                 max_hold_cycles: int = 5, tuning: KalmanTuning = KalmanTuning(), mode: str = "blend",
+                 max_hold_cycles: int = 5, tuning: KalmanTuning = DEFAULT_TUNING, mode: str = "blend",
                  lag_correction_s: Sequence[float] | np.ndarray = (0.0, 0.0, 0.0)) -> None:
         if mode not in SCHEDULE_MODES:
             raise ValueError(f"schedule mode {mode!r} is not one of {SCHEDULE_MODES}")
@@ -104,7 +88,7 @@ class KalmanScheduled(KalmanEstimation):
         centre = bank[min(self.grid_m, key=abs)]
         super().__init__(config, centre, max_hold_cycles, tuning)
         self.mode = mode
-        self._banks = {a: _ScheduledAxisFilter([AxisFilter(bank[y][a], self.signal, config, tuning)
+        self._banks = {a: BankAxisFilter([AxisFilter(bank[y][a], self.signal, config, tuning)
                                                 for y in self.grid_m]) for a in self._axes}
         self._filters = self._banks  # type: ignore[assignment]  # KalmanEstimation.step drives the banks
         self._lag = LagCorrector(np.asarray(lag_correction_s, dtype=float), config.timing.control_period_s)
@@ -147,4 +131,4 @@ def make_scheduled(settings: StrategySettings, config: MachineConfig, cls: type[
            else np.zeros(3))
     grid = settings.schedule_y_m or None
     return cls(config, load_schedule(config, cls.signal, model_dir, grid), max_hold_cycles=settings.max_hold_cycles,
-               mode=settings.schedule_mode, lag_correction_s=lag)
+               tuning=KalmanTuning.of(settings), mode=settings.schedule_mode, lag_correction_s=lag)

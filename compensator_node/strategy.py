@@ -87,6 +87,23 @@ class StrategySettings:
     adaptive_memory_s: float = _setting(0.0, SettingSpec(
         "adaptive Kalman: forgetting time of the cost that picks the models; 0 = measured default (acc 0.025 s, "
         "current 0.3 s)", 0.0, 10.0, unit="s"))
+    # the Kalman process noise per cycle (kalman_strategy.KalmanTuning: what was measured with these defaults)
+    kalman_acc_input_std_m_s2: float = _setting(5e-4, SettingSpec(
+        "kalman_acc*: model error as noise on the commanded acceleration, per cycle", 1e-7, 1.0, live=True,
+        unit="m/s²"))
+    kalman_acc_force_step_std_m: float = _setting(2e-7, SettingSpec(
+        "kalman_acc*: increments of the quasi-static force displacement per cycle", 1e-12, 1e-3, live=True,
+        unit="m"))
+    kalman_acc_bias_step_std_m_s2: float = _setting(1e-4, SettingSpec(
+        "kalman_acc*: increments of the accelerometer bias per cycle", 1e-8, 1.0, live=True, unit="m/s²"))
+    kalman_current_input_std_m_s2: float = _setting(2e-4, SettingSpec(
+        "kalman_current*: model error as noise on the commanded acceleration, per cycle", 1e-7, 1.0, live=True,
+        unit="m/s²"))
+    kalman_current_force_step_std_m: float = _setting(5e-7, SettingSpec(
+        "kalman_current*: increments of the quasi-static force displacement per cycle", 1e-12, 1e-3, live=True,
+        unit="m"))
+    kalman_current_bias_step_std_a: float = _setting(0.005, SettingSpec(
+        "kalman_current*: increments of the drive-current bias per cycle", 1e-6, 10.0, live=True, unit="A"))
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -160,15 +177,20 @@ def live_values(settings: StrategySettings) -> dict[str, str]:
     return {name: setting_text(getattr(settings, name)) for name in LIVE_SETTINGS}
 
 
-def settings_metadata(settings: StrategySettings) -> dict[str, str]:
-    """The scalar settings (the node's ROS parameters) as bag metadata strings; empty strings left out.
-    Replay restores them from these."""
-    out = {}
+def node_parameters(settings: StrategySettings) -> dict[str, bool | int | float | str]:
+    """The scalar settings as compensator_node's ROS parameters (floats as floats); empty strings left out."""
+    out: dict[str, bool | int | float | str] = {}
     for f in fields(settings):
         value = getattr(settings, f.name)
         if isinstance(value, (bool, int, float, str)) and value != "":
-            out[f.name] = setting_text(value)
+            out[f.name] = float(value) if isinstance(DEFAULTS[f.name], float) else value
     return out
+
+
+def settings_metadata(settings: StrategySettings) -> dict[str, str]:
+    """The scalar settings (the node's ROS parameters) as bag metadata strings; empty strings left out.
+    Replay restores them from these."""
+    return {name: setting_text(value) for name, value in node_parameters(settings).items()}
 
 
 class Strategy(Protocol):

@@ -174,13 +174,27 @@ class ContractNode(Node):
         return [Parameter(p.name, value=float(p.value)) if p.name in self._float_parameters
                 and p.type_ == Parameter.Type.INTEGER else p for p in params]
 
-    def _on_set_parameters(self, params: list[Any]) -> SetParametersResult:
+    def _refusal(self, params: list[Parameter]) -> SetParametersResult | None:
+        """Our check's refusal of a set of live parameters, or None: rclpy's parameter service would refuse a value
+        outside the descriptor's range in its own words before any callback sees it. Read-only and undeclared
+        parameters are left to rclpy."""
         for p in params:
-            try:
-                self._checks.get(p.name, lambda v: v)(p.value)
-            except BadInputError as exc:
-                return SetParametersResult(successful=False, reason=f"{p.name}: {exc}")
-        return SetParametersResult(successful=True)
+            if p.name in self._checks and self.has_parameter(p.name) and \
+                    not self.describe_parameter(p.name).read_only:
+                try:
+                    self._checks[p.name](p.value)
+                except BadInputError as exc:
+                    return SetParametersResult(successful=False, reason=f"{p.name}: {exc}")
+        return None
+
+    def set_parameters(self, parameter_list: list[Parameter]) -> list[SetParametersResult]:
+        return [self._refusal([p]) or super(ContractNode, self).set_parameters([p])[0] for p in parameter_list]
+
+    def set_parameters_atomically(self, parameter_list: list[Parameter]) -> SetParametersResult:
+        return self._refusal(parameter_list) or super().set_parameters_atomically(parameter_list)
+
+    def _on_set_parameters(self, params: list[Any]) -> SetParametersResult:
+        return self._refusal(params) or SetParametersResult(successful=True)
 
     # --- topics -------------------------------------------------------------------------------------
 

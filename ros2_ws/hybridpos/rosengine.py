@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from compensator_node.registry import models_metadata
-from compensator_node.strategy import StrategySettings, settings_metadata
+from compensator_node.strategy import StrategySettings, node_parameters, settings_metadata
 from hybridpos import contract
 from hybridpos.config import MACHINE_NODES, MachineConfig, node_config
 from hybridpos.engine import last_cycle
@@ -75,16 +75,7 @@ def plan_graph(program_path: Path, settings: StrategySettings, config: MachineCo
     params: dict[str, dict[str, object]] = {
         contract.SIM: {**common, **({"mode": mode} if mode else {})},
         contract.TRAJECTORY: {**common, "program_file": str(program_path.resolve()), "interpreter": interpreter},
-        contract.COMPENSATOR: {**common, "strategy": settings.strategy, "filter_order": settings.filter_order,
-                               "cutoff_frequency_hz": float(settings.cutoff_frequency_hz),
-                               "max_hold_cycles": settings.max_hold_cycles,
-                               "scanner_precompensation": settings.scanner_precompensation,
-                               "schedule_mode": settings.schedule_mode,
-                               "adaptive_range_percent": float(settings.adaptive_range_percent),
-                               "adaptive_step_percent": float(settings.adaptive_step_percent),
-                               "adaptive_memory_s": float(settings.adaptive_memory_s),
-                               **({"model_dir": settings.model_dir} if settings.model_dir else {}),
-                               **({"timing_file": settings.timing_file} if settings.timing_file else {})},
+        contract.COMPENSATOR: {**common, **node_parameters(settings)},
         contract.SCANNER: common,
     }
     for node, path in config_files.items():

@@ -22,8 +22,10 @@ from tests.graph.test_replay import COMMANDS, assert_bit_identical, commands
 PROGRAM = PROGRAM_DIR / "corner_r5.ngc"
 SETTINGS = StrategySettings("frequency_split")
 SET_AT_S = 0.3  # sim time at which the client sets the parameters (the corner runs ~1.4 s)
-# 500 Hz: within the descriptor's range (rclpy refuses beyond it by itself), not below the Nyquist limit
-REFUSED, ACCEPTED = {"cutoff_frequency_hz": 500.0}, {"cutoff_frequency_hz": 6, "filter_order": 2}
+# 600 Hz: beyond the descriptor's range, refused in the settings' words (not rclpy's); the Kalman tuning is taken
+# (and recorded) by the split too, which does not use it
+REFUSED = {"cutoff_frequency_hz": 600.0}
+ACCEPTED = {"cutoff_frequency_hz": 6, "filter_order": 2, "kalman_acc_input_std_m_s2": 1e-3}
 
 
 @pytest.fixture(scope="module")
@@ -84,7 +86,7 @@ def _changes(bag: Path) -> list[tuple[int, dict[str, str]]]:
 
 def test_a_refused_value_is_answered_and_changes_nothing(live_run: tuple[Path, list[object]]) -> None:
     refused, accepted = live_run[1]
-    assert not refused.successful and "'cutoff_frequency_hz' = 500 is out of range [0.01, 500) Hz" in refused.reason
+    assert not refused.successful and "'cutoff_frequency_hz' = 600 is out of range [0.01, 500) Hz" in refused.reason
     assert accepted.successful
     assert len(_changes(live_run[0])) == 1  # only the accepted set is recorded
 
@@ -93,12 +95,13 @@ def test_the_accepted_set_acts_from_one_cycle_on_as_the_batch_engine_says(live_r
     bag = live_run[0]
     ((stamp_ns, values),) = _changes(bag)
     assert values["cutoff_frequency_hz"] == "6.0" and values["filter_order"] == "2"
+    assert values["kalman_acc_input_std_m_s2"] == "0.001"
     config = load_config()
     k = contract.cycle_of(stamp_ns, config.timing.control_period_ns)
     assert k >= round(SET_AT_S / config.timing.control_period_s)
     ros = load_recording(bag).machine_command
     unchanged = engine.run(PROGRAM, SETTINGS, config).recording.machine_command
-    changed = dataclasses.replace(SETTINGS, cutoff_frequency_hz=6.0, filter_order=2)
+    changed = dataclasses.replace(SETTINGS, cutoff_frequency_hz=6.0, filter_order=2, kalman_acc_input_std_m_s2=1e-3)
     batch = engine.run(PROGRAM, SETTINGS, config, changes={k: changed}).recording.machine_command
     np.testing.assert_array_equal(ros.p1, batch.p1)  # the same cycle, the same core
     assert np.array_equal(ros.p1[:k], unchanged.p1[:k])  # before it: the run as started

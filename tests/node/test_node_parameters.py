@@ -64,3 +64,22 @@ def test_only_the_live_settings_can_be_set_at_run_time(ros_context: object) -> N
         (result,) = node.set_parameters([Parameter(name, value=value)])
         assert not result.successful and "read-only" in result.reason
     node.destroy_node()
+
+
+@pytest.mark.parametrize(("name", "value", "message"), [
+    ("cutoff_frequency_hz", 600.0, "'cutoff_frequency_hz' = 600 is out of range [0.01, 500) Hz"),
+    ("kalman_acc_input_std_m_s2", 5.0, "'kalman_acc_input_std_m_s2' = 5.0 is out of range [1e-07, 1] m/s²"),
+    ("filter_order", 3, "'filter_order' = 3 is out of range [1, 2]"),
+])
+def test_a_live_value_beyond_its_declared_range_is_refused_in_the_settings_words(
+        ros_context: object, name: str, value: object, message: str) -> None:
+    """rclpy alone would answer with its own descriptor wording before any callback runs."""
+    node = CompensatorNode(context=ros_context, parameter_overrides=[Parameter("strategy", value="frequency_split")])
+    (single,) = node.set_parameters([Parameter(name, value=value)])
+    atomic = node.set_parameters_atomically([Parameter("max_hold_cycles", value=7), Parameter(name, value=value)])
+    for result in (single, atomic):
+        assert not result.successful and message in result.reason, result.reason
+    assert node.get_parameter("max_hold_cycles").value == 5  # nothing of a refused set is taken
+    (accepted,) = node.set_parameters([Parameter("kalman_acc_input_std_m_s2", value=1e-3)])
+    assert accepted.successful and node.get_parameter("kalman_acc_input_std_m_s2").value == 1e-3
+    node.destroy_node()

@@ -84,4 +84,7 @@ def test_an_unknown_strategy_names_the_known_ones() -> None:
     assert set(STRATEGY_NAMES) >= {"none", "frequency_split", "kalman_acc", "kalman_current"}
     assert set(SETTING_SPECS) == {"strategy", "filter_order", "cutoff_frequency_hz", "model_dir", "max_hold_cycles",
                                   "scanner_precompensation", "schedule_mode", "timing_file", "schedule_y_m",
-                                  "adaptive_range_percent", "adaptive_step_percent", "adaptive_memory_s"}
+                                  "adaptive_range_percent", "adaptive_step_percent", "adaptive_memory_s",
+                                  "kalman_acc_input_std_m_s2", "kalman_acc_force_step_std_m",
+                                  "kalman_acc_bias_step_std_m_s2", "kalman_current_input_std_m_s2",
+                                  "kalman_current_force_step_std_m", "kalman_current_bias_step_std_a"}
