@@ -11,12 +11,12 @@ import pytest
 from compensator_node.adaptive import KalmanAccAdaptive, KalmanCurrentAdaptive
 from compensator_node.kalman_strategy import DEFAULT_TUNING, KalmanAcc, KalmanCurrent, KalmanEstimation, KalmanTuning
 from compensator_node.precompensation import Precompensated
+from compensator_node.registry import make_strategy, retune
 from compensator_node.scheduled import KalmanAccScheduled
 from compensator_node.statespace import StateSpaceModel
+from compensator_node.strategy import LIVE_SETTINGS, SETTING_SPECS, SensorFrame, StrategySettings
 from compensator_node.stribeck_fit import StribeckParams
 from compensator_node.synthetic import two_mass_drive
-from compensator_node.registry import make_strategy, retune
-from compensator_node.strategy import LIVE_SETTINGS, SETTING_SPECS, SensorFrame, StrategySettings
 from hybridpos import engine
 from hybridpos.config import PROGRAM_DIR, load_config
 from hybridpos.errors import BadInputError
@@ -42,8 +42,8 @@ def _axes(strategy: object, ks: range) -> list[PvaSegment]:
 
 
 def test_the_live_settings_are_the_ones_marked_live() -> None:
-    assert LIVE_SETTINGS == ("filter_order", "cutoff_frequency_hz", "max_hold_cycles", "scanner_precompensation",
-                             *(f.name for f in dataclasses.fields(KalmanTuning)))
+    assert ("filter_order", "cutoff_frequency_hz", "max_hold_cycles", "scanner_precompensation",
+                             *(f.name for f in dataclasses.fields(KalmanTuning))) == LIVE_SETTINGS
     assert all(SETTING_SPECS[n].live for n in LIVE_SETTINGS)
 
 
