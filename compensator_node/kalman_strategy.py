@@ -18,8 +18,8 @@ Faults (DESIGN §10): before each update compensator_node.fault_monitor tests bo
 update without it (the steady-state gain of the reduced H); when a row is excluded or re-admitted, or a live
 tuning takes effect (`retune`), the estimate fades to its new source over 20 ms (compensator_node.fade); the
 cycles whose samples already showed the fault are re-run from the state before them without the row (the last
-`REPLAY_CYCLES` cycles are kept); `take_events` hands over the fault reports. Any estimator with `innovation(y)`, `innovation_covariance`, `step(y, u, rows)`, `state`
-and `set_state` gets this (fixed, scheduled).
+`REPLAY_CYCLES` cycles are kept); `take_events` hands over the fault reports. Any estimator with `innovation(y)`,
+`innovation_covariance`, `step(y, u, rows)`, `state` and `set_state` gets this (fixed, scheduled).
 The strategy never sees tcp_true.
 """
 

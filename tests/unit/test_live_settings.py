@@ -145,7 +145,7 @@ def test_a_new_kalman_tuning_gives_the_gains_of_that_tuning_from_the_running_sta
     signal = "acc" if kind in (KalmanAcc, KalmanAccScheduled, KalmanAccAdaptive) else "current"
     new = dataclasses.replace(StrategySettings(kind.name), **{f"kalman_{signal}_input_std_m_s2": 5e-3})
     running, untouched, same = (_kalman(kind, DEFAULT_TUNING) for _ in range(3))
-    last = [_scanner(strategy, range(100))[-1] for strategy in (running, untouched, same)][0]
+    last, _, _ = (_scanner(strategy, range(100))[-1] for strategy in (running, untouched, same))
     state = {a: f.estimator.state for a, f in running._filters.items()}
     running.retune(new)
     same.retune(StrategySettings(kind.name))
