@@ -10,6 +10,7 @@ import threading
 import time
 from pathlib import Path
 
+import pytest
 import websockets
 from rosbags.typesys import Stores, get_typestore
 
@@ -63,14 +64,21 @@ async def watch(port: int, running: threading.Thread) -> tuple[dict, list[dict],
     return info, channels, messages, times
 
 
-def test_a_foxglove_client_sees_every_contract_channel_and_the_running_graph(tmp_path: Path) -> None:
+@pytest.mark.parametrize("namespace", [
+    pytest.param("", marks=pytest.mark.slow),  # the namespaced case is the same code with the remaps on
+    "m1",
+])
+def test_a_foxglove_client_sees_every_contract_channel_and_the_running_graph(tmp_path: Path, namespace: str) -> None:
+    """Under a namespace the channels keep the machine's own names (the layout file works for any machine) and
+    the TF frames carry the namespace as prefix, as in the graph."""
     port = free_port()
     errors: list[BaseException] = []
+    prefix = f"{namespace}/" if namespace else ""
 
     def run() -> None:
         try:
             run_ros(PROGRAM, StrategySettings("frequency_split"), load_config(), bag_path=None,
-                    live_view=("127.0.0.1", port))
+                    live_view=("127.0.0.1", port), namespace=namespace)
         except BaseException as exc:  # reported by the test below
             errors.append(exc)
 
@@ -90,9 +98,10 @@ def test_a_foxglove_client_sees_every_contract_channel_and_the_running_graph(tmp
     got = {topic: [store.deserialize_cdr(d, by_topic[topic]["schemaName"]) for d in messages.get(c["id"], [])]
            for topic, c in by_topic.items()}
     assert got[contract.ROBOT_DESCRIPTION.name][0].data.startswith("<?xml")  # latched: sent on subscribing
-    assert {tf.child_frame_id for tf in got[contract.TF_STATIC.name][0].transforms} == {"head", "tcp"}
-    assert {tf.child_frame_id for tf in got[contract.TF.name][-1].transforms} == {"bridge", "bridge_bend", "y_slide",
-                                                                                  "z_slide"}
+    assert {tf.child_frame_id for tf in got[contract.TF_STATIC.name][0].transforms} == {prefix + f for f in (
+        "head", "tcp")}
+    assert {tf.child_frame_id for tf in got[contract.TF.name][-1].transforms} == {prefix + f for f in (
+        "bridge", "bridge_bend", "y_slide", "z_slide")}
     for topic in (contract.TCP_ERROR, contract.SETPOINT, contract.JOINT_STATES):
         assert len(got[topic.name]) > 10, topic.name
     assert times and times == sorted(times)  # the server's time is the graph's /clock
