@@ -64,10 +64,11 @@ STRATEGIES: dict[str, Builder] = {
     "input_shaper_ei": _shaper("ei"),
 }
 STRATEGY_NAMES: tuple[str, ...] = tuple(STRATEGIES)
-MODEL_SIGNALS: dict[str, str] = {"kalman_acc": "acc", "kalman_current": "current",
-                                 "kalman_acc_scheduled": "acc", "kalman_current_scheduled": "current",
-                                 "kalman_acc_adaptive": "acc", "kalman_current_adaptive": "current",
-                                 "input_shaper_zv": "acc", "input_shaper_ei": "acc"}  # shapers: the acc models' mode
+KALMAN_SIGNALS: dict[str, str] = {"kalman_acc": "acc", "kalman_current": "current",
+                                  "kalman_acc_scheduled": "acc", "kalman_current_scheduled": "current",
+                                  "kalman_acc_adaptive": "acc", "kalman_current_adaptive": "current"}  # + a tuning
+MODEL_SIGNALS: dict[str, str] = {**KALMAN_SIGNALS, "input_shaper_zv": "acc",
+                                 "input_shaper_ei": "acc"}  # shapers: the acc models' mode
 SCHEDULED = ("kalman_acc_scheduled", "kalman_current_scheduled")
 
 

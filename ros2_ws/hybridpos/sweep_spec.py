@@ -14,13 +14,15 @@ A spec is a YAML mapping:
       at_mm: [[0, 0], [0, -250]]         # program placement (the bridge position is its y)
       cutoff_frequency_hz: {min: 1, max: 5, num: 3}
       filter_order: [1, 2]
+      kalman_acc_input_std_m_s2: {min: 1e-4, max: 2e-3, num: 4, log: true}   # any Kalman tuning setting
       noise_enabled: [true]              # sensors.noise_enabled
       seed: [1, 2, 3]                    # sensors.seed
       config.plant.bridge.horizontal.frequency_hz: [15, 20]   # any config key, dotted
     bags: false               # true: an MCAP bag per case; or {parameter: [values]}: for the matching cases
 
-A parameter that does not apply to a case is None in it (cut-off and order unless `frequency_split`; feed and
-placement for a program file; the seed without noise), and cases that become equal are dropped, so a grid
+A parameter that does not apply to a case is None in it (cut-off and order unless `frequency_split`; a
+`kalman_acc_*` / `kalman_current_*` tuning unless a strategy on that signal; feed and placement for a program
+file; the seed without noise), and cases that become equal are dropped, so a grid
 never runs the same case twice. A case's id is a hash of everything that determines its result: its
 parameters, the resolved configuration (scanner and scenario keys included) and the program text.
 """
@@ -31,7 +33,7 @@ import hashlib
 import itertools
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -48,7 +50,8 @@ from pydantic import (
     model_validator,
 )
 
-from compensator_node.registry import STRATEGY_NAMES, validate
+from compensator_node.kalman_strategy import KalmanTuning
+from compensator_node.registry import KALMAN_SIGNALS, STRATEGY_NAMES, validate
 from compensator_node.strategy import SettingsError, StrategySettings, check_setting
 from hybridpos.config import (
     DEFAULT_CONFIG,
@@ -69,8 +72,9 @@ from hybridpos.programs import LEG_MM, corner_gcode, mousehole_gcode
 CONFIG_PREFIX = "config."
 DEFAULT_FEED_M_MIN = 21.0
 # result columns of a case's parameters (plus one `config.<key>` column per swept config key)
+TUNING_PARAMETERS = tuple(f.name for f in fields(KalmanTuning))
 PARAMETER_COLUMNS = ("strategy", "program", "program_kind", "corner_radius_mm", "leg_mm", "feed_m_min", "at_x_mm",
-                     "at_y_mm", "cutoff_frequency_hz", "filter_order", "noise_enabled", "seed")
+                     "at_y_mm", "cutoff_frequency_hz", "filter_order", *TUNING_PARAMETERS, "noise_enabled", "seed")
 
 
 class SpecError(BadInputError):
@@ -211,6 +215,7 @@ PARAMETERS: dict[str, tuple[Any, bool]] = {
     "at_mm": (Pair[float], False),
     "cutoff_frequency_hz": (Annotated[Any, _setting("cutoff_frequency_hz")], True),
     "filter_order": (Annotated[Any, _setting("filter_order")], False),
+    **{name: (Annotated[Any, _setting(name)], True) for name in TUNING_PARAMETERS},
     "noise_enabled": (bool, False),
     "seed": (Count, True),
 }
@@ -391,6 +396,8 @@ def _case_parameters(choice: dict[str, Any], base: MachineConfig) -> dict[str, A
         "cutoff_frequency_hz": float(choice.get("cutoff_frequency_hz", StrategySettings.cutoff_frequency_hz))
         if split else None,
         "filter_order": int(choice.get("filter_order", StrategySettings.filter_order)) if split else None,
+        **{name: float(choice.get(name, getattr(StrategySettings, name)))
+           if name.startswith(f"kalman_{KALMAN_SIGNALS.get(strategy)}_") else None for name in TUNING_PARAMETERS},
         "noise_enabled": noise, "seed": choice.get("seed", base.sensors.seed) if noise else None,
         **{name: value for name, value in choice.items() if name.startswith(CONFIG_PREFIX)},
     }
@@ -430,7 +437,8 @@ def expand_cases(spec: SweepSpec) -> list[Case]:
             "program_sha256": hashlib.sha256(text.encode()).hexdigest()}).encode()).hexdigest()[:16]
         if case_id not in cases:
             settings = StrategySettings(params["strategy"], params["filter_order"] or StrategySettings.filter_order,
-                                        params["cutoff_frequency_hz"] or StrategySettings.cutoff_frequency_hz)
+                                        params["cutoff_frequency_hz"] or StrategySettings.cutoff_frequency_hz,
+                                        **{n: params[n] for n in TUNING_PARAMETERS if params[n] is not None})
             try:
                 validate(settings, config)
             except SettingsError as exc:

@@ -8,6 +8,7 @@ from typing import Any
 import pytest
 import yaml
 
+from compensator_node.strategy import StrategySettings
 from hybridpos.errors import BadInputError
 from hybridpos.programs import corner_gcode
 from hybridpos.sweep_spec import expand_cases, load_spec
@@ -56,6 +57,18 @@ def test_grid_ranges_are_linear_or_geometric(tmp_path: Path) -> None:
     geo = cases_of(tmp_path, {"parameters": {"program": [CORNER],
                                              "feed_m_min": {"min": 1, "max": 100, "num": 3, "log": True}}})
     assert [c.parameters["feed_m_min"] for c in geo] == pytest.approx([1, 10, 100], rel=1e-12)
+
+
+def test_a_kalman_tuning_reaches_the_strategies_on_its_signal_only(tmp_path: Path) -> None:
+    cases = cases_of(tmp_path, {"parameters": {
+        "strategy": ["none", "kalman_acc", "kalman_current_adaptive", "input_shaper_zv"], "program": [CORNER],
+        "kalman_acc_input_std_m_s2": {"min": 1e-4, "max": 1e-2, "num": 3, "log": True}}})
+    acc = sorted(c.settings.kalman_acc_input_std_m_s2 for c in cases if c.settings.strategy == "kalman_acc")
+    assert acc == pytest.approx([1e-4, 1e-3, 1e-2], rel=1e-12)
+    others = [c for c in cases if c.settings.strategy != "kalman_acc"]
+    assert len(others) == 3 and all(c.parameters["kalman_acc_input_std_m_s2"] is None for c in others)
+    current = next(c for c in cases if c.settings.strategy == "kalman_current_adaptive")
+    assert current.parameters["kalman_current_input_std_m_s2"] == StrategySettings.kalman_current_input_std_m_s2
 
 
 def test_random_search_is_seeded_and_stays_in_its_ranges(tmp_path: Path) -> None:
@@ -109,6 +122,8 @@ def test_file_program_is_read_relative_to_the_spec(tmp_path: Path) -> None:
     ({"parameters": {"feed_m_min": [21, -1]}}, "'parameters.feed_m_min[1]' = -1 is out of range (0, inf] m/min"),
     ({"parameters": {"filter_order": [3]}}, "'parameters.filter_order[0]': 'filter_order' = 3 is out of range [1, 2]"),
     ({"parameters": {"feed_m_min": []}}, "'parameters.feed_m_min' must be a non-empty list or a range"),
+    ({"parameters": {"kalman_acc_force_step_std_m": [1.0]}},
+     "'kalman_acc_force_step_std_m' = 1.0 is out of range [1e-12, 0.001] m"),
     ({"parameters": {"cutoff_frequency_hz": {"min": 1, "max": 2}}},
      "'parameters.cutoff_frequency_hz': a range for grid search needs 'num'"),
     ({"parameters": {"strategy": {"min": 1, "max": 2, "num": 2}}},
