@@ -32,9 +32,10 @@ from hybridpos.config import Fault, MachineConfig
 from hybridpos.contract import AXES, NS_PER_S, SCANNER_COMMAND, SCANNER_JOINTS, seconds_to_ns
 from hybridpos.diagnostics import ERROR, WARN, StatusLog
 from hybridpos.errors import RunFailed
-from hybridpos.pva import PvaSegment, positions_from_coefficients
+from hybridpos.pva import PvaSegment
 from hybridpos.recording import Diagnostic
 from scanner_node.galvo import GalvoDynamics
+from scanner_node.ideal_kernel import ideal_period
 
 STUCK_TOLERANCE_M = 1e-6  # position-error monitor: realised vs expected deflection
 
@@ -98,6 +99,7 @@ class Scanner:
         self._dt = self.period_s / steps
         self._tau = self._dt * np.arange(1, steps + 1)  # scanner steps in (t_k−1, t_k]
         self._was_saturated = False
+        self._powers_of, self._powers_s = -1.0, np.zeros(5)
         self.saturated_s = 0.0  # cumulative, reported on /diagnostics
         self.saturation_onsets = 0
         self._stuck = StuckAxes(config.faults)
@@ -135,17 +137,22 @@ class Scanner:
                             f"({command.start.p.tolist()} -> {command.end.p.tolist()}); controlled stop")
         if self.mode == "dynamic":
             return self._step_dynamic(command, tcp_time_s, tcp_true_m)
-        limit = self.field_half_width_m
-        c = command.coefficients()
-        commanded = positions_from_coefficients(c, self._tau)
-        saturated = np.any(np.abs(commanded) > limit, axis=1)
-        deflection = np.clip(positions_from_coefficients(c, tcp_time_s + self.period_s), -limit, limit)
+        deflection, state, peak = np.empty((len(tcp_time_s), 3)), np.empty(3), np.empty(3)
+        steps, onsets, self._was_saturated = ideal_period(
+            ends, self._powers(command.duration_s), self._tau, tcp_time_s, self.period_s, self.field_half_width_m,
+            self._was_saturated, deflection, state, peak)
         if self._stuck:  # tcp_time_s ends at 0: the last fine sample is the state at t_k
             times_ns = command.t0_ns + self._period_ns + np.round(tcp_time_s * NS_PER_S).astype(np.int64)
             deflection = self._realised(times_ns, deflection)
-        state = deflection[-1] if self._stuck else np.clip(commanded[-1], -limit, limit)
-        return ScannerOutput(state, tcp_true_m + deflection, float(np.count_nonzero(saturated)) * self._dt,
-                             np.max(np.abs(commanded), axis=0), self._onsets(saturated))
+            state = deflection[-1]
+        return ScannerOutput(state, tcp_true_m + deflection, float(steps) * self._dt, peak, onsets)
+
+    def _powers(self, duration_s: float) -> np.ndarray:
+        """T, T², … T⁵ of a command's duration, as PvaSegment.coefficients computes them (cached)."""
+        if duration_s != self._powers_of:
+            T = duration_s
+            self._powers_of, self._powers_s = T, np.array([T, T**2, T**3, T**4, T**5])
+        return self._powers_s
 
     def _realised(self, times_ns: np.ndarray, expected_m: np.ndarray) -> np.ndarray:
         """The deflection with the stuck axes held; ScannerFault where it leaves the expected one."""

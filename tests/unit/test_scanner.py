@@ -3,7 +3,7 @@
 import numpy as np
 
 from hybridpos.config import load_config
-from hybridpos.pva import Pva, PvaSegment
+from hybridpos.pva import Pva, PvaSegment, positions_from_coefficients
 from scanner_node.scanner import Scanner
 
 
@@ -27,3 +27,30 @@ def test_deflection_is_clamped_to_the_field_and_saturation_is_timed() -> None:
     np.testing.assert_allclose(out.state_m, [0.02, -0.001, -0.005])
     np.testing.assert_allclose(out.tcp_actual_m[:, 0], 0.02)
     assert out.saturated_time_s == 1e-3 * 100 / 100
+
+
+def test_the_compiled_period_equals_numpys_quintic_and_clamp_bit_for_bit() -> None:
+    """scanner_node.ideal_kernel against the numpy expressions it replaced, on random commands in and beyond
+    the field (saturation time, onsets, peak, state at t_k and tcp_actual compared exactly)."""
+    config = load_config()
+    scanner, rng = Scanner(config), np.random.default_rng(7)
+    limit, period = scanner.field_half_width_m, config.timing.control_period_s
+    tau = period / 100 * np.arange(1, 101)
+    t_rel = -1e-4 * np.arange(9, -1, -1)
+    was = False
+    for k in range(200):
+        ends = rng.normal(size=(6, 3)) * np.array([[0.02], [2.0], [50.0], [0.02], [2.0], [50.0]])
+        command = PvaSegment(k * 1_000_000, period, Pva(*ends[:3]), Pva(*ends[3:]))
+        tcp_true = rng.normal(size=(10, 3))
+        out = scanner.step(command, t_rel, tcp_true)
+        c = command.coefficients()
+        commanded = positions_from_coefficients(c, tau)
+        saturated = np.any(np.abs(commanded) > limit, axis=1)
+        flags = np.concatenate([[was], saturated])
+        was = bool(flags[-1])
+        assert out.saturated_time_s == float(np.count_nonzero(saturated)) * (period / 100)
+        assert out.saturation_onsets == int(np.count_nonzero(flags[1:] & ~flags[:-1]))
+        assert out.commanded_peak_m.tobytes() == np.max(np.abs(commanded), axis=0).tobytes()
+        assert out.state_m.tobytes() == np.clip(commanded[-1], -limit, limit).tobytes()
+        expected = tcp_true + np.clip(positions_from_coefficients(c, t_rel + period), -limit, limit)
+        assert out.tcp_actual_m.tobytes() == expected.tobytes()
