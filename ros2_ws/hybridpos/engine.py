@@ -45,14 +45,14 @@ from hybridpos.errors import HybridposError, RunFailed
 from hybridpos.outcome import OUTCOME_KEY, OUTCOME_MESSAGE_KEY, run_outcome
 from hybridpos.pva import PvaSegment
 from hybridpos.recording import Diagnostic, FineSeries, FrameSeries, PvaSeries, Recording, VectorSeries
-from scanner_node.scanner import Scanner, ScannerFault
+from scanner_node.scanner import Scanner, ScannerFault, ScannerOutput
 from sim_node.frames import FRAME_NAMES, FRAME_PARENTS, FrameSample, MachineFrames
 from sim_node.mjcf import GantryModel
 from sim_node.plant import Plant, PlantOutput
 from sim_node.urdf import build_urdf
 from trajectory_node.gcode import Program, load_program
 from trajectory_node.planner import plan_path
-from trajectory_node.stream import setpoint_segment
+from trajectory_node.stream import setpoint_segments
 
 
 @dataclass(frozen=True)
@@ -94,18 +94,16 @@ def _frame_series(config: MachineConfig, frames: MachineFrames, views: list[tupl
                        stacked("rotations_xyzw"), stacked("joint_position_m"), stacked("joint_velocity_m_s"))
 
 
-class _PvaLog:
-    def __init__(self, n: int, width: int) -> None:
-        self.stamps = np.zeros(n, dtype=np.int64)
-        self.cols = [np.zeros((n, width)) for _ in range(6)]
+def _rows(vectors: list[np.ndarray]) -> np.ndarray:
+    """Per-cycle 3-vectors stacked, (K, 3) (also for K = 0)."""
+    return np.array(vectors, dtype=float).reshape(len(vectors), 3)
 
-    def put(self, k: int, seg: PvaSegment) -> None:
-        self.stamps[k] = seg.t0_ns
-        for col, v in zip(self.cols, (seg.start.p, seg.start.v, seg.start.a, seg.end.p, seg.end.v, seg.end.a)):
-            col[k] = v
 
-    def series(self, cycles: int) -> PvaSeries:
-        return PvaSeries(self.stamps[:cycles], *(c[:cycles] for c in self.cols))
+def _pva_series(segments: list[PvaSegment]) -> PvaSeries:
+    """Per-cycle commands as one series, each stamped its t0_ns."""
+    return PvaSeries(np.array([seg.t0_ns for seg in segments], dtype=np.int64),
+                     *(_rows([getattr(getattr(seg, end), q) for seg in segments]) for end in ("start", "end")
+                       for q in "pva"))
 
 
 class PlantLike(Protocol):
@@ -142,18 +140,17 @@ def run(program: Program | str | Path, settings: StrategySettings, config: Machi
     strategy = make_strategy(settings, controller) if strategy is None else strategy
     status_logs = {node: StatusLog(node, period_ns) for node in contract.NODES}
     statuses: list[Diagnostic] = []
-    logs = {name: _PvaLog(n, 3) for name in ("setpoint", "machine", "scanner")}
-    vectors = {name: np.zeros((n, 3)) for name in ("pos", "vel", "acc", "cur", "state", "error")}
-    fine_true, fine_actual, fine_t = [], [], []
+    samples, setpoints = setpoint_segments(path, n, period_ns)
+    commands: list[tuple[PvaSegment, PvaSegment]] = []  # (axes, scanner) of every recorded cycle
+    outputs: list[PlantOutput] = []  # the plant output stamped t_k of every recorded cycle
+    scanned_all: list[ScannerOutput] = []
     out = plant.initial_output()
     previous_scan: PvaSegment | None = None
     stop: tuple[str, int, HybridposError] | None = None  # (node, stamp, error) of a controlled stop
-    cycles = 0  # cycles recorded completely
-    for k in range(n):
-        t_ns = contract.stamp_ns(k, period_ns)
+    for k, setpoint in enumerate(setpoints):
+        t_ns = setpoint.t0_ns
         frame = SensorFrame(t_ns, out.scale_position_m, out.scale_velocity_m_s, out.specific_force_m_s2,
                             out.drive_current_a)
-        setpoint = setpoint_segment(path, k, period_ns)
         try:
             node = contract.COMPENSATOR
             if changes and k in changes:
@@ -172,25 +169,19 @@ def run(program: Program | str | Path, settings: StrategySettings, config: Machi
         except HybridposError as exc:
             stop = (node, t_ns, exc)
             break
-        for name, seg in (("setpoint", setpoint), ("machine", axes), ("scanner", scan)):
-            logs[name].put(k, seg)
-        for name, v in (("pos", out.scale_position_m), ("vel", out.scale_velocity_m_s),
-                        ("acc", out.specific_force_m_s2), ("cur", out.drive_current_a), ("state", scanned.state_m),
-                        ("error", scanned.tcp_actual_m[-1] - setpoint.start.p)):
-            vectors[name][k] = v
-        fine_t.append(t_ns + np.round(out.tcp_time_s * contract.NS_PER_S).astype(np.int64))
-        fine_true.append(out.tcp_true_m)
-        fine_actual.append(scanned.tcp_actual_m)
+        commands.append((axes, scan))
+        outputs.append(out)
+        scanned_all.append(scanned)
         previous_scan = scan
         if contract.is_view_cycle(k, n - 1):
             views.append((t_ns, frames.sample()))
-        cycles = k + 1
         if k < n - 1:
             try:
                 out = plant.step(axes)
             except HybridposError as exc:
                 stop = (contract.SIM, t_ns, exc)
                 break
+    cycles = len(outputs)  # cycles recorded completely
     if stop is None:
         statuses.append(status_logs[contract.SIM].report(contract.stamp_ns(n - 1, period_ns), OK, *RUN_END,
                                                          force=True))
@@ -198,25 +189,34 @@ def run(program: Program | str | Path, settings: StrategySettings, config: Machi
         statuses.append(status_logs[stop[0]].report(stop[1], ERROR, "error", str(stop[2]), force=True))
     wall, cpu = time.perf_counter() - started, time.process_time() - started_cpu
     outcome, why = run_outcome(statuses, stop is None)
-    stamps = logs["setpoint"].stamps[:cycles]
-    times = np.concatenate(fine_t) if fine_t else np.zeros(0, dtype=np.int64)
+    stamps = np.arange(cycles, dtype=np.int64) * period_ns
     empty = np.zeros((0, 3))
 
-    def vec(name: str) -> VectorSeries:
-        return VectorSeries(stamps, vectors[name][:cycles])
+    def vec(values: list[np.ndarray]) -> VectorSeries:
+        return VectorSeries(stamps, _rows(values))
 
+    def fine(points: list[np.ndarray]) -> np.ndarray:
+        return np.concatenate(points) if points else empty
+
+    fine_s = [o.tcp_time_s for o in outputs]
+    times = (np.repeat(stamps, [len(t) for t in fine_s]) + np.round(fine(fine_s) * contract.NS_PER_S).astype(np.int64)
+             if fine_s else np.zeros(0, dtype=np.int64))
+    machine, scanner_series = (_pva_series([c[i] for c in commands]) for i in (0, 1))
+    tcp_error = _rows([s.tcp_actual_m[-1] for s in scanned_all]) - samples[:cycles, 0]
     recording = Recording(
         config_yaml=config.to_yaml(), program_name=Path(program.name).name, program_text=program.text,
         metadata={"engine": "batch", **settings_metadata(settings), **models_metadata(settings, controller),
                   "contract_version": str(contract.CONTRACT_VERSION), "interpreter": interpreter,
                   END_STAMP_KEY: str(contract.stamp_ns(n - 1, period_ns)), OUTCOME_KEY: outcome,
                   **({OUTCOME_MESSAGE_KEY: why} if why else {})},
-        control_period_ns=period_ns, setpoint=logs["setpoint"].series(cycles),
-        machine_command=logs["machine"].series(cycles), scanner_command=logs["scanner"].series(cycles),
-        scale_position=vec("pos"), scale_velocity=vec("vel"), specific_force=vec("acc"), drive_current=vec("cur"),
-        tcp_true=FineSeries(times, np.concatenate(fine_true) if fine_true else empty),
-        tcp_actual=FineSeries(times, np.concatenate(fine_actual) if fine_actual else empty),
-        scanner_state=vec("state"), tcp_error=vec("error"),
+        control_period_ns=period_ns,
+        setpoint=PvaSeries(stamps, *(np.ascontiguousarray(samples[j:cycles + j, i]) for j in (0, 1) for i in range(3))),
+        machine_command=machine, scanner_command=scanner_series,
+        scale_position=vec([o.scale_position_m for o in outputs]), scale_velocity=vec([o.scale_velocity_m_s for o in outputs]),
+        specific_force=vec([o.specific_force_m_s2 for o in outputs]), drive_current=vec([o.drive_current_a for o in outputs]),
+        tcp_true=FineSeries(times, fine([o.tcp_true_m for o in outputs])),
+        tcp_actual=FineSeries(times, fine([s.tcp_actual_m for s in scanned_all])),
+        scanner_state=vec([s.state_m for s in scanned_all]), tcp_error=VectorSeries(stamps, tcp_error),
         diagnostics=tuple(sorted(statuses, key=lambda d: d.stamp_ns)), frames=_frame_series(config, frames, views))
     result = Result(recording, wall, cycles, max(cycles - 1, 0) * period_s, cpu)
     if stop is not None:
