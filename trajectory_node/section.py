@@ -17,9 +17,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from trajectory_node.gcode import Dwell
+from trajectory_node.sample_kernel import sample_times
 from trajectory_node.segtable import SegmentTable
 
-SMALL_SAMPLE = 8  # up to this many times per call, sample with plain floats (cheaper than numpy)
+SMALL_SAMPLE = 8  # up to this many times per call, sample in compiled plain doubles (cheaper than numpy)
 MAX_PATH_POINTS = 100_000  # /trajectory/path of a longer path keeps every 2^n-th point (for viewing)
 
 
@@ -68,10 +69,10 @@ class PathSection:
 
     def sample(self, t_s: np.ndarray, small: bool | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Positions, velocities and accelerations (each (len(t), 3)) at times t; at rest after the end.
-        `small`: sample with plain floats (default: for up to SMALL_SAMPLE times)."""
+        `small`: sample in compiled plain doubles (default: for up to SMALL_SAMPLE times)."""
         t = np.asarray(t_s, dtype=float).reshape(-1)
         if small if small is not None else len(t) <= SMALL_SAMPLE:
-            return self._sample_small(t.tolist())
+            return self._sample_small(t)
         i = np.maximum(np.searchsorted(self._t0, t, side="right") - 1, 0)
         tau = np.maximum(t - self._t0[i], 0.0)
         v0, a0, jk = self._v0[i], self._a0[i], self._j[i]
@@ -83,25 +84,9 @@ class PathSection:
         p, tan, k = self.table.evaluate(seg, u)
         return p, tan * sd[:, None], tan * sdd[:, None] + k * (sd * sd)[:, None]
 
-    def _sample_small(self, times: list[float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        ps, vs, as_ = [], [], []
-        s0_list, length_list = self.table.s0_list, self.table.length_list
-        for t in times:
-            i = max(bisect_right(self._t0_list, t) - 1, 0)
-            t0, s0, v0, a0, jk, lo_f, hi_f, _ = self._rows[i].tolist()
-            lo, hi = int(lo_f), int(hi_f)
-            tau = t - t0 if t > t0 else 0.0
-            s = s0 + tau * (v0 + tau * (a0 / 2 + tau * jk / 6))
-            sd = v0 + tau * (a0 + tau * jk / 2)
-            sdd = a0 + tau * jk
-            seg = min(max(bisect_right(s0_list, s, lo, hi + 1) - 1, lo), hi)
-            u = min(max(s - s0_list[seg], 0.0), length_list[seg])
-            p, tan, k = self.table.evaluate_one(seg, u)
-            sd2 = sd * sd
-            ps.append(p)
-            vs.append([tan[0] * sd, tan[1] * sd, tan[2] * sd])
-            as_.append([tan[0] * sdd + k[0] * sd2, tan[1] * sdd + k[1] * sd2, tan[2] * sdd + k[2] * sd2])
-        p, v, a = np.array((ps, vs, as_))  # one allocation for the three (n, 3) results
+    def _sample_small(self, t_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Sampling in compiled plain doubles (trajectory_node.sample_kernel): what the setpoints use."""
+        p, v, a = sample_times(t_s, self._rows, self.table.s0, self.table.length, self.table.packed)
         return p, v, a
 
     def status_at(self, t_s: float) -> PathStatus:

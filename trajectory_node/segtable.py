@@ -13,7 +13,6 @@ with the normal coordinate at the start.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -60,11 +59,10 @@ class SegmentTable:
         self._derived()
 
     def _derived(self) -> None:
-        # for the scalar path (a few samples per call): one packed row per segment, plain-float lists
-        self._packed = np.hstack((self.c, self.e1, self.e2, self.d, self.r[:, None], self.phi0[:, None],
+        # for the compiled scalar path (trajectory_node.sample_kernel): one packed row per segment
+        self.packed = np.hstack((self.c, self.e1, self.e2, self.d, self.r[:, None], self.phi0[:, None],
                                   self.omega[:, None]))
         self.s0_list = self.s0.tolist()
-        self.length_list = self.length.tolist()
 
     @classmethod
     def join(cls, tables: Sequence[SegmentTable], start: int = 0, stop: int | None = None) -> SegmentTable:
@@ -88,18 +86,6 @@ class SegmentTable:
         t = r * w * (cos * e2 - sin * e1) + d
         k = -r * w * w * radial
         return p, t, k
-
-    def evaluate_one(self, seg: int, u: float) -> tuple[list[float], list[float], list[float]]:
-        """The same for one point, in plain floats (cheaper than numpy for a single sample)."""
-        cx, cy, cz, ax, ay, az, bx, by, bz, dx, dy, dz, r, phi0, w = self._packed[seg].tolist()
-        phi = phi0 + w * u
-        co, si = math.cos(phi), math.sin(phi)
-        rx, ry, rz = co * ax + si * bx, co * ay + si * by, co * az + si * bz
-        tx, ty, tz = co * bx - si * ax, co * by - si * ay, co * bz - si * az
-        rw, rww = r * w, -r * w * w
-        return ([cx + r * rx + u * dx, cy + r * ry + u * dy, cz + r * rz + u * dz],
-                [rw * tx + dx, rw * ty + dy, rw * tz + dz],
-                [rww * rx, rww * ry, rww * rz])
 
     def start_tangents(self) -> np.ndarray:
         return self.evaluate(np.arange(len(self.length)), np.zeros(len(self.length)))[1]

@@ -192,8 +192,8 @@ def run(program: Program | str | Path, settings: StrategySettings, config: Machi
     stamps = np.arange(cycles, dtype=np.int64) * period_ns
     empty = np.zeros((0, 3))
 
-    def vec(values: list[np.ndarray]) -> VectorSeries:
-        return VectorSeries(stamps, _rows(values))
+    def vec(field: str, items: list[PlantOutput] | list[ScannerOutput]) -> VectorSeries:
+        return VectorSeries(stamps, _rows([getattr(o, field) for o in items]))
 
     def fine(points: list[np.ndarray]) -> np.ndarray:
         return np.concatenate(points) if points else empty
@@ -201,22 +201,21 @@ def run(program: Program | str | Path, settings: StrategySettings, config: Machi
     fine_s = [o.tcp_time_s for o in outputs]
     times = (np.repeat(stamps, [len(t) for t in fine_s]) + np.round(fine(fine_s) * contract.NS_PER_S).astype(np.int64)
              if fine_s else np.zeros(0, dtype=np.int64))
-    machine, scanner_series = (_pva_series([c[i] for c in commands]) for i in (0, 1))
-    tcp_error = _rows([s.tcp_actual_m[-1] for s in scanned_all]) - samples[:cycles, 0]
+    setpoint = PvaSeries(stamps, *(np.ascontiguousarray(samples[j:cycles + j, i]) for j in (0, 1) for i in range(3)))
+    tcp_error = _rows([s.tcp_actual_m[-1] for s in scanned_all]) - setpoint.p0
     recording = Recording(
         config_yaml=config.to_yaml(), program_name=Path(program.name).name, program_text=program.text,
         metadata={"engine": "batch", **settings_metadata(settings), **models_metadata(settings, controller),
                   "contract_version": str(contract.CONTRACT_VERSION), "interpreter": interpreter,
                   END_STAMP_KEY: str(contract.stamp_ns(n - 1, period_ns)), OUTCOME_KEY: outcome,
                   **({OUTCOME_MESSAGE_KEY: why} if why else {})},
-        control_period_ns=period_ns,
-        setpoint=PvaSeries(stamps, *(np.ascontiguousarray(samples[j:cycles + j, i]) for j in (0, 1) for i in range(3))),
-        machine_command=machine, scanner_command=scanner_series,
-        scale_position=vec([o.scale_position_m for o in outputs]), scale_velocity=vec([o.scale_velocity_m_s for o in outputs]),
-        specific_force=vec([o.specific_force_m_s2 for o in outputs]), drive_current=vec([o.drive_current_a for o in outputs]),
+        control_period_ns=period_ns, setpoint=setpoint, machine_command=_pva_series([c[0] for c in commands]),
+        scanner_command=_pva_series([c[1] for c in commands]), scale_position=vec("scale_position_m", outputs),
+        scale_velocity=vec("scale_velocity_m_s", outputs), specific_force=vec("specific_force_m_s2", outputs),
+        drive_current=vec("drive_current_a", outputs),
         tcp_true=FineSeries(times, fine([o.tcp_true_m for o in outputs])),
         tcp_actual=FineSeries(times, fine([s.tcp_actual_m for s in scanned_all])),
-        scanner_state=vec([s.state_m for s in scanned_all]), tcp_error=VectorSeries(stamps, tcp_error),
+        scanner_state=vec("state_m", scanned_all), tcp_error=VectorSeries(stamps, tcp_error),
         diagnostics=tuple(sorted(statuses, key=lambda d: d.stamp_ns)), frames=_frame_series(config, frames, views))
     result = Result(recording, wall, cycles, max(cycles - 1, 0) * period_s, cpu)
     if stop is not None:

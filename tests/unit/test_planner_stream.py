@@ -16,6 +16,7 @@ from trajectory_node import gcode
 from trajectory_node.gcode import ProgramReader, parse_program, program_items, read_program_lines
 from trajectory_node.planner import PathStream, PlannedPath, plan_path, plan_sections
 from trajectory_node.section import path_points
+from trajectory_node.stream import setpoint_segment, setpoint_segments
 
 LIMITS = load_config().path_limits
 
@@ -114,3 +115,21 @@ def test_check_counts_as_the_program_does(tmp_path: Path, capsys: pytest.Capture
         assert f"({cutting} cutting, {sum(m.rapid for m in program.moves)} rapid)" in out
         assert f"cutting length    {program.cutting_length_m * 1e3:.3f} mm" in out
         assert f"duration          {plan_path(program, LIMITS).duration_s:.4f} s" in out
+
+
+@pytest.mark.parametrize("name", PROGRAMS)
+def test_the_batch_engines_setpoints_in_one_call_are_the_nodes_cycle_by_cycle(name: str) -> None:
+    """stream.setpoint_segments (one compiled call for the run) gives setpoint_segment's numbers bit for bit, and
+    the compiled scalar sampling agrees with the vectorised numpy one to rounding."""
+    path = plan_path(parse_program(PROGRAMS[name], f"{name}.ngc"), LIMITS)
+    n = int(path.duration_s * 1000) + 20
+    samples, segments = setpoint_segments(path, n, 1_000_000)
+    for k in range(0, n, 7):
+        one = setpoint_segment(path, k, 1_000_000)
+        assert segments[k].t0_ns == one.t0_ns and segments[k].duration_s == one.duration_s
+        assert all(np.array_equal(x, y) for x, y in zip(astuple(segments[k].start) + astuple(segments[k].end),
+                                                        astuple(one.start) + astuple(one.end)))
+    t = np.arange(n + 1) * 1e-3
+    for compiled, vectorised in zip(path.sample(t, small=True), path.sample(t, small=False)):
+        np.testing.assert_allclose(compiled, vectorised, rtol=1e-12, atol=1e-12)
+    assert samples.shape == (n + 1, 3, 3)
