@@ -70,10 +70,27 @@ class LowPass:
         ends = np.array([path.start.p, path.start.v, path.start.a, path.end.p, path.end.v, path.end.a])
         out = _filter_period(ends, path.duration_s, self._tau, self._Phi, self._W, self.A, self.B, self.C, self._x)
         self._u_end = path.end.p
-        rest = ends - out
         t0, T = path.t0_ns, path.duration_s
         return (PvaSegment(t0, T, Pva(out[0], out[1], out[2]), Pva(out[3], out[4], out[5])),
-                PvaSegment(t0, T, Pva(rest[0], rest[1], rest[2]), Pva(rest[3], rest[4], rest[5])))
+                PvaSegment(t0, T, Pva(out[6], out[7], out[8]), Pva(out[9], out[10], out[11])))
+
+
+@numba.njit(cache=True, nogil=True)
+def _mat_vec(m: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
+    """out = m x, each row summed into 0.0 column by column (no BLAS call for these 1×1 and 2×2 products)."""
+    for r in range(m.shape[0]):
+        acc = 0.0
+        for q in range(m.shape[1]):
+            acc += m[r, q] * x[q]
+        out[r] = acc
+
+
+@numba.njit(cache=True, nogil=True)
+def _dot(a: np.ndarray, b: np.ndarray) -> float:
+    acc = 0.0
+    for q in range(a.shape[0]):
+        acc += a[q] * b[q]
+    return acc
 
 
 @numba.njit(cache=True, nogil=True)
@@ -81,27 +98,37 @@ def _filter_period(ends: np.ndarray, T: float, tau: np.ndarray, phi: np.ndarray,
                    b: np.ndarray, c: np.ndarray, x: np.ndarray) -> np.ndarray:
     """One period per axis (one column each): u(τ_i) from the quintic Hermite of `ends` (p0, v0, a0, p1, v1, a1
     rows, as PvaSegment.coefficients), x ← Φ x + Σ_i W_i u(τ_i) in place, and the output PVA at both ends
-    (rows p, v, a at the start, then at the end): y = Cx, ẏ = C(Ax + Bp), ÿ = C(A ẋ + Bv)."""
+    (rows p, v, a at the start, then at the end): y = Cx, ẏ = C(Ax + Bp), ÿ = C(A ẋ + Bv). Rows 6-11: ends − the
+    output (the scanner's share)."""
     n = x.shape[0]
-    out = np.empty((6, ends.shape[1]))
+    out = np.empty((12, ends.shape[1]))
+    x0, x1, xdot, xddot = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     for j in range(ends.shape[1]):
         p0, v0, a0, p1, v1, a1 = ends[0, j], ends[1, j], ends[2, j], ends[3, j], ends[4, j], ends[5, j]
         dp = p1 - p0
         c3 = (20 * dp - (8 * v1 + 12 * v0) * T - (3 * a0 - a1) * T * T) / (2 * T * T * T)
         c4 = (-30 * dp + (14 * v1 + 16 * v0) * T + (3 * a0 - 2 * a1) * T * T) / (2 * T * T * T * T)
         c5 = (12 * dp - 6 * (v1 + v0) * T + (a1 - a0) * T * T) / (2 * T * T * T * T * T)
-        x0 = x[:, j].copy()
-        x1 = phi @ x0
+        for r in range(n):
+            x0[r] = x[r, j]
+        _mat_vec(phi, x0, x1)
         for i in range(tau.shape[0]):
             t = tau[i]
             u = p0 + t * (v0 + t * (a0 / 2 + t * (c3 + t * (c4 + t * c5))))
             for r in range(n):
                 x1[r] += w[i, r] * u
-        x[:, j] = x1
+        for r in range(n):
+            x[r, j] = x1[r]
         for row, state, p, v in ((0, x0, p0, v0), (3, x1, p1, v1)):
-            xdot = a @ state + b * p
-            xddot = a @ xdot + b * v
-            out[row, j] = np.dot(c, state)
-            out[row + 1, j] = np.dot(c, xdot)
-            out[row + 2, j] = np.dot(c, xddot)
+            _mat_vec(a, state, xdot)
+            for r in range(n):
+                xdot[r] += b[r] * p
+            _mat_vec(a, xdot, xddot)
+            for r in range(n):
+                xddot[r] += b[r] * v
+            out[row, j] = _dot(c, state)
+            out[row + 1, j] = _dot(c, xdot)
+            out[row + 2, j] = _dot(c, xddot)
+        for row in range(6):
+            out[row + 6, j] = ends[row, j] - out[row, j]
     return out
