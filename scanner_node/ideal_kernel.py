@@ -11,6 +11,8 @@ numbers equal numpy's bit for bit (tests/unit/test_scanner.py).
 
 from __future__ import annotations
 
+import math
+
 import numba
 import numpy as np
 
@@ -59,3 +61,28 @@ def ideal_period(ends: np.ndarray, powers: np.ndarray, tau_s: np.ndarray, fine_s
             u = c[0, j] + t * (c[1, j] + t * (c[2, j] + t * (c[3, j] + t * (c[4, j] + t * c[5, j]))))
             deflection_out[k, j] = min(max(u, -limit_m[j]), limit_m[j])
     return saturated_steps, onsets, flag
+
+
+@numba.njit(cache=True, nogil=True)
+def ideal_run(ends: np.ndarray, powers: np.ndarray, tau_s: np.ndarray, fine_s: np.ndarray, period_s: float,
+              limit_m: np.ndarray, was_saturated: bool, tcp_true_m: np.ndarray, tcp_actual_out: np.ndarray,
+              state_out: np.ndarray, peak_out: np.ndarray, steps_out: np.ndarray, onsets_out: np.ndarray,
+              ) -> tuple[int, bool]:
+    """`ideal_period` over K consecutive cycles (the batch engine's scanner): `ends` (K, 6, 3), `fine_s` and
+    `tcp_true_m` (K, n) and (K, n, 3); fills tcp_actual_out (K, n, 3) (tcp_true + deflection), state_out and
+    peak_out (K, 3), steps_out and onsets_out (K,). Stops at the first command that is not finite; returns its
+    index (K when all are) and whether the last step done was saturated."""
+    flag = was_saturated
+    deflection = np.empty((fine_s.shape[1], 3))
+    for k in range(ends.shape[0]):
+        for r in range(6):
+            for j in range(3):
+                if not math.isfinite(ends[k, r, j]):
+                    return k, flag
+        steps, onsets, flag = ideal_period(ends[k], powers, tau_s, fine_s[k], period_s, limit_m, flag, deflection,
+                                           state_out[k], peak_out[k])
+        steps_out[k], onsets_out[k] = steps, onsets
+        for q in range(fine_s.shape[1]):
+            for j in range(3):
+                tcp_actual_out[k, q, j] = tcp_true_m[k, q, j] + deflection[q, j]
+    return ends.shape[0], flag

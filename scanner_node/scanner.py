@@ -31,11 +31,11 @@ import numpy as np
 from hybridpos.config import Fault, MachineConfig
 from hybridpos.contract import AXES, NS_PER_S, SCANNER_COMMAND, SCANNER_JOINTS, seconds_to_ns
 from hybridpos.diagnostics import ERROR, WARN, StatusLog
-from hybridpos.errors import RunFailed
+from hybridpos.errors import HybridposError, RunFailed
 from hybridpos.pva import PvaSegment
 from hybridpos.recording import Diagnostic
 from scanner_node.galvo import GalvoDynamics
-from scanner_node.ideal_kernel import ideal_period
+from scanner_node.ideal_kernel import ideal_period, ideal_run
 
 STUCK_TOLERANCE_M = 1e-6  # position-error monitor: realised vs expected deflection
 
@@ -86,6 +86,16 @@ class ScannerOutput:
     saturation_onsets: int = 0  # entries into saturation within (t_k−1, t_k]
 
 
+@dataclass(frozen=True)
+class ScannerRun:
+    """The scanner over consecutive cycles (Scanner.run)."""
+
+    state_m: np.ndarray  # (K, 3) realised deflection at each t_k of the cycles done
+    tcp_actual_m: np.ndarray  # (Σ n, 3) at the fine times of tcp_true of those cycles
+    statuses: list[tuple[int, Diagnostic]]  # (cycle, status), in the order scanner_node publishes them
+    stop: tuple[int, HybridposError] | None  # the cycle at which the scanner stopped the run, and why
+
+
 class Scanner:
     """Steps the scanner over (t_k−1, t_k] under the command for [t_k−1, t_k] (None at k = 0: at rest)."""
 
@@ -115,6 +125,62 @@ class Scanner:
         self.saturated_s += out.saturated_time_s
         self.saturation_onsets += out.saturation_onsets
         return out
+
+    def run(self, commands: Sequence[PvaSegment | None], tcp_time_s: Sequence[np.ndarray],
+            tcp_true_m: Sequence[np.ndarray], stamps_ns: Sequence[int], log: StatusLog) -> ScannerRun:
+        """`step` and `reports` over consecutive cycles (the batch engine: nothing in its loop reads the scanner),
+        up to the cycle at which the scanner stops the run (a stuck axis: its fault status is the last one; a
+        command that is not finite). In ideal mode without stuck axes, from rest (command None first), one
+        compiled call (scanner_node.ideal_kernel, the numbers of `step`); otherwise cycle by cycle."""
+        rest = [c for c in commands[1:] if c is not None]
+        durations = {c.duration_s for c in rest}
+        if (self.mode != "ideal" or self._stuck or not commands or commands[0] is not None
+                or len(rest) < len(commands) - 1 or len(durations) > 1 or len({len(t) for t in tcp_time_s}) != 1):
+            return self._run_steps(commands, tcp_time_s, tcp_true_m, stamps_ns, log)
+        first = self.step(None, tcp_time_s[0], tcp_true_m[0])
+        k_rest, n = len(rest), len(tcp_time_s[0])
+        ends = np.array([(c.start.p, c.start.v, c.start.a, c.end.p, c.end.v, c.end.a) for c in rest],
+                        dtype=float).reshape(k_rest, 6, 3)
+        actual, state, peak = np.empty((k_rest, n, 3)), np.empty((k_rest, 3)), np.empty((k_rest, 3))
+        steps, onsets = np.zeros(k_rest, dtype=np.int64), np.zeros(k_rest, dtype=np.int64)
+        done, self._was_saturated = ideal_run(
+            ends, self._powers(durations.pop() if durations else self.period_s), self._tau,
+            np.array(tcp_time_s[1:], dtype=float).reshape(k_rest, n), self.period_s, self.field_half_width_m,
+            self._was_saturated, np.array(tcp_true_m[1:], dtype=float).reshape(k_rest, n, 3), actual, state, peak,
+            steps, onsets)
+        statuses: list[tuple[int, Diagnostic]] = []
+        for i in np.flatnonzero(steps[:done]).tolist():  # the cycles with saturation: counters and statuses
+            out = ScannerOutput(state[i], actual[i], float(steps[i]) * self._dt, peak[i], int(onsets[i]))
+            self.saturated_s += out.saturated_time_s
+            self.saturation_onsets += out.saturation_onsets
+            statuses += [(i + 1, d) for d in self.reports(out, stamps_ns[i + 1], log)]
+        stop: tuple[int, HybridposError] | None = None
+        if done < k_rest:  # a command that is not finite: step says so
+            stop = self._run_steps(commands[done + 1:done + 2], tcp_time_s[done + 1:], tcp_true_m[done + 1:],
+                                   stamps_ns[done + 1:], log).stop
+            stop = None if stop is None else (done + 1, stop[1])
+        return ScannerRun(np.concatenate([first.state_m[None], state[:done]]),
+                          np.concatenate([first.tcp_actual_m, actual[:done].reshape(-1, 3)]), statuses, stop)
+
+    def _run_steps(self, commands: Sequence[PvaSegment | None], tcp_time_s: Sequence[np.ndarray],
+                   tcp_true_m: Sequence[np.ndarray], stamps_ns: Sequence[int], log: StatusLog) -> ScannerRun:
+        """`run` cycle by cycle, as scanner_node steps."""
+        states, actual, statuses = [np.zeros((0, 3))], [np.zeros((0, 3))], []
+        stop: tuple[int, HybridposError] | None = None
+        for k, (command, t, x) in enumerate(zip(commands, tcp_time_s, tcp_true_m)):
+            try:
+                out = self.step(command, t, x)
+            except ScannerFault as exc:
+                statuses.append((k, exc.status(log)))
+                stop = (k, exc)
+                break
+            except HybridposError as exc:
+                stop = (k, exc)
+                break
+            states.append(out.state_m[None])
+            actual.append(out.tcp_actual_m)
+            statuses += [(k, d) for d in self.reports(out, stamps_ns[k], log)]
+        return ScannerRun(np.concatenate(states), np.concatenate(actual), statuses, stop)
 
     def reports(self, out: ScannerOutput, stamp_ns: int, log: StatusLog) -> list[Diagnostic]:
         """The /diagnostics statuses of the cycle stamped t_k (the node and the batch engine alike)."""

@@ -45,7 +45,7 @@ from hybridpos.errors import HybridposError, RunFailed
 from hybridpos.outcome import OUTCOME_KEY, OUTCOME_MESSAGE_KEY, run_outcome
 from hybridpos.pva import PvaSegment
 from hybridpos.recording import Diagnostic, FineSeries, FrameSeries, PvaSeries, Recording, VectorSeries
-from scanner_node.scanner import Scanner, ScannerFault, ScannerOutput
+from scanner_node.scanner import Scanner
 from sim_node.frames import FRAME_NAMES, FRAME_PARENTS, FrameSample, MachineFrames
 from sim_node.mjcf import GantryModel
 from sim_node.plant import Plant, PlantOutput
@@ -99,6 +99,17 @@ def _rows(vectors: list[np.ndarray]) -> np.ndarray:
     return np.array(vectors, dtype=float).reshape(len(vectors), 3)
 
 
+def _merged(statuses: list[Diagnostic], marks: list[int], scanner: list[tuple[int, Diagnostic]]) -> list[Diagnostic]:
+    """The compensator's statuses with the scanner's of each cycle k after those of cycle k (as in the loop of
+    the graph: compensator, then scanner, cycle by cycle)."""
+    out, done = [], 0
+    for k, status in scanner:
+        out += statuses[done:marks[k]]
+        done = max(done, marks[k])
+        out.append(status)
+    return out + statuses[done:]
+
+
 def _pva_series(segments: list[PvaSegment]) -> PvaSeries:
     """Per-cycle commands as one series, each stamped its t0_ns."""
     return PvaSeries(np.array([seg.t0_ns for seg in segments], dtype=np.int64),
@@ -141,38 +152,28 @@ def run(program: Program | str | Path, settings: StrategySettings, config: Machi
     status_logs = {node: StatusLog(node, period_ns) for node in contract.NODES}
     statuses: list[Diagnostic] = []
     samples, setpoints = setpoint_segments(path, n, period_ns)
-    commands: list[tuple[PvaSegment, PvaSegment]] = []  # (axes, scanner) of every recorded cycle
-    outputs: list[PlantOutput] = []  # the plant output stamped t_k of every recorded cycle
-    scanned_all: list[ScannerOutput] = []
+    commands: list[tuple[PvaSegment, PvaSegment]] = []  # (axes, scanner) of every cycle the plant got
+    outputs: list[PlantOutput] = []  # the plant output stamped t_k of those cycles
+    marks: list[int] = []  # len(statuses) after each cycle's compensator statuses
     out = plant.initial_output()
-    previous_scan: PvaSegment | None = None
     stop: tuple[str, int, HybridposError] | None = None  # (node, stamp, error) of a controlled stop
     for k, setpoint in enumerate(setpoints):
         t_ns = setpoint.t0_ns
         frame = SensorFrame(t_ns, out.scale_position_m, out.scale_velocity_m_s, out.specific_force_m_s2,
                             out.drive_current_a)
         try:
-            node = contract.COMPENSATOR
             if changes and k in changes:
                 strategy = retune(strategy, changes[k], controller)
-                statuses.append(status_logs[node].report(t_ns, OK, PARAMETERS_STATUS, PARAMETERS_MESSAGE,
-                                                         live_values(changes[k]), force=True))
+                statuses.append(status_logs[contract.COMPENSATOR].report(
+                    t_ns, OK, PARAMETERS_STATUS, PARAMETERS_MESSAGE, live_values(changes[k]), force=True))
             axes, scan = strategy.step(setpoint, frame)
-            statuses += cycle_reports(strategy, t_ns, status_logs[node])
-            node = contract.SCANNER
-            try:
-                scanned = scanner.step(previous_scan, out.tcp_time_s, out.tcp_true_m)
-            except ScannerFault as exc:
-                statuses.append(exc.status(status_logs[node]))
-                raise
-            statuses += scanner.reports(scanned, t_ns, status_logs[node])
+            statuses += cycle_reports(strategy, t_ns, status_logs[contract.COMPENSATOR])
         except HybridposError as exc:
-            stop = (node, t_ns, exc)
+            stop = (contract.COMPENSATOR, t_ns, exc)
             break
+        marks.append(len(statuses))
         commands.append((axes, scan))
         outputs.append(out)
-        scanned_all.append(scanned)
-        previous_scan = scan
         if contract.is_view_cycle(k, n - 1):
             views.append((t_ns, frames.sample()))
         if k < n - 1:
@@ -181,7 +182,17 @@ def run(program: Program | str | Path, settings: StrategySettings, config: Machi
             except HybridposError as exc:
                 stop = (contract.SIM, t_ns, exc)
                 break
+    # the scanner after the loop (nothing in it reads the scanner), cycle k under the command of cycle k − 1;
+    # where it stops the run, the run ends at that cycle as in the graph
+    scanned = scanner.run([None, *(c[1] for c in commands[:-1])], [o.tcp_time_s for o in outputs],
+                          [o.tcp_true_m for o in outputs], [s.t0_ns for s in setpoints[:len(outputs)]],
+                          status_logs[contract.SCANNER])
     cycles = len(outputs)  # cycles recorded completely
+    if scanned.stop is not None:
+        cycles = scanned.stop[0]
+        stop = (contract.SCANNER, setpoints[cycles].t0_ns, scanned.stop[1])
+        commands, outputs, views = commands[:cycles], outputs[:cycles], [v for v in views if v[0] < stop[1]]
+    statuses = _merged(statuses[:marks[cycles] if cycles < len(marks) else len(statuses)], marks, scanned.statuses)
     if stop is None:
         statuses.append(status_logs[contract.SIM].report(contract.stamp_ns(n - 1, period_ns), OK, *RUN_END,
                                                          force=True))
@@ -192,8 +203,8 @@ def run(program: Program | str | Path, settings: StrategySettings, config: Machi
     stamps = np.arange(cycles, dtype=np.int64) * period_ns
     empty = np.zeros((0, 3))
 
-    def vec(field: str, items: list[PlantOutput] | list[ScannerOutput]) -> VectorSeries:
-        return VectorSeries(stamps, _rows([getattr(o, field) for o in items]))
+    def vec(field: str) -> VectorSeries:
+        return VectorSeries(stamps, _rows([getattr(o, field) for o in outputs]))
 
     def fine(points: list[np.ndarray]) -> np.ndarray:
         return np.concatenate(points) if points else empty
@@ -202,7 +213,8 @@ def run(program: Program | str | Path, settings: StrategySettings, config: Machi
     times = (np.repeat(stamps, [len(t) for t in fine_s]) + np.round(fine(fine_s) * contract.NS_PER_S).astype(np.int64)
              if fine_s else np.zeros(0, dtype=np.int64))
     setpoint = PvaSeries(stamps, *(np.ascontiguousarray(samples[j:cycles + j, i]) for j in (0, 1) for i in range(3)))
-    tcp_error = _rows([s.tcp_actual_m[-1] for s in scanned_all]) - setpoint.p0
+    ends_at_t_k = np.cumsum([len(t) for t in fine_s]) - 1  # the last fine sample of each cycle is at t_k
+    tcp_error = scanned.tcp_actual_m[ends_at_t_k].reshape(cycles, 3) - setpoint.p0
     recording = Recording(
         config_yaml=config.to_yaml(), program_name=Path(program.name).name, program_text=program.text,
         metadata={"engine": "batch", **settings_metadata(settings), **models_metadata(settings, controller),
@@ -210,12 +222,12 @@ def run(program: Program | str | Path, settings: StrategySettings, config: Machi
                   END_STAMP_KEY: str(contract.stamp_ns(n - 1, period_ns)), OUTCOME_KEY: outcome,
                   **({OUTCOME_MESSAGE_KEY: why} if why else {})},
         control_period_ns=period_ns, setpoint=setpoint, machine_command=_pva_series([c[0] for c in commands]),
-        scanner_command=_pva_series([c[1] for c in commands]), scale_position=vec("scale_position_m", outputs),
-        scale_velocity=vec("scale_velocity_m_s", outputs), specific_force=vec("specific_force_m_s2", outputs),
-        drive_current=vec("drive_current_a", outputs),
+        scanner_command=_pva_series([c[1] for c in commands]), scale_position=vec("scale_position_m"),
+        scale_velocity=vec("scale_velocity_m_s"), specific_force=vec("specific_force_m_s2"),
+        drive_current=vec("drive_current_a"),
         tcp_true=FineSeries(times, fine([o.tcp_true_m for o in outputs])),
-        tcp_actual=FineSeries(times, fine([s.tcp_actual_m for s in scanned_all])),
-        scanner_state=vec("state_m", scanned_all), tcp_error=VectorSeries(stamps, tcp_error),
+        tcp_actual=FineSeries(times, scanned.tcp_actual_m[:len(times)]),
+        scanner_state=VectorSeries(stamps, scanned.state_m[:cycles]), tcp_error=VectorSeries(stamps, tcp_error),
         diagnostics=tuple(sorted(statuses, key=lambda d: d.stamp_ns)), frames=_frame_series(config, frames, views))
     result = Result(recording, wall, cycles, max(cycles - 1, 0) * period_s, cpu)
     if stop is not None:
