@@ -52,6 +52,7 @@ class Moesp:
         l32 = lower[r_uf + r_wp:, r_uf:r_uf + r_wp]
         self._U, self.singular_values, _ = np.linalg.svd(l32, full_matrices=False)
         self.block_rows, self.m, self.l = s, m, l
+        self._models: dict[tuple[object, ...], StateSpaceModel] = {}
 
     def suggested_order(self, max_order: int) -> int:
         """The order at the largest drop of log singular values among the first `max_order`."""
@@ -60,7 +61,15 @@ class Moesp:
 
     def model(self, order: int, period_s: float, input_names: tuple[str, ...], output_names: tuple[str, ...],
               feedthrough: bool = False) -> StateSpaceModel:
-        """The order-n realisation (D = 0 unless `feedthrough`), in the original signal units."""
+        """The order-n realisation (D = 0 unless `feedthrough`), in the original signal units; made once per
+        arguments (fits that share this decomposition, e.g. the centre and the schedule's y = 0 model, share it)."""
+        key = (order, period_s, input_names, output_names, feedthrough)
+        if key not in self._models:
+            self._models[key] = self._realised(order, period_s, input_names, output_names, feedthrough)
+        return self._models[key]
+
+    def _realised(self, order: int, period_s: float, input_names: tuple[str, ...], output_names: tuple[str, ...],
+                  feedthrough: bool) -> StateSpaceModel:
         n, l = order, self.l
         gamma = self._U[:, :n] * np.sqrt(self.singular_values[:n])
         C = gamma[:l]
