@@ -6,7 +6,11 @@ Cycle k, exactly as in the ROS graph (DESIGN §3):
   3. strategy: axis and scanner commands for [t_k, t_k+1];
   4. scanner over (t_k−1, t_k] under the scanner command of cycle k−1;
   5. plant integrates [t_k, t_k+1] under the axis command of cycle k.
-At the view cycles it samples the machine's frames for /tf and /joint_states, as sim_node does.
+At the view cycles it samples the machine's frames for /tf and /joint_states, as sim_node does. Nothing in the
+cycle reads the scanner, so step 4 runs for all cycles after the loop (scanner_node.scanner.Scanner.run, one
+compiled call in ideal mode); where the scanner stops the run, the recording ends at that cycle as in the graph
+(the compensator's statuses up to it, the scanner's in cycle order). The setpoints are sampled in one call
+(trajectory_node.stream.setpoint_segments), with the numbers the node publishes.
 Same cores and the same float operations as the nodes, so both engines give the same numbers, and each core
 gets the configuration its node gets (hybridpos.config.node_config): the plant and the scanner all of it, the
 planner and the strategy the controller's view, without the scenario's variations and faults. Each core's
