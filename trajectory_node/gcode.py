@@ -330,11 +330,7 @@ class _Parser:
         items = list(self.items(text.splitlines()))
         if self.errors:
             return None
-        moves = [m for m in items if isinstance(m, Move)]
-        if not self.saw_laser_code:
-            moves = [m if m.rapid else dataclasses.replace(m, laser_on=True) for m in moves]
-        return Program(self.name, text, tuple(moves), tuple(self.notes),
-                       tuple(d for d in items if isinstance(d, Dwell)))
+        return program_of(self.name, text, items, self.notes, every_feed_move_cuts=not self.saw_laser_code)
 
     # --- one block --------------------------------------------------------------------------
     def block(self, words: list[tuple[str, str, int]], line: int) -> None:
@@ -499,15 +495,13 @@ class _Parser:
         if is_arc:
             ci, cj, turn = self.arc_centre(start, end, values, motion_col)
             segment = circle_arc(start, end, ci, cj, st.plane, turn)
-            extent = arc_extent(segment, start, end)
         else:
             if math.dist(start, end) < ZERO_LENGTH_M:
                 self.note(line, motion_col, "zero-length move dropped")
                 st.position_m = end
                 return
             segment = Line(np.array(start), np.array(end))
-            extent = [(min(a, b), max(a, b)) for a, b in zip(start, end)]
-        self.check_travel(extent, end, values, motion_col)
+        self.check_travel(segment, start, end, values, motion_col)
         self.emit(Move(segment, rapid, feed_m_s, laser_on, line, st.exact_stop, st.blend_tolerance_m, st.power))
         st.position_m = end
         self.tool_m = end
@@ -527,14 +521,12 @@ class _Parser:
         segment: Segment
         if q.kind == "arc":
             segment = circle_arc(start, end, q.centre[0], q.centre[1], 17, q.turn)
-            extent = arc_extent(segment, start, end)
         else:
             if math.dist(start, end) < ZERO_LENGTH_M:
                 self.note(move.line, col, "zero-length move dropped")
                 return
             segment = Line(np.array(start), np.array(end))
-            extent = [(min(a, b), max(a, b)) for a, b in zip(start, end)]
-        outside = outside_travel(extent, self.bounds)
+        outside = segment_outside_travel(segment, start, end, self.bounds)
         if outside is not None:
             raise _BlockError(col, f"{outside[2]} (kerf-compensated path)", move.line)
         self.emit(dataclasses.replace(move, segment=segment))
@@ -635,22 +627,43 @@ class _Parser:
         side = (1.0 if ccw else -1.0) * (1.0 if r_m > 0 else -1.0)  # +1: centre left of the chord
         return 0.5 * (si + ei) - side * d * uj, 0.5 * (sj + ej) + side * d * ui
 
-    def check_travel(self, extent: list[tuple[float, float]], end: list[float],
+    def check_travel(self, segment: Segment, start: list[float], end: list[float],
                      values: dict[str, tuple[float, int]], col: int) -> None:
-        """Refuse a move whose per-axis (min, max) leaves the travel; the column is the axis word's if it
-        names the offending end, else the motion word's (an arc bulging out)."""
-        outside = outside_travel(extent, self.bounds)
+        """Refuse a move that leaves the travel; the column is the axis word's if it names the offending end,
+        else the motion word's (an arc bulging out)."""
+        outside = segment_outside_travel(segment, start, end, self.bounds)
         if outside is not None:
             n, value, message = outside
             axis = _AXES[n]
             raise _BlockError(values[axis][1] if axis in values and value == end[n] else col, message)
 
 
-def outside_travel(extent: list[tuple[float, float]],
-                   bounds: tuple[tuple[float, float], ...] | None) -> tuple[int, float, str] | None:
-    """(axis index, value, message) of the first axis whose (min, max) extent leaves the travel, or None."""
+def segment_outside_travel(segment: Segment, start: list[float], end: list[float],
+                           bounds: tuple[tuple[float, float], ...] | None) -> tuple[int, float, str] | None:
+    """(axis index, value, message) of the first axis on which the segment from `start` to `end` leaves the
+    travel, or None. Its extent (arc_extent for an arc) is only worked out when a box holding the segment is not
+    inside the travel: both ends of a line; an arc's whole circle, widened by 1e-9·r, and both normal ends."""
     if bounds is None:
         return None
+    (xlo, xhi), (ylo, yhi), (zlo, zhi) = bounds
+    if isinstance(segment, Arc):
+        i, j, k = PLANE_AXES[segment.plane]
+        r, c = segment.radius_m * (1.0 + 1e-9), segment.center
+        lo, hi = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+        lo[i], hi[i], lo[j], hi[j] = c[i] - r, c[i] + r, c[j] - r, c[j] + r
+        lo[k], hi[k] = min(start[k], end[k]), max(start[k], end[k])
+        if (xlo <= lo[0] and hi[0] <= xhi and ylo <= lo[1] and hi[1] <= yhi and zlo <= lo[2] and hi[2] <= zhi):
+            return None
+        return _outside_travel(arc_extent(segment, start, end), bounds)
+    if (xlo <= start[0] <= xhi and xlo <= end[0] <= xhi and ylo <= start[1] <= yhi and ylo <= end[1] <= yhi
+            and zlo <= start[2] <= zhi and zlo <= end[2] <= zhi):
+        return None
+    return _outside_travel([(min(a, b), max(a, b)) for a, b in zip(start, end)], bounds)
+
+
+def _outside_travel(extent: list[tuple[float, float]],
+                    bounds: tuple[tuple[float, float], ...]) -> tuple[int, float, str] | None:
+    """(axis index, value, message) of the first axis whose (min, max) extent leaves the travel, or None."""
     for n in range(3):
         (lo, hi), (tlo, thi) = extent[n], bounds[n]
         if lo < tlo - 1e-12 or hi > thi + 1e-12:
@@ -709,6 +722,18 @@ def arc_extent(arc: Arc, start: list[float], end: list[float]) -> list[tuple[flo
 # --- public entry points ------------------------------------------------------------------------
 
 
+def program_of(name: str, text: str, items: Iterable[Move | Dwell], notes: Iterable[str], *,
+               every_feed_move_cuts: bool) -> Program:
+    """The Program of a program's moves and dwells in order (laser states as programmed; with
+    `every_feed_move_cuts`, a program without M3/M4/M5, every feed move cuts)."""
+    moves, dwells = [], []
+    for item in items:
+        (moves if isinstance(item, Move) else dwells).append(item)
+    if every_feed_move_cuts:
+        moves = [m if m.rapid or m.laser_on else dataclasses.replace(m, laser_on=True) for m in moves]
+    return Program(name, text, tuple(moves), tuple(notes), tuple(dwells))  # type: ignore[arg-type]
+
+
 def check_program(text: str, name: str = "<program>", *, travel: Travel | None = None,
                   rapid_velocity_m_s: float = math.inf,
                   kerf_widths_m: tuple[float, ...] = ()) -> tuple[Program | None, list[ProgramError]]:
@@ -761,59 +786,74 @@ def read_program_lines(path: str | Path) -> Iterator[str]:
         raise ProgramError(f"{path}:0:0: cannot read program ({reason}); give the path of a G-code file") from None
 
 
+def check_readable(path: str | Path) -> None:
+    """Raise the ProgramError of a program file that cannot be read as text (read through in chunks)."""
+    for _ in read_program_lines(path):
+        pass
+
+
 class ProgramReader:
     """A program read line by line: iterating gives its moves and dwells in program order as they are read
     (a Dwell's `before_move` counts the moves handed out before it), with bounded memory; nothing more once an
-    error is found. After the iteration, `errors` holds every error (as check_program) and `notes` the notes.
+    error is found. After the iteration, `errors` holds every error (as check_program; LinuxCNC's interpreter:
+    the one it stopped at) and `notes` the notes.
 
     The laser state of a move is the programmed one; a program without M3/M4/M5 cuts on every feed move, which
     only its end tells (`cuts_every_feed_move`), unless `every_feed_move_cuts` (known from an earlier pass)
-    says so from the start. A file that cannot be read is one error, as for check_file.
+    says so from the start. A file that cannot be read is one error, as for check_file. `interpreter`: one of
+    INTERPRETERS (LinuxCNC's streams its moves while its processes run, trajectory_node.linuxcnc).
     """
 
     def __init__(self, source: str | Path, name: str | None = None, *, text: str | None = None,
                  travel: Travel | None = None, rapid_velocity_m_s: float = math.inf,
-                 kerf_widths_m: tuple[float, ...] = (), every_feed_move_cuts: bool = False) -> None:
+                 kerf_widths_m: tuple[float, ...] = (), every_feed_move_cuts: bool = False,
+                 interpreter: str = "builtin") -> None:
+        if interpreter not in INTERPRETERS:
+            raise ValueError(f"interpreter {interpreter!r} is not one of {', '.join(INTERPRETERS)}")
+        if interpreter != "builtin" and text is not None:
+            raise ValueError(f"the {interpreter} interpreter reads program files, not text")
         self.name = name or str(source)
-        self._source, self._text = source, text
-        self._options = (travel, rapid_velocity_m_s, kerf_widths_m)
+        self._source, self._text, self._interpreter = source, text, interpreter
+        self._options = (travel, rapid_velocity_m_s, kerf_widths_m, every_feed_move_cuts)
         self._parser = _Parser(self.name, travel, rapid_velocity_m_s, kerf_widths_m, every_feed_move_cuts)
         self.errors: list[ProgramError] = self._parser.errors
         self.notes: list[str] = self._parser.notes
-        self._program: Program | None = None
-
-    @classmethod
-    def of(cls, name: str, program: Program | None, errors: list[ProgramError]) -> ProgramReader:
-        """The same interface over a program read whole (by another interpreter)."""
-        reader = cls(name, name)
-        reader._program = program
-        reader.errors[:] = errors
-        reader.notes[:] = program.notes if program is not None else ()
-        return reader
+        self._saw_laser_call = False  # LinuxCNC's interpreter: a spindle call came
 
     def reread(self) -> ProgramReader:
         """A reader for another pass over the same program, laser states resolved from this (finished) pass."""
-        if self._program is not None:
-            return self
-        travel, rapid_velocity_m_s, kerf_widths_m = self._options
+        travel, rapid_velocity_m_s, kerf_widths_m, _ = self._options
         return ProgramReader(self._source, self.name, text=self._text, travel=travel,
                              rapid_velocity_m_s=rapid_velocity_m_s, kerf_widths_m=kerf_widths_m,
-                             every_feed_move_cuts=self.cuts_every_feed_move)
+                             every_feed_move_cuts=self.cuts_every_feed_move, interpreter=self._interpreter)
 
     @property
     def cuts_every_feed_move(self) -> bool:
         """No M3/M4/M5 in the program (read to its end): every feed move cuts (DESIGN §5)."""
-        return not self._parser.saw_laser_code and self._program is None
+        return not (self._parser.saw_laser_code or self._saw_laser_call)
 
     def __iter__(self) -> Iterator[Move | Dwell]:
-        if self._program is not None or self.errors:
-            yield from program_items(self._program) if self._program is not None else ()
+        if self.errors:
             return
-        lines = self._text.splitlines() if self._text is not None else read_program_lines(self._source)
         try:
+            if self._interpreter == "linuxcnc":
+                yield from self._linuxcnc_items()
+                return
+            lines = self._text.splitlines() if self._text is not None else read_program_lines(self._source)
             yield from self._parser.items(lines)
-        except ProgramError as exc:  # the file became unreadable (e.g. not text further on)
+        except ProgramError as exc:  # the file is not readable (further on) as text
             self.errors.append(exc)
+
+    def _linuxcnc_items(self) -> Iterator[Move | Dwell]:
+        from trajectory_node.linuxcnc import Reading, read_items
+
+        travel, rapid_velocity_m_s, kerf_widths_m, every_feed_move_cuts = self._options
+        reading = Reading(self.notes, self.errors)
+        try:
+            yield from read_items(self._source, self.name, reading, kerf_widths_m=kerf_widths_m, travel=travel,
+                                  rapid_velocity_m_s=rapid_velocity_m_s, every_feed_move_cuts=every_feed_move_cuts)
+        finally:
+            self._saw_laser_call = reading.saw_laser
 
 
 def program_items(program: Program) -> Iterator[Move | Dwell]:
@@ -851,13 +891,9 @@ def check_file(path: str | Path, name: str | None = None, *, travel: Travel | No
 def program_reader(path: str | Path, *, travel: Travel | None = None, rapid_velocity_m_s: float = math.inf,
                    kerf_widths_m: tuple[float, ...] = (), interpreter: str = "builtin",
                    every_feed_move_cuts: bool = False) -> ProgramReader:
-    """A ProgramReader of a program file read by `interpreter` (LinuxCNC's reads the whole program first)."""
-    if interpreter == "builtin":
-        return ProgramReader(path, travel=travel, rapid_velocity_m_s=rapid_velocity_m_s, kerf_widths_m=kerf_widths_m,
-                             every_feed_move_cuts=every_feed_move_cuts)
-    program, errors = check_file(path, travel=travel, rapid_velocity_m_s=rapid_velocity_m_s,
-                                 kerf_widths_m=kerf_widths_m, interpreter=interpreter)
-    return ProgramReader.of(str(path), program, errors)
+    """A ProgramReader of a program file read by `interpreter`."""
+    return ProgramReader(path, travel=travel, rapid_velocity_m_s=rapid_velocity_m_s, kerf_widths_m=kerf_widths_m,
+                         every_feed_move_cuts=every_feed_move_cuts, interpreter=interpreter)
 
 
 def load_program(path: str | Path, *, travel: Travel | None = None, rapid_velocity_m_s: float = math.inf,

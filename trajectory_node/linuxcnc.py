@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import shutil
 import subprocess
 import tempfile
@@ -39,10 +40,11 @@ from trajectory_node.gcode import (
     Dwell,
     Move,
     Program,
-    arc_extent,
     circle_arc,
-    outside_travel,
+    check_readable,
+    program_of,
     read_program_text,
+    segment_outside_travel,
 )
 from trajectory_node.linuxcnc_tree import SYSTEM_PYTHON, LinuxCncTree, ensure_tree
 
@@ -51,6 +53,7 @@ _PLANES = {1: 17, 2: 19, 3: 18}  # CANON_PLANE XY, YZ, XZ
 _ENDED = (1, 2, 3)  # INTERP_EXIT (M2/M30), INTERP_EXECUTE_FINISH, INTERP_ENDFILE
 _NO_END = "File ended with no percent sign or program end"
 RS274_TOLERANCE = 6e-5  # rs274 prints %.4f: half a unit of the last digit, plus float noise
+RS274_CHUNK_BYTES = 1 << 20
 
 
 @dataclass(slots=True)
@@ -76,16 +79,6 @@ class Canon:
     dwells: list[tuple[int, float, int]]  # (before move index, seconds, line)
     notes: list[tuple[int, str]]  # (line, note)
     error: tuple[int, str] | None  # (line, message)
-
-
-@dataclass(slots=True)
-class _Rs274Move:
-    laser_on: bool | None  # None: no spindle call yet
-    power: float | None
-    blend_tolerance_m: float | None
-    unit_m: float  # the program's length unit
-    coordinates: tuple[float, ...]  # as printed, in program units
-    refused: str = ""  # a canonical call we cannot follow (the program's error)
 
 
 def tool_table_text(kerf_widths_m: Sequence[float]) -> str:
@@ -116,8 +109,9 @@ class LinuxCnc:
 
     def close(self) -> None:
         if self._worker.poll() is None:
-            assert self._worker.stdin is not None
+            assert self._worker.stdin is not None and self._worker.stdout is not None
             self._worker.stdin.close()
+            self._worker.stdout.close()  # a worker still writing (a read stopped early) ends on the broken pipe
             try:
                 self._worker.wait(timeout=5)
             except subprocess.TimeoutExpired:
@@ -215,44 +209,34 @@ class LinuxCnc:
                 canon.error = (event[1], str(event[2]))
         return canon
 
-    def rs274_moves(self, path: Path) -> Generator[_Rs274Move, None, None]:
-        """The standalone rs274's motion calls, with the spindle, S and G64 P state each runs under."""
+    def rs274_moves(self, path: Path) -> Generator[tuple[float, float, Rs274State], None, None]:
+        """The standalone rs274's motion calls as (first, second number printed, the state it runs under: spindle,
+        S, G64 P, units); a call we cannot follow comes as (nan, nan, a state naming it in `refused`), last.
+        The output is read in chunks and its calls picked out by one regular expression per chunk."""
         home = Path(tempfile.mkdtemp(prefix="rs274-", dir=self.dir))
         env = self.tree.environment(home)
         proc = subprocess.Popen([str(self.tree.rs274), "-t", str(self.tool_table), "-v", str(home / "rs274.var"),
                                  "-g", str(Path(path).resolve())], stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                                stderr=subprocess.DEVNULL, text=True, env=env, cwd=home, bufsize=1 << 16)
+                                stderr=subprocess.DEVNULL, env=env, cwd=home)
         assert proc.stdout is not None
-        laser: bool | None = None
-        power: float | None = None
-        unit, tolerance = MM_M, None
+        state = Rs274State(None, None, None, MM_M)
+        carry = b""
         try:
-            for text in proc.stdout:  # "   12 N..... NAME(args)"
-                parts = text.split(None, 2)
-                if len(parts) < 3:
-                    continue
-                call = parts[2]
-                name = call[:call.find("(")]
-                if name in _RS274_REFUSED:
-                    yield _Rs274Move(None, None, None, unit, (math.nan, math.nan), _RS274_REFUSED[name])
+            while True:
+                chunk = proc.stdout.read1(RS274_CHUNK_BYTES)
+                text = carry + chunk if chunk else carry + b"\n"
+                cut = text.rfind(b"\n") + 1
+                text, carry = text[:cut], text[cut:]
+                for name, first, second in _RS274_CALL.findall(text):  # "   12 N..... NAME(first, second, ..."
+                    if name in _RS274_MOTIONS:
+                        yield float(first), float(second), state
+                    elif name in _RS274_STATE:
+                        state = state.after(name, first, second)
+                    elif name in _RS274_REFUSED:
+                        yield math.nan, math.nan, dataclasses.replace(state, refused=_RS274_REFUSED[name])
+                        return
+                if not chunk:
                     return
-                if name in _RS274_MOTIONS:
-                    first, second = call[len(name) + 1:].split(", ", 2)[:2]
-                    yield _Rs274Move(laser, power, tolerance, unit, (float(first), float(second)))
-                elif name in _RS274_STATE:
-                    args = call[len(name) + 1:call.rfind(")")]
-                    if name.startswith("START_SPINDLE"):
-                        laser = True
-                    elif name == "STOP_SPINDLE_TURNING":
-                        laser = False if laser is not None else None
-                    elif name == "SET_SPINDLE_SPEED":
-                        power = float(args.split(", ")[1])
-                    elif name == "USE_LENGTH_UNITS":
-                        unit = INCH_M if "INCHES" in args else MM_M
-                    else:  # SET_MOTION_CONTROL_MODE(CANON_CONTINUOUS, 0.010000) or (CANON_EXACT_PATH)
-                        mode = args.split(", ")
-                        tol = float(mode[1]) if len(mode) > 1 and mode[0] == "CANON_CONTINUOUS" else 0.0
-                        tolerance = tol * unit if tol > 0.0 else None
         finally:
             proc.stdout.close()
             if proc.poll() is None:
@@ -261,26 +245,57 @@ class LinuxCnc:
             shutil.rmtree(home, ignore_errors=True)
 
 
-_RS274_MOTIONS = frozenset(("STRAIGHT_TRAVERSE", "STRAIGHT_FEED", "ARC_FEED"))
+_RS274_CALL = re.compile(rb"^ *\d+ N\S* +([A-Z_0-9]+)\(([^,)\n]*)(?:, ([^,)\n]*))?", re.MULTILINE)
+_RS274_MOTIONS = frozenset((b"STRAIGHT_TRAVERSE", b"STRAIGHT_FEED", b"ARC_FEED"))
 _RS274_REFUSED = {
-    "NURBS_FEED": "splines (G5, G5.1, G5.2) are not supported: LinuxCNC's gcode module gives them as line segments",
-    "START_SPEED_FEED_SYNCH": "spindle-synchronized motion (G33, G33.1, G76) is not supported on a laser",
-    "RIGID_TAP": "rigid tapping (G33.1) is not supported on a laser",
-    "STRAIGHT_PROBE": "probing (G38.x) is not supported",
+    b"NURBS_FEED": "splines (G5, G5.1, G5.2) are not supported: LinuxCNC's gcode module gives them as line segments",
+    b"START_SPEED_FEED_SYNCH": "spindle-synchronized motion (G33, G33.1, G76) is not supported on a laser",
+    b"RIGID_TAP": "rigid tapping (G33.1) is not supported on a laser",
+    b"STRAIGHT_PROBE": "probing (G38.x) is not supported",
 }
-_RS274_STATE = frozenset(("START_SPINDLE_CLOCKWISE", "START_SPINDLE_COUNTERCLOCKWISE", "STOP_SPINDLE_TURNING",
-                          "SET_SPINDLE_SPEED", "USE_LENGTH_UNITS", "SET_MOTION_CONTROL_MODE"))
+_RS274_STATE = frozenset((b"START_SPINDLE_CLOCKWISE", b"START_SPINDLE_COUNTERCLOCKWISE", b"STOP_SPINDLE_TURNING",
+                          b"SET_SPINDLE_SPEED", b"USE_LENGTH_UNITS", b"SET_MOTION_CONTROL_MODE"))
+
+
+@dataclass(frozen=True, slots=True)
+class Rs274State:
+    """The state rs274's motion calls run under, as its calls before them set it."""
+
+    laser_on: bool | None  # None: no spindle call yet
+    power: float | None
+    blend_tolerance_m: float | None
+    unit_m: float  # the program's length unit
+    refused: str = ""  # a canonical call we cannot follow (the program's error)
+
+    def after(self, name: bytes, first: bytes, second: bytes) -> Rs274State:
+        """The state after the call `name(first, second, ...)` (one of _RS274_STATE)."""
+        if name.startswith(b"START_SPINDLE"):
+            return dataclasses.replace(self, laser_on=True)
+        if name == b"STOP_SPINDLE_TURNING":
+            return dataclasses.replace(self, laser_on=False if self.laser_on is not None else None)
+        if name == b"SET_SPINDLE_SPEED":  # (spindle, speed)
+            return dataclasses.replace(self, power=float(second))
+        if name == b"USE_LENGTH_UNITS":
+            return dataclasses.replace(self, unit_m=INCH_M if b"INCHES" in first else MM_M)
+        # SET_MOTION_CONTROL_MODE(CANON_CONTINUOUS, 0.010000) or (CANON_EXACT_PATH)
+        tol = float(second) if second and first == b"CANON_CONTINUOUS" else 0.0
+        return dataclasses.replace(self, blend_tolerance_m=tol * self.unit_m if tol > 0.0 else None)
+
+
+_NO_OFFSET = (0.0, 0.0, 0.0)
 
 
 @dataclass
 class _Placement:
     """Program to machine coordinates as AXIS places LinuxCNC's canonical moves: rotate(p + g92) + g5x."""
 
-    g5x: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    g92: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    g5x: tuple[float, float, float] = _NO_OFFSET
+    g92: tuple[float, float, float] = _NO_OFFSET
     rotation_deg: float = 0.0
 
     def point(self, p: list[float]) -> tuple[float, float, float]:
+        if not self.rotation_deg and self.g92 == _NO_OFFSET and self.g5x == _NO_OFFSET:
+            return p[0], p[1], p[2]
         x, y, z = p[0] + self.g92[0], p[1] + self.g92[1], p[2] + self.g92[2]
         if self.rotation_deg:
             c, s = math.cos(math.radians(self.rotation_deg)), math.sin(math.radians(self.rotation_deg))
@@ -295,13 +310,20 @@ def canon_segment(start: list[float], move: CanonMove) -> Segment:
     return circle_arc(start, list(move.end_m), move.centre_m[0], move.centre_m[1], move.plane, move.turn)
 
 
-def _same_move(printed: _Rs274Move, move: CanonMove) -> bool:
+def _same_move(first: float, second: float, unit_m: float, move: CanonMove) -> bool:
     """Whether rs274's printed move (4 decimals, program units) is the module's `move`: the first two numbers
     rs274 prints, before work offsets: the end in the plane's first and second axis (a line's x and y)."""
-    a, b = printed.coordinates[0], printed.coordinates[1]
-    u = printed.unit_m
-    return (abs(a - move.printed_m[0] / u) <= RS274_TOLERANCE * max(1.0, abs(a))
-            and abs(b - move.printed_m[1] / u) <= RS274_TOLERANCE * max(1.0, abs(b)))
+    return (abs(first - move.printed_m[0] / unit_m) <= RS274_TOLERANCE * max(1.0, abs(first))
+            and abs(second - move.printed_m[1] / unit_m) <= RS274_TOLERANCE * max(1.0, abs(second)))
+
+
+@dataclass
+class Reading:
+    """What a read of a program through LinuxCNC found besides its moves and dwells (filled as it goes)."""
+
+    notes: list[str]
+    errors: list[ProgramError]
+    saw_laser: bool = False  # a spindle call (M3/M4/M5) came
 
 
 def interpret(path: str | Path, name: str | None = None, *, kerf_widths_m: Sequence[float] = (),
@@ -311,63 +333,76 @@ def interpret(path: str | Path, name: str | None = None, *, kerf_widths_m: Seque
     path = Path(path)
     name = name or str(path)
     text = read_program_text(path)
+    reading = Reading([], [])
+    items = list(read_items(path, name, reading, kerf_widths_m=kerf_widths_m, travel=travel,
+                            rapid_velocity_m_s=rapid_velocity_m_s, tree=tree))
+    if reading.errors:
+        return None, reading.errors
+    return program_of(name, text, items, reading.notes, every_feed_move_cuts=not reading.saw_laser), []
+
+
+def read_items(path: str | Path, name: str, reading: Reading, *, kerf_widths_m: Sequence[float] = (),
+               travel: Travel | None = None, rapid_velocity_m_s: float = math.inf, every_feed_move_cuts: bool = False,
+               tree: LinuxCncTree | None = None) -> Iterator[Move | Dwell]:
+    """The program's moves and dwells as LinuxCNC's interpreter reads them, in program order while both of its
+    processes run (bounded memory); none after an error, which goes to `reading.errors` (as notes to
+    `reading.notes`). Laser states as programmed, unless `every_feed_move_cuts` (see gcode.ProgramReader)."""
+    path = Path(path)
+    check_readable(path)
     with LinuxCnc(kerf_widths_m, tree) as lc:
         rs274 = lc.rs274_moves(path)  # started first: both interpreters run while the moves are built
         try:
-            built = _build(lc.events(path), rs274, name, travel, rapid_velocity_m_s)
+            yield from _items(lc.events(path), rs274, name, reading, travel, rapid_velocity_m_s, every_feed_move_cuts)
         finally:
             rs274.close()
-    if isinstance(built, ProgramError):
-        return None, [built]
-    moves, notes, dwells = built
-    return Program(name, text, tuple(moves), tuple(notes), tuple(dwells)), []
 
 
-def _build(events: Iterator[CanonMove | tuple[str, int, object]], rs274: Iterator[_Rs274Move], name: str,
-           travel: Travel | None,
-           rapid_velocity_m_s: float) -> ProgramError | tuple[list[Move], list[str], list[Dwell]]:
+def _items(events: Iterator[CanonMove | tuple[str, int, object]],
+           rs274: Iterator[tuple[float, float, Rs274State]], name: str, reading: Reading, travel: Travel | None,
+           rapid_velocity_m_s: float, every_feed_move_cuts: bool) -> Iterator[Move | Dwell]:
     bounds = travel.bounds() if travel is not None else None
-    notes: list[str] = []
-    moves: list[Move] = []
-    dwells: list[Dwell] = []
-    saw_laser = laser_on = False
+    laser_on = False
+    n_moves, last_line = 0, 1
     position = [0.0, 0.0, 0.0]
     for move in events:
-        if not isinstance(move, CanonMove):
-            kind, line, value = move
+        if type(move) is not CanonMove:
+            kind, line, value = move  # type: ignore[misc]
             if kind == "error":
-                return ProgramError(f"{name}:{line or (moves[-1].line if moves else 1)}:1: {value} (LinuxCNC)")
+                reading.errors.append(ProgramError(f"{name}:{line or last_line}:1: {value} (LinuxCNC)"))
+                return
             if kind == "note":
-                notes.append(f"{name}:{line}:1: {value}")
+                reading.notes.append(f"{name}:{line}:1: {value}")
             elif float(value) > 0.0:  # type: ignore[arg-type]
-                dwells.append(Dwell(len(moves), float(value), line, laser_on))  # type: ignore[arg-type]
+                yield Dwell(n_moves, float(value), line, laser_on)  # type: ignore[arg-type]
             continue
-        printed = next(rs274, None)
-        if printed is not None and printed.refused:
-            return ProgramError(f"{name}:{move.line}:1: {printed.refused} (at or after this line)")
-        if printed is None or not _same_move(printed, move):
-            return ProgramError(f"{name}:{move.line}:1: rs274 and LinuxCNC's gcode module give different moves here "
-                                "(tool changes and other machine-specific steps differ between them): the LinuxCNC "
-                                "front end cannot follow this program; try --interpreter builtin")
-        saw_laser = saw_laser or printed.laser_on is not None
-        laser_on = bool(printed.laser_on)
+        first, second, state = next(rs274, (math.nan, math.nan, None))
+        if state is not None and state.refused:
+            reading.errors.append(ProgramError(f"{name}:{move.line}:1: {state.refused} (at or after this line)"))
+            return
+        if state is None or not _same_move(first, second, state.unit_m, move):
+            reading.errors.append(ProgramError(
+                f"{name}:{move.line}:1: rs274 and LinuxCNC's gcode module give different moves here (tool changes "
+                "and other machine-specific steps differ between them): the LinuxCNC front end cannot follow this "
+                "program; try --interpreter builtin"))
+            return
+        if state.laser_on is not None:
+            reading.saw_laser = True
+        laser_on = bool(state.laser_on)
         rapid = move.kind == "traverse"
         end = list(move.end_m)
         if move.kind != "arc" and math.dist(position, end) < ZERO_LENGTH_M:
-            notes.append(f"{name}:{move.line}:1: zero-length move dropped")
+            reading.notes.append(f"{name}:{move.line}:1: zero-length move dropped")
             continue
         segment = canon_segment(position, move)
-        extent = (arc_extent(segment, position, end) if isinstance(segment, Arc)
-                  else [(min(a, b), max(a, b)) for a, b in zip(position, end)])
-        outside = outside_travel(extent, bounds)
+        outside = segment_outside_travel(segment, position, end, bounds)
         if outside is not None:
-            return ProgramError(f"{name}:{move.line}:1: {outside[2]}")
-        moves.append(Move(segment, rapid, rapid_velocity_m_s if rapid else move.feed_m_s, laser_on, move.line,
-                          move.path_mode == 611, printed.blend_tolerance_m if move.path_mode == 640 else None,
-                          printed.power))
+            reading.errors.append(ProgramError(f"{name}:{move.line}:1: {outside[2]}"))
+            return
+        yield Move(segment, rapid, rapid_velocity_m_s if rapid else move.feed_m_s,
+                   laser_on or (every_feed_move_cuts and not rapid), move.line, move.path_mode == 611,
+                   state.blend_tolerance_m if move.path_mode == 640 else None, state.power)
+        n_moves += 1
+        last_line = move.line
         position = end
-    if not moves:
-        return ProgramError(f"{name}:1:1: program without motion: LinuxCNC's interpreter gave no move")
-    if not saw_laser:
-        moves = [m if m.rapid else dataclasses.replace(m, laser_on=True) for m in moves]
-    return moves, notes, dwells
+    if not n_moves:
+        reading.errors.append(ProgramError(f"{name}:1:1: program without motion: LinuxCNC's interpreter gave no move"))
