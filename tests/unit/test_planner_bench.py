@@ -25,3 +25,6 @@ def test_bench_reports_time_memory_and_sampling_cost() -> None:
     assert result["memory_ratio_10x_lines"] > 1.0
     assert result["sample_2_times_us"] > 0.0
     assert set(result["streamed"]["peak_memory_mb"]) == {"200", "2000"} and result["streamed"]["check_s"] > 0.0
+    linuxcnc = result["linuxcnc"]  # the same streamed check through LinuxCNC's interpreter, when it is in the cache
+    assert "skipped" in linuxcnc or (linuxcnc["check_s"] > 0.0 and linuxcnc["children_cpu_s"] > 0.0
+                                     and set(linuxcnc["peak_memory_mb"]) == {"200", "2000"})

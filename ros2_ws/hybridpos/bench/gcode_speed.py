@@ -6,14 +6,17 @@ chain at constant F), odd parts are sharp squares (every corner stops at rest). 
 tracemalloc during parse + plan, measured at 10 000 and 100 000 lines (a separate, untimed pass). `streamed`:
 the same from the file as `check` reads it (ProgramReader into plan_sections), whose memory does not grow with
 the program.
-With LinuxCNC's interpreter in the cache (trajectory_node.linuxcnc_tree), the same program is also read through it
-(`check --interpreter linuxcnc`: its two processes stream while the moves are built) and planned.
+With LinuxCNC's interpreter in the cache (trajectory_node.linuxcnc_tree), the same streamed check is also run through
+it (`check --interpreter linuxcnc`: its two processes interpret while the moves are built and planned); CPU times
+are given for this process and for its child processes (wall times depend on the machine's load, given too).
 Required (bound rows, hybridpos.bench.bounds), pro rata for other sizes: parse + plan of 100 000 lines <= 2 s;
 the same through LinuxCNC's interpreter <= 3 s.
 """
 
 from __future__ import annotations
 
+import os
+import resource
 import tempfile
 import time
 import tracemalloc
@@ -76,56 +79,52 @@ def _peak_memory_mb(run: Callable[[], object]) -> float:
         tracemalloc.stop()
 
 
-def _streamed_check(path: Path, limits: PathLimits) -> tuple[float, float]:
-    """Wall and CPU time of reading the file and planning it as a stream (what `check` does)."""
+def _cpu_s(who: int) -> float:
+    usage = resource.getrusage(who)
+    return usage.ru_utime + usage.ru_stime
+
+
+def _streamed_check(path: Path, limits: PathLimits, interpreter: str) -> tuple[float, float, float]:
+    """Wall time, CPU time of this process and of its child processes (LinuxCNC's two, waited for when the read
+    ends) of reading the file and planning it as a stream (what `check` does)."""
     config = load_config()
-    c0, t0 = time.process_time(), time.perf_counter()
-    reader = program_reader(path, travel=config.travel)
+    c0, k0, t0 = _cpu_s(resource.RUSAGE_SELF), _cpu_s(resource.RUSAGE_CHILDREN), time.perf_counter()
+    reader = program_reader(path, travel=config.travel, interpreter=interpreter)
     for _ in plan_sections(reader, limits):
         pass
     assert not reader.errors, reader.errors[:1]
-    return time.perf_counter() - t0, time.process_time() - c0
+    t1 = time.perf_counter()
+    return t1 - t0, _cpu_s(resource.RUSAGE_SELF) - c0, _cpu_s(resource.RUSAGE_CHILDREN) - k0
 
 
-def _streamed(text: str, small: str, limits: PathLimits) -> dict:
-    """The streamed check of the program (best of 3) and its peak memory at n/10 and n lines."""
+def _streamed(text: str, small: str, limits: PathLimits, interpreter: str = "builtin", runs: int = 3) -> dict:
+    """The streamed check of the program (best of `runs` by wall time) and its peak memory at n/10 and n lines."""
     with tempfile.TemporaryDirectory() as tmp:
         big_file, small_file = Path(tmp) / "sheet.ngc", Path(tmp) / "sheet_small.ngc"
         big_file.write_text(text)
         small_file.write_text(small)
-        wall_s, cpu_s = min(_streamed_check(big_file, limits) for _ in range(3))
-        mem_small, mem_large = (_peak_memory_mb(lambda f=f: _streamed_check(f, limits)) for f in (small_file, big_file))
+        wall_s, cpu_s, children_cpu_s = min(_streamed_check(big_file, limits, interpreter) for _ in range(runs))
+        mem_small, mem_large = (_peak_memory_mb(lambda f=f: _streamed_check(f, limits, interpreter))
+                                for f in (small_file, big_file))
     lines = len(text.splitlines())
-    return {"check_s": wall_s, "check_cpu_s": cpu_s,
-            "peak_memory_mb": {str(lines // 10): mem_small, str(lines): mem_large},
+    out = {"check_s": wall_s, "check_cpu_s": cpu_s}
+    if interpreter != "builtin":
+        out["children_cpu_s"] = children_cpu_s
+    return {**out, "peak_memory_mb": {str(lines // 10): mem_small, str(lines): mem_large},
             "memory_ratio_10x_lines": mem_large / mem_small}
 
 
-def _linuxcnc_check_s(text: str, limits: PathLimits) -> dict:
-    """Wall time of reading `text` through LinuxCNC's interpreter and planning it, best of 2 (or why not)."""
-    from trajectory_node.gcode import check_file
+def _linuxcnc(text: str, small: str, limits: PathLimits) -> dict:
+    """`check --interpreter linuxcnc` of the program, streamed (best of 2), its peak memory (this process; the
+    two LinuxCNC processes stream too), or why not."""
     from trajectory_node.linuxcnc_tree import find_tree
 
     if find_tree() is None:
         return {"skipped": "LinuxCNC not in the cache (python -m trajectory_node.linuxcnc_tree fetches it)"}
-    config = load_config()
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "sheet.ngc"
-        path.write_text(text)
-        best = None
-        for _ in range(2):
-            t0 = time.perf_counter()
-            program, errors = check_file(path, travel=config.travel, interpreter="linuxcnc")
-            t1 = time.perf_counter()
-            assert program is not None, errors
-            plan_path(program, limits)
-            t2 = time.perf_counter()
-            if best is None or t2 - t0 < best[0] + best[1]:
-                best = (t1 - t0, t2 - t1)
+    out = _streamed(text, small, limits, "linuxcnc", runs=2)
     lines = len(text.splitlines())
-    return {"interpret_s": best[0], "plan_s": best[1], "check_s": best[0] + best[1],
-            "required": judge(f"check --interpreter linuxcnc + plan of {lines} lines", best[0] + best[1],
-                              upper=3.0 * lines / 100_000, unit="s", digits=3)}
+    return {**out, "required": judge(f"check --interpreter linuxcnc (streamed: read + plan) of {lines} lines",
+                                     out["check_s"], upper=3.0 * lines / 100_000, unit="s", digits=3)}
 
 
 def bench_gcode(n_lines: int = 100_000) -> dict:
@@ -148,6 +147,7 @@ def bench_gcode(n_lines: int = 100_000) -> dict:
     batch_s = time.perf_counter() - t0
     mem_small, mem_large = (_peak_memory_mb(lambda t=t: _parse_and_plan(t, limits)) for t in (small, text))
     return {
+        "load_average_1min": os.getloadavg()[0],  # at the end: the machine's load while it ran (2 cores here)
         "lines": n_lines,
         "moves": len(path.program.moves),
         "planned_segments": len(path.segments),
@@ -164,7 +164,7 @@ def bench_gcode(n_lines: int = 100_000) -> dict:
         "sample_batch_1khz_samples": len(t_run),
         "sample_batch_s": batch_s,
         "streamed": _streamed(text, small, limits),
-        "linuxcnc": _linuxcnc_check_s(text, limits),
+        "linuxcnc": _linuxcnc(text, small, limits),
     }
 
 
