@@ -726,12 +726,16 @@ def program_of(name: str, text: str, items: Iterable[Move | Dwell], notes: Itera
                every_feed_move_cuts: bool) -> Program:
     """The Program of a program's moves and dwells in order (laser states as programmed; with
     `every_feed_move_cuts`, a program without M3/M4/M5, every feed move cuts)."""
-    moves, dwells = [], []
+    moves: list[Move] = []
+    dwells: list[Dwell] = []
     for item in items:
-        (moves if isinstance(item, Move) else dwells).append(item)
+        if isinstance(item, Move):
+            moves.append(item)
+        else:
+            dwells.append(item)
     if every_feed_move_cuts:
         moves = [m if m.rapid or m.laser_on else dataclasses.replace(m, laser_on=True) for m in moves]
-    return Program(name, text, tuple(moves), tuple(notes), tuple(dwells))  # type: ignore[arg-type]
+    return Program(name, text, tuple(moves), tuple(notes), tuple(dwells))
 
 
 def check_program(text: str, name: str = "<program>", *, travel: Travel | None = None,

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import re
 import shutil
 import subprocess
@@ -32,7 +33,7 @@ import numpy as np
 
 from hybridpos.config import Travel
 from hybridpos.errors import ProgramError
-from hybridpos.geometry import PLANE_AXES, Arc, Line, Segment
+from hybridpos.geometry import PLANE_AXES, Line, Segment
 from trajectory_node.gcode import (
     INCH_M,
     MM_M,
@@ -40,8 +41,8 @@ from trajectory_node.gcode import (
     Dwell,
     Move,
     Program,
-    circle_arc,
     check_readable,
+    circle_arc,
     program_of,
     read_program_text,
     segment_outside_travel,
@@ -217,13 +218,13 @@ class LinuxCnc:
         env = self.tree.environment(home)
         proc = subprocess.Popen([str(self.tree.rs274), "-t", str(self.tool_table), "-v", str(home / "rs274.var"),
                                  "-g", str(Path(path).resolve())], stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                                stderr=subprocess.DEVNULL, env=env, cwd=home)
+                                stderr=subprocess.DEVNULL, env=env, cwd=home, bufsize=0)
         assert proc.stdout is not None
         state = Rs274State(None, None, None, MM_M)
         carry = b""
         try:
             while True:
-                chunk = proc.stdout.read1(RS274_CHUNK_BYTES)
+                chunk = os.read(proc.stdout.fileno(), RS274_CHUNK_BYTES)
                 text = carry + chunk if chunk else carry + b"\n"
                 cut = text.rfind(b"\n") + 1
                 text, carry = text[:cut], text[cut:]
