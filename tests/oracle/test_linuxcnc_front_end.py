@@ -124,10 +124,12 @@ def test_check_reads_what_our_parser_refuses(capsys: pytest.CaptureFixture[str],
 
 
 def test_a_read_stopped_early_ends_both_processes(tmp_path: Path) -> None:
+    before = set(psutil.Process().children(recursive=True))  # the tier's session worker may be running
     reader = iter(program_reader(_write(tmp_path, sheet_program(20_000)), interpreter="linuxcnc"))
     assert isinstance(next(reader), Move)
+    assert len(set(psutil.Process().children(recursive=True)) - before) == 2  # the gcode-module worker and rs274
     reader.close()  # type: ignore[attr-defined]  # a generator: closing it closes LinuxCNC's processes
-    assert psutil.Process().children(recursive=True) == []
+    assert set(psutil.Process().children(recursive=True)) == before
 
 
 def test_the_streamed_read_holds_memory_bounded(tmp_path: Path) -> None:
