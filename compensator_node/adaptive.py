@@ -76,6 +76,8 @@ from hybridpos.pva import PvaSegment
 
 PRIOR_STEP = 0.01  # δ of one unit of the prior cost: 1 %
 CONFIDENT_BELOW, CONFIDENT_ABOVE = 0.2, 0.35  # J_min / J(δ = 0): the bank is trusted fully below, not above
+TREND_GAIN = 1.5  # δ̂ = δ_v + TREND_GAIN · memory · (drift rate): δ_v lags a ramp by ≈ 1.5 memories (module doc)
+DRIFT_MEMORY_S = 0.1  # forgetting time of the drift rate estimate
 
 
 def bank_offsets(range_percent: float, step_percent: float) -> np.ndarray:
@@ -98,9 +100,14 @@ class ModeScaleTracker:
         self._zi = np.zeros((len(self._sos), 2, len(offsets)))
         self._sections = [(tuple(float(c) for c in section), zi) for section, zi in zip(self._sos, self._zi)]
         self._offsets = [float(d) for d in offsets]
+        self._memory_s = memory_s
         self._forget = float(np.exp(-period_s / memory_s))
+        self._forget_slow = float(np.exp(-period_s / (2.0 * memory_s)))
+        self._forget_drift = float(np.exp(-period_s / DRIFT_MEMORY_S))
         self._prior = (offsets / PRIOR_STEP) ** 2
         self.cost = np.zeros(len(offsets))
+        self._slow_cost = np.zeros(len(offsets))  # the same cost with twice the memory
+        self.drift_per_s = 0.0  # dδ/dt estimate
         self._identified = int(np.argmin(np.abs(offsets)))
         self.confidence = 0.0
         self.offset = 0.0
@@ -113,10 +120,19 @@ class ModeScaleTracker:
             zi[0] = b1 * x - a1 * y + zi[1]
             zi[1] = b2 * x - a2 * y
             x = y
+        e = x * x + self._prior
         self.cost *= self._forget
-        self.cost += (1.0 - self._forget) * (x * x + self._prior)
+        self.cost += (1.0 - self._forget) * e
+        self._slow_cost *= self._forget_slow
+        self._slow_cost += (1.0 - self._forget_slow) * e
         J = self.cost.tolist()
         offset, cost = self._vertex(J)
+        slow_offset = self._vertex(self._slow_cost.tolist())[0]
+        # on a ramp of rate ρ the vertex of memory τ lags by ≈ τ ρ, that of 2τ by ≈ 2τ ρ
+        rate = (offset - slow_offset) / self._memory_s
+        self.drift_per_s = self._forget_drift * self.drift_per_s + (1.0 - self._forget_drift) * rate
+        offset = min(max(offset + TREND_GAIN * self._memory_s * self.drift_per_s, self._offsets[0]),
+                     self._offsets[-1])
         ratio = cost / J[self._identified] if J[self._identified] > 0.0 else 1.0
         self.confidence = min(max((CONFIDENT_ABOVE - ratio) / (CONFIDENT_ABOVE - CONFIDENT_BELOW), 0.0), 1.0)
         self.offset = self.confidence * offset
@@ -183,7 +199,7 @@ class KalmanAdaptive(KalmanEstimation):
     """Shared body of the adaptive strategies; `models` maps axis index → the nominal machine's model; a
     `memory_s` of 0 takes the class' measured `default_memory_s`."""
 
-    default_memory_s = 0.025
+    default_memory_s = 0.04
 
     def __init__(self, config: MachineConfig, models: dict[int, StateSpaceModel], max_hold_cycles: int = 5,
                  tuning: KalmanTuning = DEFAULT_TUNING, offsets: Sequence[float] = tuple(bank_offsets(8.0, 1.0)),
@@ -224,7 +240,7 @@ class KalmanAdaptive(KalmanEstimation):
 
 class KalmanAccAdaptive(KalmanAdaptive):
     name, signal = "kalman_acc_adaptive", "acc"
-    default_memory_s = 0.025
+    default_memory_s = 0.04
 
 
 class KalmanCurrentAdaptive(KalmanAdaptive):

@@ -49,6 +49,7 @@ from compensator_node.statespace import StateSpaceModel
 
 MAX_FREQUENCY_HZ = 100.0
 MAX_DAMPING_RATIO = 0.3
+RESIDUE_EXPONENT = -0.25  # B_m row × f^RESIDUE_EXPONENT (module doc)
 
 
 def continuous_poles(model: StateSpaceModel) -> tuple[np.ndarray, np.ndarray]:
@@ -79,7 +80,7 @@ def moved_model(model: StateSpaceModel, frequency_scale: float, max_frequency_hz
         if abs(s.imag) == 0.0 or abs(s) / (2 * np.pi) > max_frequency_hz or -s.real / abs(s) > max_damping_ratio:
             continue
         lam[i] = np.exp(f * s * T)
-        B_m[i] *= f**-1
+        B_m[i] *= f**RESIDUE_EXPONENT
         C_m[second, i] *= f**2
     moved = StateSpaceModel((V @ np.diag(lam) @ V_inv).real, (V @ B_m).real, (C_m @ V_inv).real, model.D, T,
                             model.input_names, model.output_names, dict(model.metadata))

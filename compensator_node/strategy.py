@@ -85,7 +85,7 @@ class StrategySettings:
         "adaptive Kalman: frequency step between the bank's models (<= adaptive_range_percent)", 0.1, 30.0,
         unit="%"))
     adaptive_memory_s: float = _setting(0.0, SettingSpec(
-        "adaptive Kalman: forgetting time of the cost that picks the models; 0 = measured default (acc 0.025 s, "
+        "adaptive Kalman: forgetting time of the cost that picks the models; 0 = measured default (acc 0.04 s, "
         "current 0.3 s)", 0.0, 10.0, unit="s"))
     # the Kalman process noise per cycle (kalman_strategy.KalmanTuning: what was measured with these defaults)
     kalman_acc_input_std_m_s2: float = _setting(5e-4, SettingSpec(
