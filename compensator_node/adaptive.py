@@ -12,16 +12,22 @@ Which member: each cycle a residual r_i per member, in units of its measurement'
 mode (2nd-order Butterworth band [f_m/2, 2 f_m]), enters a forgetting cost
     J_i ← λ J_i + (1 − λ) (r_i² + (δ_i / 1 %)²),   λ = exp(−T / adaptive_memory_s),
 whose second term is a weak prior for the identified frequency (it decides only when nothing excites the mode).
-The frequency estimate δ̂ is the vertex (δ_v, J_v) of the parabola through the smallest J and its two neighbours,
-trusted only when it explains the data clearly better than the identified model: δ̂ = c δ_v, c going from 1 to 0
-as J_v / J(δ = 0) rises from 0.2 to 0.35. Why: a machine that differs in something the family does not move
-(damping) makes δ_v wander for a moment (up to ±2 %) and the blend worse than the identified model (corner r5,
-bridge damping −30 %: 121 µm against 54 µm fixed); measured J_v / J(0) there ≥ 0.37 (5th percentile while
+The vertex (δ_v, J_v) of the parabola through the smallest J and its two neighbours locates the mode; on a drifting
+mode (rate ρ) it lags by ≈ τ ρ, τ = `adaptive_memory_s`, so the same cost with memory 2τ is kept too (vertex δ_2,
+lagging ≈ 2τ ρ) and the rate ρ̂, (δ_v − δ_2)/τ low-passed over 0.1 s (`DRIFT_MEMORY_S`), corrects it:
+δ_d = δ_v + 1.5 τ ρ̂ (`TREND_GAIN`: the measured lag of δ_v on the ramp −3 % was ≈ 1.5 τ, the band-pass and the
+cost's shape adding to τ; gain 1 / 1.5: ramp 23.4 / 19.3 µm at τ = 0.04 s, mousehole −5 % 19.3 / 20.0 µm;
+on the raw rate without the 0.1 s low-pass the constant mismatches lose: τ 0.025 s, mousehole −3 % / −5 %
+17.7 / 35.2 µm against 13.1 / 25.9 with it, family f^−0.3). δ_d is trusted only when it explains the data
+clearly better than the identified model: δ̂ = c δ_d, c going from 1 to 0 as J_v / J(δ = 0) rises from 0.2 to
+0.35. Why: a machine that differs in something the family does not move (damping) makes δ_v wander for a
+moment (up to ±2 %) and the blend worse than the identified model (corner r5, bridge damping −30 %: 121 µm
+against 54 µm fixed); measured J_v / J(0) there ≥ 0.37 (5th percentile while
 |δ_v| > 0.5 %), on frequency mismatches ≤ 0.16 (95th percentile; mass +20 %: 0.014); with the gate the damping
 cases are the fixed model's figures (gate measured with the B_m × f⁻² family; with this one, 0.1–0.25 or
 0.3–0.5 changed none of ramp −3 %, r18 at 50 m/min −3 %, damping −30 %). The output is the hat-function blend
 of the two members around δ̂. Grid step 1 % (`adaptive_step_percent`): with 2 % the blend of two members is
-further from the member in between, and this family is sharp in frequency (corner r5 at −3 %: f = 0.975 gives
+further from the member in between, and the family is sharp in frequency (B_m × f⁻¹, corner r5 at −3 %: f = 0.975 gives
 28.6 µm, 0.97 17.3 µm): the ramp −3 % went from 25.8 to 28.2 µm (memory 0.03 s; mousehole −3 % / −5 %:
 8.8 / 18.4 against 9.2 / 19.0 µm).
 Residuals:
@@ -35,20 +41,27 @@ Residuals:
            mode −3 % / +3 %, memory 0.3 s: 43.7 / 45.0 / 78.8 µm; the linear scale's innovation, used with the
            B_m × f⁻² family, gives with this family 43.7 / 92.2 / 74.5 µm: it settles on δ̂ ≈ −2.1 % for −3 %,
            and a member 1.5 % short costs 160 µm; fixed kalman_current 43.7 / 304.6 / 204.8 µm).
-Memory (`adaptive_memory_s`, 0 = these defaults), measured through the batch engine on the recorded plant:
-  acc 0.025 s: ramp −3 % over the cut / mousehole −5 % / corner r2 at −3 %: 24.9 / 22.2 / 23.7 µm; 0.02 s: 25.0 /
-      26.9 / 22.8; 0.03 s: 25.8 / 18.4 / 24.4; 0.04 s: ramp 28.3 (the ramp wants a short memory, the −5 %
-      mousehole a long one). Smoothing δ̂ (first order, 5 or 15 ms) did not help the ramp and cost the corners.
-  current 0.3 s (0.1 s: 43.7 / 47.9 / 79.7 µm).
-Band of the residual: [f_m/2, 2 f_m] gives ramp −3 % / r18 at 50 m/min −3 % / mousehole −5 % / r2 −3 %: 24.9 /
-34.8 / 22.2 / 23.7 µm; [0.7, 1.4] f_m 25.2 / 33.5 / 15.5 / 29.7; [0.35, 3] f_m 21.8 / 34.1 / 23.1 / 29.3.
+Memory (`adaptive_memory_s`, 0 = these defaults), measured through the batch engine on the recorded plant
+(family B_m × f^−0.25, drift correction on): ramp −3 % over the cut / r18 at 50 m/min −3 % / mousehole −3 % /
+mousehole −5 % / corner r2 at −3 %:
+  acc 0.04 s: 19.3 / 24.4 / 11.6 / 20.0 / 15.9 µm (gain 1.5); with gain 1: 0.025 s 21.5 / 23.9 / 13.3 / 26.2 /
+      15.6; 0.03 s 22.0 / 24.1 / 12.3 / 23.4 / 15.4; 0.04 s 23.4 / 24.5 / 11.7 / 19.3 / 16.0. Without the drift
+      correction (and the family B_m × f⁻¹) 0.025 s gave 24.6 / 34.7 / 9.7 / 21.0 / 22.8 and 0.04 s ramp 28.3:
+      there the ramp wanted a short memory and the −5 % mousehole a long one; the correction lets the memory
+      grow. Smoothing δ̂ (first order, 5 or 15 ms) did not help the ramp and cost the corners.
+  current 0.3 s (0.1 s, family B_m × f⁻¹: 43.7 / 47.9 / 79.7 µm at nominal / −3 % / +3 %).
+Band of the residual (family B_m × f⁻¹, no drift correction): [f_m/2, 2 f_m] gives ramp −3 % / r18 at 50 m/min
+−3 % / mousehole −5 % / r2 −3 %: 24.9 / 34.8 / 22.2 / 23.7 µm; [0.7, 1.4] f_m 25.2 / 33.5 / 15.5 / 29.7;
+[0.35, 3] f_m 21.8 / 34.1 / 23.1 / 29.3 (with f^−0.5 and the correction: [0.7, 1.4] ramp / r18 20.9 / 27.0,
+[0.35, 3] 14.3 / 42.9, 1st order [f_m/2, 2 f_m] 15.1 / 46.6).
 Faults (DESIGN §10): the bank is an estimator like the fixed one (compensator_node.kalman_bank), so
 kalman_strategy's fault monitor and degradation act on it unchanged; while a measurement of an axis is left out
 its weights are frozen (the residuals would follow the faulty sensor, a stuck accelerometer's or a NaN scale's).
 Known limits (hybridpos.bench.accuracy_robust): the family has no damping parameter (bridge damping −30 %: 38 µm,
-the fixed model's; mode_family says why a damping dimension did not help), and the r18 corner at 50 m/min at −3 %
-stays at 35 µm: the exact member f = 0.97 alone gives 29.6 µm there (0.965 / 0.975: 69.3 / 57.8), so the
-family, not the tracker, limits it (the identified model on the nominal plant: 10.7 µm).
+the fixed model's; mode_family says what was measured there). The r18 corner at 50 m/min at −3 % (24.4 µm) is
+within 0.6 µm of its bound, and there the family limits it: its exact member f = 0.97 alone gives 24.5 µm. With
+B_m × f^−0.5 that member gives 21.9 µm but the bank 27.1 µm: δ̂ swings to −3.2 % at the corner itself
+(0.49–0.53 s), where 0.1 % of frequency costs ≈ 4 µm.
 """
 
 from __future__ import annotations

@@ -12,9 +12,9 @@ frequency |s|/2π ≤ `max_frequency_hz` and a damping ratio −Re s/|s| ≤ `ma
 
 Member at frequency scale f (`moved_model`), in modal form A = V Λ V⁻¹, B_m = V⁻¹ B, C_m = C V:
     λ → exp(f s T)                    natural frequency × f, damping ratio kept;
-    B_m row × f⁻¹                     a base-excited mode q̈ + 2ζω q̇ + ω² q = −β ẍ has the residue −β/(2jω_d)
-                                      at its pole: the displacement's residue goes with 1/ω (its static gain
-                                      with 1/ω², the pole's move giving the other 1/ω);
+    B_m row × f^−0.25                 (`RESIDUE_EXPONENT`) a base-excited mode q̈ + 2ζω q̇ + ω² q = −β ẍ has the
+                                      residue −β/(2jω_d) at its pole, the displacement's residue going with 1/ω
+                                      (f⁻¹); the coupled mode of the machine moves less (below);
     C_m column of the 2nd output × f²  acceleration (acc) or spring force (cur) of that displacement (∝ ω² q);
     then the velocity input's static gain restored to the identified one (identify.with_dc_gain): it comes from the
     ±v0 runs' means and the slow poles, not from the mode (the acceleration's static gain moves with the mode).
@@ -24,7 +24,7 @@ Chosen by measurement (kalman_acc's estimator on one member, batch engine, noise
     B_m × f⁻², f = 0.97:                                         121.2 / —
     B_m × f⁻², 2nd output × f², f = 0.97 / 1.03:                  21.1 / 56.2
     the same, the velocity's static gain restored:               17.1 / 16.3,  r5 33.0
-    B_m × f⁻¹, 2nd output × f², velocity's static gain (this):     8.9 /  8.8,  r5 17.3 (without the static gain
+    B_m × f⁻¹, 2nd output × f², velocity's static gain:           8.9 /  8.8,  r5 17.3 (without the static gain
                                                                  restored 22.6 / —, r5 27.8; B_m × f⁻³: 26.6, r5 49.5)
     (mousehole ±5 % with f = 0.95 / 1.05: 14.7 / 13.6). kalman_current, f = 0.97 at −3 % / 1.03 at +3 %: 46.5 / 90.0
     (B_m × f⁻²: 48.8 / 141.3).
@@ -33,11 +33,29 @@ Chosen by measurement (kalman_acc's estimator on one member, batch engine, noise
     0.946) and its exact members are better (mousehole −5 % / +5 % 13.0 / 10.8, r5 12.4, r18 at 50 m/min 21.9,
     r2 22.1 µm against 14.7 / 13.6, 17.3, 29.6, 30.2), but in the adaptive bank it made the ramp −3 % 27.0 µm
     (memory 0.015–0.03 s: 26.8–28.6; with f⁻¹ 24.9) for corners r2–r20 18.5–8.9 µm and r18 at 50 m/min 27.7.
-Damping: a member with ζ × 0.866 (the ratio a model identified on the bridge-damping −30 % plant shows; its
+    In the bank with the tracker's drift correction (compensator_node.adaptive, memory 0.04 s), exponent
+    −1 / −0.5 / −0.4 / −0.3 / −0.25 (this) / −0.2, at memory 0.025 s without the rate's low-pass except −0.25:
+    r18 at 50 m/min −3 % 34.3 / 27.1 / 25.7 / 24.4 / 24.4 / 25.1 µm, ramp −3 % 18.3 / 20.4 / 20.9 / 21.4 / 19.3 /
+    22.0, mousehole −3 % 16.1 / — / 17.5 / 17.7 / 11.6 / —; the corners gain most from a smaller exponent (r2 at
+    −3 %: f⁻¹ 26.0, −0.3 23.8, −0.25 15.9 µm) and kalman_current_adaptive at ±3 % goes from 44.1 / 80.5 to
+    66.0 / 47.0 µm (nominal 43.7).
+Damping (the plant's bridge damping −30 %; its identified model D against the nominal one N, x axis): a member
+with ζ × 0.866 (the ratio a model identified on the bridge-damping −30 % plant shows; its
 response to a motion then matches that model's within 2 % from 3 to 80 Hz) gives 39.9 µm on that plant against
 38.1 for the identified model (ζ × 0.6 / 0.7 / 0.8: 47.5 / 43.5 / 40.9 µm), while the model identified there
-gives 8.9 µm (52.8 µm on the nominal plant): what it gets right is not the mode's response to the motion, so
-the family has one parameter, f.
+gives 8.9 µm (52.8 µm on the nominal plant): what it gets right is not the mode's response to the motion.
+Measured on a fresh identification (fixed kalman_acc, mousehole: N 38.0 µm, D 8.5; D's x model alone in N's set
+8.5, its y or z alone 38.0, so the x model carries it): D's mode 15.91 Hz ζ 0.068 against 15.87 Hz ζ 0.078; N
+moved to f = 0.998–1.01 gives 37.5–51.6 (best at 1.001); keeping D's mode but with N's damping 43.9, N with
+D's damping 52.3 (zeros of every channel kept: 39.5 µm). Moving one part of N's modal form towards D's (pole,
+input row, output column of any one mode; the output column of the mode on err by 0.5 % or 0.5°, on lin by a
+rotated deflection ±0.5–2°, on acc by a delay ±0.1–0.3 ms; its input row on a_cmd ±10 %, ±10°, on v_cmd ±2 %,
+±2°) never went below 33.8 µm: N is a local optimum there in each of them, and D differs from it in a
+coordinated way (D's modes 1–5 in N: 8.5; reverting any single part of modes 1–5 to N's: 8.1–1309 µm). The
+difference the estimate shows is a 15.5 Hz ringing (N − D up to 53 µm) and the two steady-state estimators differ
+in phase only (N over D at 15.5 Hz: scale path +1.15°, a steady 0.2 ms lead from 3 to 40 Hz; accelerometer path
+−1.4°; input path −1.2°; gains within 0.5 %). Retuning N (σ_u 2e-4–2e-3, q_d, q_β; process noise on
+v_cmd only) gave 34.0–53.5 µm (on a_cmd only: 232). So the family has one parameter, f.
 """
 
 from __future__ import annotations

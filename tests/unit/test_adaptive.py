@@ -6,10 +6,11 @@ import numpy as np
 import pytest
 from scipy.signal import cont2discrete
 
+from compensator_node import adaptive
 from compensator_node.adaptive import KalmanAccAdaptive, ModeScaleTracker, bank_offsets, make_adaptive
 from compensator_node.identify import dc_gain
 from compensator_node.kalman_strategy import KalmanAcc
-from compensator_node.mode_family import continuous_poles, moved_model, structural_modes
+from compensator_node.mode_family import RESIDUE_EXPONENT, continuous_poles, moved_model, structural_modes
 from compensator_node.registry import STRATEGY_NAMES, validate
 from compensator_node.statespace import StateSpaceModel
 from compensator_node.strategy import SensorFrame, SettingsError, StrategySettings
@@ -58,13 +59,14 @@ def _base_excited(frequency_hz: float, damping_ratio: float = 0.05) -> StateSpac
 
 
 @pytest.mark.parametrize("scale", [0.95, 0.97, 1.03, 1.05])
-def test_a_member_is_the_same_mode_on_a_softer_or_stiffer_structure(scale: float) -> None:
-    """The displacement's residue goes with 1/ω, the acceleration's with ω (mode_family): the member at scale f
-    answers a motion as the mode with ω × f does (the rule B_m × f⁻² was off by f⁻¹ on both outputs)."""
+def test_a_member_is_the_mode_of_a_softer_or_stiffer_structure_with_its_input_residue_rule(scale: float) -> None:
+    """On a base-excited mode the member at scale f answers a motion as the mode with ω × f does, its
+    displacement × f^(RESIDUE_EXPONENT + 1): the base-excited residue goes with 1/ω, the family's with
+    f^RESIDUE_EXPONENT (mode_family: what the reference machine's coupled mode measured)."""
     frequencies_hz = np.array([3.0, 10.0, 14.0, 16.0, 18.0, 25.0, 60.0])
-    moved = moved_model(_base_excited(16.0), scale).frequency_response(frequencies_hz)[:, 1:, 0]
-    truth = _base_excited(16.0 * scale).frequency_response(frequencies_hz)[:, 1:, 0]
-    np.testing.assert_allclose(moved, truth, rtol=2e-2)  # measured ≤ 1.6 % (the hold); f⁻²: ≥ 3 %
+    moved = moved_model(_base_excited(16.0), scale).frequency_response(frequencies_hz)[:, 2, 0]
+    truth = _base_excited(16.0 * scale).frequency_response(frequencies_hz)[:, 2, 0]
+    np.testing.assert_allclose(moved, truth * scale ** (RESIDUE_EXPONENT + 1.0), rtol=2e-2)
 
 
 def test_bank_offsets_span_the_range_in_steps_and_refuse_a_step_beyond_it() -> None:
@@ -95,6 +97,26 @@ def test_the_tracker_finds_the_minimum_between_members_and_rests_on_the_prior() 
         signal = np.sin(2 * np.pi * 20.0 * k * T)
         unexplained.update(30.0 * (1.0 + 0.5 * (offsets != -0.04)) * signal)
     assert unexplained.confidence == 0.0 and unexplained.offset == 0.0
+
+
+def _ramp_lag(memory_s: float) -> tuple[float, float]:
+    """(mean, largest) δ̂ − δ over the second half of a −3 % ramp in 0.6 s seen by members 1 % apart."""
+    offsets = bank_offsets(8.0, 1.0)
+    tracker, rng, lag = ModeScaleTracker(offsets, 16.0, T, memory_s), np.random.default_rng(1), []
+    for k in range(900):
+        truth = -0.03 * min(max((k * T - 0.3) / 0.6, 0.0), 1.0)
+        signal = np.sin(2 * np.pi * 16.0 * k * T)
+        tracker.update(3000.0 * (offsets - truth) * signal + 0.1 * rng.standard_normal(len(offsets)))
+        if k * T > 0.6:
+            lag.append(tracker.offset - truth)
+    return float(np.mean(lag)), float(np.max(np.abs(lag)))
+
+
+def test_the_tracker_follows_a_drifting_mode_without_the_lag_of_its_memory(monkeypatch: pytest.MonkeyPatch) -> None:
+    mean, largest = _ramp_lag(0.04)
+    assert abs(mean) < 0.001 and largest < 0.0025  # measured 0.05 % / 0.18 %
+    monkeypatch.setattr(adaptive, "TREND_GAIN", 0.0)
+    assert _ramp_lag(0.04)[0] > 0.0025  # the memory alone lags ≈ 0.3 % behind
 
 
 def _frames(cycles: int):
