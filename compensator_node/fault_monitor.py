@@ -2,7 +2,7 @@
 
 Each axis' estimator has two measurement rows: 0 the linear scale, 1 the accelerometer (kalman_acc) or the drive
 current (kalman_current). `FaultMonitor.check` tests both rows every cycle, before the estimator's update, and
-says which rows the update may use. Three tests:
+says which rows the update may use. Four tests:
 
 1. Non-finite. A NaN/inf reading is left out of the update (bridged by the prediction; WARN, kind nan) for at
    most `max_hold_cycles` cycles; then the row is excluded (ERROR, kind nan) until it has been finite for
@@ -18,18 +18,27 @@ says which rows the update may use. Three tests:
    The row is stuck when S_k >= E (`flat_scale_m`, `flat_accelerometer_m_s2`, g `flat_current_m_s2`) after at
    least `flat_run_cycles` cycles of S > 0 (one flat sample at an extremum of a reading is no stuck sensor).
    It needs no exactly repeated values: a stuck reading with noise below ρ c_k trips it as well.
-3. Innovation. ν = y_k − H z_k|k−1 against the filter's S = H P Hᵀ + R plus an allowance for model error
+3. Low band. The part of each reading the commanded motion does not explain, in the band below the structure's
+   modes, where the machine follows its command and model mismatch is small: ρ = L(scale − p*) for the scale,
+   L(specific force − a* (− g on z)) for the accelerometer, L(current − F_fit(v)/K_M − g a*) for the current
+   (g = m/K_M), L a 4th-order Butterworth low-pass at `band_hz`. |ρ| above the row's bound per axis (`band_*`,
+   `band_margin` × the largest |ρ| of the fault-free runs of the robustness study) excludes the row (ERROR). It
+   sees what the innovation test's allowance hides, the slow and proportional faults: a drifting or mis-scaled
+   scale, an accelerometer or current with a bias, a drift or a gain error.
+4. Innovation. ν = y_k − H z_k|k−1 against the filter's S = H P Hᵀ + R plus an allowance for model error
    σ_m = ε (A_k + a_0), A_k the envelope of the commanded |a*| (peak held, decaying over `envelope_s`): the
    identified models miss most where the machine accelerates, and for a while after. Per row,
        q_k = ν² / (S + σ_m²)  ~ χ²(1),      T_k = Σ of q over the last `window_cycles` cycles  ~ χ²(W).
-   q_k above the χ²(1) bound at `false_alarm_probability` leaves that sample out (WARN, kind spike: bridged); a
-   second such sample in a row, or T_k of the accepted samples above the χ²(W) bound, excludes the row (ERROR,
-   kind bias — a guess: one window cannot tell bias, drift, gain and delay apart). ε per kind of row
-   (`MonitorSettings`) is the largest |ν| / (A + a_0) measured on fault-free runs of the robustness study's
-   machines, so a fault is flagged only beyond the worst model mismatch seen; smaller ones are absorbed by the
-   filter's disturbance and bias states.
+   q_k above the χ²(1) bound at `false_alarm_probability` leaves that sample out (WARN, kind outlier: bridged);
+   a second such sample in a row, or T_k of the accepted samples above the χ²(W) bound, excludes the row
+   (ERROR). ε per kind of row and axis (`MonitorSettings`) is the largest |ν| / (A + a_0) measured on fault-free
+   runs of the robustness study's machines, so a fault is flagged only beyond the worst model mismatch seen;
+   smaller ones are absorbed by the filter's disturbance and bias states.
+Kinds: the flat line says `stuck`; the low-band and innovation tests cannot tell bias, drift, gain and delay
+apart, so they say `inconsistent` (`stuck` when the reading has also been flat for `flat_run_cycles`), and an
+isolated outlier `outlier`.
 An excluded row stays out for the rest of the run (a non-finite one until re-admitted). The samples of the
-cycles in which the fault was already visible (the flat run, the innovation window) reached the estimator before
+cycles in which the fault was already visible (the flat run, the low band's rise, the innovation window) reached the estimator before
 the test could tell: `onset_cycles` of the event says how many, and the strategy re-runs those cycles without
 the row. It then fades its output to the estimate without it (compensator_node.fade). Model mismatch is model
 health, not a fault: the mean of q per row over the run goes to the separate health report (`health`).
@@ -43,17 +52,23 @@ from dataclasses import dataclass, field
 
 from scipy.stats import chi2
 
+from compensator_node.sample_filter import SampleLowPass
 from hybridpos.contract import AXES
 
 SCALE = "linear_scale"
+BAND_ORDER = 4  # of the low-band test's Butterworth low-pass
+
+
+Axes3 = tuple[float, float, float]
 
 
 @dataclass(frozen=True)
 class MonitorSettings:
-    """Thresholds of the three tests (module docstring). The allowances ε were measured: the largest |ν|/(A + a_0)
-    over fault-free runs of the mousehole, corner r2 and r18 at 50 m/min on the nominal plant, with noise off, first
-    mode ±5 %, Z slide mass +30 %, bridge damping ±50 % and friction ±30 % (both Kalman strategies, all axes):
-    scale 1.5e-5 m (z, kalman_current), accelerometer 2.9 (y), current 47 A (z) per m/s²."""
+    """Thresholds of the four tests (module docstring). Measured figures: fault-free runs of `hybridpos study
+    robustness` (mousehole and corner r5 at 21 m/min; first mode ±1…5 %, Z slide mass +10…30 %, bridge damping
+    ±30/50 %, friction ±30 %, the mode ramp; and the nominal machine with sensor noise off, the accelerometer
+    quantised to 20 bits), kalman_acc and kalman_current, per axis; z stands still in those programs, so where its
+    figure is far below y's, y's is used."""
 
     false_alarm_probability: float = 1e-9
     window_cycles: int = 5
@@ -62,15 +77,29 @@ class MonitorSettings:
     flat_scale_m: float = 1e-4  # above the following error in stiction (tens of µm)
     # fault-free maximum of S after 5 cycles over the robustness study's machines: 0.56 m/s² (corner r5, damping
     # +30 %, at 0.21 s; 0.5 tripped there); a stuck accelerometer mid-notch: 8 ms at 1.0, 12 ms at 1.5
-    flat_accelerometer_m_s2: float = 1.0
+    flat_accelerometer_m_s2: float = 1.5
     flat_current_m_s2: float = 4.0  # × g; fault-free maximum 2.0 m/s² (the current follows a* without lag)
     command_lowpass_hz: float = 20.0
     moving_speed_m_s: float = 1e-3
+    band_hz: float = 5.0
+    band_margin: float = 2.5
+    # the largest fault-free |ρ| per axis: scale x, y 20.9, 74.9 µm (friction +30 %); accelerometer x 0.465
+    # (mode −5 %), y 0.093 m/s² (head mass +30 %); current x 0.45 (friction −30 %), y 3.8 (head mass +20 %),
+    # z 15.9 m/s² (corner r5, damping −30 %)
+    band_scale_m: Axes3 = (2.09e-5, 7.49e-5, 7.49e-5)
+    band_accelerometer_m_s2: Axes3 = (0.465, 0.093, 0.093)
+    band_current_m_s2: Axes3 = (0.449, 3.83, 15.9)
     envelope_s: float = 0.3
     envelope_floor_m_s2: float = 1.0  # a_0
-    allowance_scale_m: float = 1.5e-5  # ε per m/s² of the envelope
-    allowance_accelerometer: float = 2.9
-    allowance_current_a: float = 47.0
+    # ε per axis, the measured largest |ν|/(A + a_0) rounded up: the scale with the accelerometer 1.46, 2.59 µm
+    # (friction +30 %), with the current 1.35, 2.14, 15.3 µm (z: noise off); accelerometer 0.055 (x, mode −5 %),
+    # 2.90 (y, friction +30 %), 0.15 (z); current 3.8 (x, mode −5 %), 2.7 (y, head mass +20 %), 47 A (z, noise off);
+    # the scale's x with the current 2.0 µm: at 1.5 µm a harmless 100 µm scale spike mid-notch (q 34.6, just below
+    # the χ²(1) bound) and the filter's answer to it filled the χ²(5) window and excluded the scale for the run
+    allowance_scale_m: Axes3 = (1.6e-6, 2.9e-6, 2.9e-6)
+    allowance_scale_current_m: Axes3 = (2.0e-6, 2.4e-6, 1.7e-5)
+    allowance_accelerometer: Axes3 = (0.06, 3.0, 0.17)
+    allowance_current_a: Axes3 = (4.2, 3.0, 52.0)
     readmit_cycles: int = 20
 
 
@@ -95,8 +124,12 @@ class _Row:
     signal: str
     allowance: float  # ε
     flat_limit: float  # E
+    band: SampleLowPass  # L
+    band_limit: float  # the bound of |ρ|, in the reading's unit
     gain: float = 1.0  # g: change of the reading per m/s² of commanded acceleration (second row)
     saturation: float = math.inf  # |reading| at which it is flat by design (95 % of the current limit)
+    inertial: float = 0.0  # the part g a* the measurement y still holds (the current's; the accelerometer's is out)
+    band_rise: int = 0  # cycles since |ρ| was last below half its bound
     previous: float = math.nan
     cusum: float = 0.0
     flat_run: int = 0
@@ -128,9 +161,17 @@ class FaultMonitor:
         self.max_hold_cycles = max_hold_cycles
         current = second_signal == "drive_current"
         epsilon = s.allowance_current_a if current else s.allowance_accelerometer
+        epsilon_scale = s.allowance_scale_current_m if current else s.allowance_scale_m
         flat = s.flat_current_m_s2 if current else s.flat_accelerometer_m_s2
-        self._axes = {a: _Axis((_Row(SCALE, s.allowance_scale_m, s.flat_scale_m),
-                                _Row(second_signal, epsilon, flat * g, g, saturation)))
+        band = s.band_current_m_s2 if current else s.band_accelerometer_m_s2
+
+        def low_pass() -> SampleLowPass:
+            return SampleLowPass(BAND_ORDER, s.band_hz, period_s)
+
+        self._axes = {a: _Axis((_Row(SCALE, epsilon_scale[a], s.flat_scale_m, low_pass(),
+                                     s.band_margin * s.band_scale_m[a]),
+                                _Row(second_signal, epsilon[a], flat * g, low_pass(), s.band_margin * band[a] * g,
+                                     g, saturation, g if current else 0.0)))
                       for a, (g, saturation) in axes.items()}
         self._lowpass = math.exp(-2.0 * math.pi * s.command_lowpass_hz * period_s)
         self._envelope_decay = math.exp(-period_s / s.envelope_s)
@@ -156,9 +197,11 @@ class FaultMonitor:
 
     def check(self, axis: int, stamp_ns: int, readings: tuple[float, float], innovation: tuple[float, float],
               innovation_variance: tuple[float, float], p_cmd_m: float, a_cmd_m_s2: float,
-              speed_m_s: float) -> tuple[int, ...]:
+              speed_m_s: float, measurements: tuple[float, float] | None = None) -> tuple[int, ...]:
         """The rows the update of `axis` may use at t_k, after testing the raw sensor `readings`, the `innovation`
-        and its filter variance (diagonal of S), given the commanded p*, a* and the measured carriage speed."""
+        and its filter variance (diagonal of S), given the commanded p*, a* and the measured carriage speed.
+        `measurements`: y = reading − its known part (scale − p*; specific force − a* (− g); current − the fitted
+        friction current), for the low-band test (None: that test is skipped)."""
         ax, s = self._axes[axis], self.settings
         a_previous, p_previous = ax.a_filtered, ax.p_previous
         ax.a_filtered = (a_cmd_m_s2 if math.isnan(a_previous)
@@ -171,17 +214,19 @@ class FaultMonitor:
         implied = (0.0 if math.isnan(p_previous) else abs(p_cmd_m - p_previous),
                    second.gain * abs(ax.a_filtered - a_previous) if counted else 0.0)
         allowance = ax.envelope + s.envelope_floor_m_s2
+        unexplained = ((math.nan, math.nan) if measurements is None
+                       else tuple(y - row.inertial * a_cmd_m_s2 for y, row in zip(measurements, ax.rows)))
         return tuple(i for i, row in enumerate(ax.rows)
-                     if self._row_usable(row, AXES[axis], stamp_ns, readings[i], implied[i], innovation[i],
-                                         innovation_variance[i] + (row.allowance * allowance) ** 2))
+                     if self._row_usable(row, AXES[axis], stamp_ns, readings[i], implied[i], unexplained[i],
+                                         innovation[i], innovation_variance[i] + (row.allowance * allowance) ** 2))
 
     def _report(self, row: _Row, axis: str, stamp_ns: int, kind: str | None, level: int, test: str,
                 what: str, onset_cycles: int = 0) -> None:
         self.events.append(FaultEvent(stamp_ns, row.signal, axis, kind, level, f"{row.signal} {axis}: {what}", test,
                                       onset_cycles))
 
-    def _row_usable(self, row: _Row, axis: str, stamp_ns: int, reading: float, implied: float, nu: float,
-                    variance: float) -> bool:
+    def _row_usable(self, row: _Row, axis: str, stamp_ns: int, reading: float, implied: float, unexplained: float,
+                    nu: float, variance: float) -> bool:
         previous, row.previous = row.previous, reading
         if not math.isfinite(reading):
             return self._nonfinite(row, axis, stamp_ns)
@@ -201,6 +246,8 @@ class FaultMonitor:
                          f"stuck: changed by less than {self.settings.flat_ratio:g} of what the commanded motion "
                          f"implies for {row.flat_run} cycles (CUSUM {row.cusum:.3g}); left out of the estimate",
                          row.flat_run)
+            return False
+        if math.isfinite(unexplained) and not self._band_ok(row, axis, stamp_ns, unexplained):
             return False
         return self._innovation_ok(row, axis, stamp_ns, nu, variance)
 
@@ -224,6 +271,24 @@ class FaultMonitor:
         row.flat_run = row.flat_run + 1 if row.cusum > 0.0 else 0
         return row.flat_run >= s.flat_run_cycles and row.cusum >= row.flat_limit > 0.0
 
+    def _guess(self, row: _Row) -> str:
+        """The kind a test that cannot tell bias, drift, gain and delay apart reports (module doc)."""
+        return "stuck" if row.flat_run >= self.settings.flat_run_cycles else "inconsistent"
+
+    def _band_ok(self, row: _Row, axis: str, stamp_ns: int, unexplained: float) -> bool:
+        """|ρ| within its bound; above it the row is excluded (the cycles of its rise re-run without it)."""
+        rho = row.band.step(unexplained)
+        row.band_rise = 0 if abs(rho) < 0.5 * row.band_limit else row.band_rise + 1
+        if abs(rho) <= row.band_limit:
+            return True
+        row.excluded = "low band"
+        unit = "m" if row.signal == SCALE else ("m/s²" if row.inertial == 0.0 else "A")
+        self._report(row, axis, stamp_ns, self._guess(row), 2, row.excluded,
+                     f"departs from the commanded motion below {self.settings.band_hz:g} Hz by {rho:.3g} {unit} "
+                     f"(bound {row.band_limit:.3g} {unit}, {self.settings.band_margin:g} × the fault-free maximum); "
+                     "left out of the estimate", row.band_rise)
+        return False
+
     def _innovation_ok(self, row: _Row, axis: str, stamp_ns: int, nu: float, variance: float) -> bool:
         """An isolated outlier is left out (bridged); a second one in a row, or a window of accepted samples
         above the χ²(W) bound, excludes the row."""
@@ -233,12 +298,12 @@ class FaultMonitor:
         if q > self._q_bound:
             if not row.outlier:
                 row.outlier = True
-                self._report(row, axis, stamp_ns, "spike", 1, "innovation",
+                self._report(row, axis, stamp_ns, "outlier", 1, "innovation",
                              f"outlier: NIS {q:.3g} above the χ²(1) bound {self._q_bound:.3g} (model-error "
                              "allowance included); sample left out")
                 return False
             row.excluded = "innovation"
-            self._report(row, axis, stamp_ns, "bias", 2, row.excluded,
+            self._report(row, axis, stamp_ns, self._guess(row), 2, row.excluded,
                          f"two outliers in a row (NIS {q:.3g} above the χ²(1) bound {self._q_bound:.3g}, model-error "
                          "allowance included); left out of the estimate", 1)
             return False
@@ -250,7 +315,7 @@ class FaultMonitor:
         total = sum(window)
         if total > self._t_bound:
             row.excluded = "innovation"
-            self._report(row, axis, stamp_ns, "bias", 2, row.excluded,
+            self._report(row, axis, stamp_ns, self._guess(row), 2, row.excluded,
                          f"innovation inconsistent: NIS {total:.3g} over {len(window)} cycles above the χ²"
                          f"({self.settings.window_cycles}) bound {self._t_bound:.3g} (model-error allowance "
                          "included); left out of the estimate", len(window) - 1)

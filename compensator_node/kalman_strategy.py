@@ -229,7 +229,7 @@ class KalmanEstimation:
         return self.monitor.check(axis, sensors.stamp_ns, (float(readings[0]), float(readings[1])),
                                   (float(nu[0]), float(nu[1])), (float(S[0, 0]), float(S[1, 1])),
                                   float(setpoint.start.p[axis]), float(setpoint.start.a[axis]),
-                                  speed if np.isfinite(speed) else 0.0)
+                                  speed if np.isfinite(speed) else 0.0, (float(y[0]), float(y[1])))
 
     def step(self, setpoint: PvaSegment, sensors: SensorFrame) -> tuple[PvaSegment, PvaSegment]:
         T = self.period_s

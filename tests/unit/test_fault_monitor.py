@@ -90,14 +90,14 @@ def test_an_isolated_outlier_is_left_out_and_a_persistent_offset_excludes_the_ro
     checks = [monitor.check(1, k, (0.0, 0.0), (float(rng.normal()) * 1e-3, float(rng.normal())), (1e-6, 1.0), 0.0, 0.0,
                             0.0) for k in range(200)]
     assert set(checks) == {(0, 1)} and monitor.events == []  # consistent innovations: nothing
-    big = 60.0 * monitor.settings.allowance_accelerometer  # beyond the χ² bound with the model-error allowance
+    big = 60.0 * monitor.settings.allowance_accelerometer[1]  # beyond the χ² bound with the model-error allowance
     assert monitor.check(1, 200, (0.0, 0.0), (0.0, big), (1e-6, 1.0), 0.0, 0.0, 0.0) == (0,)
     assert monitor.check(1, 201, (0.0, 0.0), (0.0, 0.1), (1e-6, 1.0), 0.0, 0.0, 0.0) == (0, 1)
-    assert [(e.kind, e.level) for e in monitor.events] == [("spike", 1)]
-    offset = 4.0 * monitor.settings.allowance_accelerometer  # each sample below the χ²(1) bound, 4 above χ²(5)'s
+    assert [(e.kind, e.level) for e in monitor.events] == [("outlier", 1)]
+    offset = 4.0 * monitor.settings.allowance_accelerometer[1]  # each sample below the χ²(1) bound, 4 above χ²(5)'s
     rows = [monitor.check(1, 202 + k, (0.0, 0.0), (0.0, offset), (1e-6, 1.0), 0.0, 0.0, 0.0) for k in range(6)]
     assert rows[-1] == (0,) and monitor.excluded(1) == (False, True)
-    assert [(e.kind, e.level, e.test) for e in monitor.events[1:]] == [("bias", 2, "innovation")]
+    assert [(e.kind, e.level, e.test) for e in monitor.events[1:]] == [("inconsistent", 2, "innovation")]
 
 
 def test_the_fade_removes_the_step_of_a_new_source_within_20_ms_without_a_step() -> None:
