@@ -76,7 +76,8 @@ class MonitorSettings:
     flat_run_cycles: int = 5
     flat_scale_m: float = 1e-4  # above the following error in stiction (tens of µm)
     # fault-free maximum of S after 5 cycles over the robustness study's machines: 0.56 m/s² (corner r5, damping
-    # +30 %, at 0.21 s; 0.5 tripped there); a stuck accelerometer mid-notch: 8 ms at 1.0, 12 ms at 1.5
+    # +30 %, at 0.21 s; 0.5 tripped there); a stuck accelerometer mid-notch: 8 ms at 1.0, 12 ms at 1.5 (2.7 × that
+    # maximum; on x the innovation test, with its per-axis allowance, sees it first)
     flat_accelerometer_m_s2: float = 1.5
     flat_current_m_s2: float = 4.0  # × g; fault-free maximum 2.0 m/s² (the current follows a* without lag)
     command_lowpass_hz: float = 20.0

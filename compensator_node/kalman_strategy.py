@@ -14,10 +14,10 @@ Each cycle gives ê_k|k, ê_k+1|k, ê_k+2|k (+ the identified mean of y_err); th
 Every estimator starts settled at the first stamp (`AxisFilter.start`; the machine stands at rest before it,
 DESIGN §5): steady-state covariance, model state at rest, disturbances explaining the first measurement.
 Faults (DESIGN §10): before each update compensator_node.fault_monitor tests both measurements of every axis
-(non-finite, flat line, innovation) and names the rows the update may use; a row it leaves out is bridged by the
-update without it (the steady-state gain of the reduced H); when a row is excluded or re-admitted, or a live
-tuning takes effect (`retune`), the estimate fades to its new source over 20 ms (compensator_node.fade); the
-cycles whose samples already showed the fault are re-run from the state before them without the row (the last
+(non-finite, flat line, jump, low band, innovation) and names the rows the update may use; a row it leaves out is
+bridged by the update without it (the steady-state gain of the reduced H); when a row is excluded or re-admitted,
+or a live tuning takes effect (`retune`), the estimate fades to its new source over 20 ms (compensator_node.fade);
+the cycles whose samples already showed the fault are re-run from the state before them without the row (the last
 `REPLAY_CYCLES` cycles are kept); `take_events` hands over the fault reports. Any estimator with `innovation(y)`,
 `innovation_covariance`, `step(y, u, rows)`, `state` and `set_state` gets this (fixed, scheduled).
 The strategy never sees tcp_true.
@@ -42,7 +42,7 @@ from hybridpos.pva import Pva, PvaSegment
 
 SECOND_SIGNAL = {"acc": "accelerometer", "current": "drive_current"}
 MONITOR_SETTINGS = MonitorSettings()
-REPLAY_CYCLES = 64  # > the longest onset the monitor reports (its flat run, its window)
+REPLAY_CYCLES = 64  # > the monitor's flat run and window; a longer onset (the low band's rise) re-runs these
 
 
 @dataclass(frozen=True)

@@ -64,6 +64,17 @@ def test_a_nan_burst_on_the_scale_is_bridged_left_out_and_readmitted(config, nom
     assert row.max_contour_um <= 20.0  # stretch; measured 8.5 µm
 
 
+@pytest.mark.parametrize("case", [FaultCase("accelerometer", "x", "gain", 0.5), FaultCase("accelerometer", "x", "delay", 0.005),
+                                  FaultCase("linear_scale", "x", "drift", 0.005)], ids=lambda c: c.label)
+def test_a_gain_a_delay_and_a_drift_that_spoil_the_cut_are_reported_and_the_run_degrades(  # type: ignore[no-untyped-def]
+        config, nominal_um, case: FaultCase) -> None:
+    row = run_case(case, ACC, config, nominal_um)
+    assert (row.exit_code, row.outcome, row.run_complete, row.nothing_lost) == (0, "degraded", True, True)
+    assert row.detected_as.startswith(f"{case.signal} {case.axis} ") and "ERROR" in row.reported
+    # measured (undetected before: 1061, 815, 293 µm): gain 121 µm after 0 ms, delay 513 µm after 71 ms,
+    # drift 293 µm after 87 ms
+
+
 def test_a_drive_current_spike_stays_within_twice_the_nominal_of_kalman_current(config) -> None:  # type: ignore[no-untyped-def]
     current = StrategySettings("kalman_current")
     ensure_models(config, "kalman_current")

@@ -125,3 +125,22 @@ def test_the_reduced_gain_updates_only_with_the_kept_row_and_freezes_what_only_t
     full.step(np.array([1e-6, math.nan]), np.zeros(1), (0,))
     expected = system.F @ (z0 + scale_only @ (np.array([1e-6, 0.0]) - system.H @ z0))
     np.testing.assert_allclose(full.state, expected, rtol=1e-12, atol=1e-18)
+
+
+def test_the_low_band_test_excludes_a_reading_that_leaves_the_commanded_motion_and_keeps_one_that_follows() -> None:
+    config = load_config()
+    monitor = _monitor(config)
+    bound = monitor.settings.band_margin * monitor.settings.band_accelerometer_m_s2[0]
+    rng = np.random.default_rng(2)
+
+    def check(k: int, unexplained: float) -> tuple[int, ...]:
+        return monitor.check(0, k, (0.0, unexplained), (0.0, 0.0), (1.0, 1.0), 0.0, 0.0, 0.0,
+                             (0.0, unexplained))
+
+    assert all(check(k, 0.8 * bound * float(np.sin(0.3 * k)) + 1e-3 * float(rng.normal())) == (0, 1)
+               for k in range(500))  # an oscillation near the structure's modes: the low band hardly sees it
+    assert [check(k, 0.4 * bound) for k in range(500, 1000)][-1] == (0, 1) and monitor.events == []  # below it
+    rows = [check(k, 1.2 * bound) for k in range(1000, 1200)]
+    (event,) = monitor.events
+    assert (event.signal, event.kind, event.level, event.test) == ("accelerometer", "inconsistent", 2, "low band")
+    assert rows[-1] == (0,) and monitor.excluded(0) == (False, True) and 0 < event.onset_cycles < 100  # its rise above half the bound
