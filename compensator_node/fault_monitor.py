@@ -2,7 +2,7 @@
 
 Each axis' estimator has two measurement rows: 0 the linear scale, 1 the accelerometer (kalman_acc) or the drive
 current (kalman_current). `FaultMonitor.check` tests both rows every cycle, before the estimator's update, and
-says which rows the update may use. Four tests:
+says which rows the update may use. Five tests:
 
 1. Non-finite. A NaN/inf reading is left out of the update (bridged by the prediction; WARN, kind nan) for at
    most `max_hold_cycles` cycles; then the row is excluded (ERROR, kind nan) until it has been finite for
@@ -18,14 +18,18 @@ says which rows the update may use. Four tests:
    The row is stuck when S_k >= E (`flat_scale_m`, `flat_accelerometer_m_s2`, g `flat_current_m_s2`) after at
    least `flat_run_cycles` cycles of S > 0 (one flat sample at an extremum of a reading is no stuck sensor).
    It needs no exactly repeated values: a stuck reading with noise below ρ c_k trips it as well.
-3. Low band. The part of each reading the commanded motion does not explain, in the band below the structure's
+3. Jump (the scale). A carriage cannot jump: a reading whose following error scale − p* departs from its linear
+   extrapolation by more than `jump_margin` × the fault-free maximum of |Δ²(scale − p*)| per axis is left out
+   (WARN, kind outlier) and replaced by the extrapolation; a second one in a row (a step that stays) excludes the
+   row (ERROR).
+4. Low band. The part of each reading the commanded motion does not explain, in the band below the structure's
    modes, where the machine follows its command and model mismatch is small: ρ = L(scale − p*) for the scale,
    L(specific force − a* (− g on z)) for the accelerometer, L(current − F_fit(v)/K_M − g a*) for the current
    (g = m/K_M), L a 4th-order Butterworth low-pass at `band_hz`. |ρ| above the row's bound per axis (`band_*`,
    `band_margin` × the largest |ρ| of the fault-free runs of the robustness study) excludes the row (ERROR). It
    sees what the innovation test's allowance hides, the slow and proportional faults: a drifting or mis-scaled
    scale, an accelerometer or current with a bias, a drift or a gain error.
-4. Innovation. ν = y_k − H z_k|k−1 against the filter's S = H P Hᵀ + R plus an allowance for model error
+5. Innovation. ν = y_k − H z_k|k−1 against the filter's S = H P Hᵀ + R plus an allowance for model error
    σ_m = ε (A_k + a_0), A_k the envelope of the commanded |a*| (peak held, decaying over `envelope_s`): the
    identified models miss most where the machine accelerates, and for a while after. Per row,
        q_k = ν² / (S + σ_m²)  ~ χ²(1),      T_k = Σ of q over the last `window_cycles` cycles  ~ χ²(W).
@@ -34,7 +38,7 @@ says which rows the update may use. Four tests:
    (ERROR). ε per kind of row and axis (`MonitorSettings`) is the largest |ν| / (A + a_0) measured on fault-free
    runs of the robustness study's machines, so a fault is flagged only beyond the worst model mismatch seen;
    smaller ones are absorbed by the filter's disturbance and bias states.
-Kinds: the flat line says `stuck`; the low-band and innovation tests cannot tell bias, drift, gain and delay
+Kinds: the flat line says `stuck`; the jump, low-band and innovation tests cannot tell bias, drift, gain and delay
 apart, so they say `inconsistent` (`stuck` when the reading has also been flat for `flat_run_cycles`), and an
 isolated outlier `outlier`.
 An excluded row stays out for the rest of the run (a non-finite one until re-admitted). The samples of the
@@ -82,6 +86,9 @@ class MonitorSettings:
     flat_current_m_s2: float = 4.0  # × g; fault-free maximum 2.0 m/s² (the current follows a* without lag)
     command_lowpass_hz: float = 20.0
     moving_speed_m_s: float = 1e-3
+    # the largest fault-free |Δ²(scale − p*)| per cycle: x 12.2, y 7.8 µm
+    jump_scale_m: Axes3 = (12.2e-6, 7.8e-6, 7.8e-6)
+    jump_margin: float = 3.0
     band_hz: float = 5.0
     band_margin: float = 2.5
     # the largest fault-free |ρ| per axis: scale x, y 20.9, 74.9 µm (friction +30 %); accelerometer x 0.465
@@ -131,6 +138,9 @@ class _Row:
     saturation: float = math.inf  # |reading| at which it is flat by design (95 % of the current limit)
     inertial: float = 0.0  # the part g a* the measurement y still holds (the current's; the accelerometer's is out)
     band_rise: int = 0  # cycles since |ρ| was last below half its bound
+    jump_limit: float = 0.0  # the bound of |Δ²(scale − p*)| (0: no jump test, the second row)
+    jump_last: list[float] = field(default_factory=list)  # the last two accepted (or extrapolated) scale − p*
+    jump_outlier: bool = False
     previous: float = math.nan
     cusum: float = 0.0
     flat_run: int = 0
@@ -170,7 +180,7 @@ class FaultMonitor:
             return SampleLowPass(BAND_ORDER, s.band_hz, period_s)
 
         self._axes = {a: _Axis((_Row(SCALE, epsilon_scale[a], s.flat_scale_m, low_pass(),
-                                     s.band_margin * s.band_scale_m[a]),
+                                     s.band_margin * s.band_scale_m[a], jump_limit=s.jump_margin * s.jump_scale_m[a]),
                                 _Row(second_signal, epsilon[a], flat * g, low_pass(), s.band_margin * band[a] * g,
                                      g, saturation, g if current else 0.0)))
                       for a, (g, saturation) in axes.items()}
@@ -248,6 +258,8 @@ class FaultMonitor:
                          f"implies for {row.flat_run} cycles (CUSUM {row.cusum:.3g}); left out of the estimate",
                          row.flat_run)
             return False
+        if row.jump_limit and math.isfinite(unexplained) and not self._jump_ok(row, axis, stamp_ns, unexplained):
+            return False
         if math.isfinite(unexplained) and not self._band_ok(row, axis, stamp_ns, unexplained):
             return False
         return self._innovation_ok(row, axis, stamp_ns, nu, variance)
@@ -275,6 +287,31 @@ class FaultMonitor:
     def _guess(self, row: _Row) -> str:
         """The kind a test that cannot tell bias, drift, gain and delay apart reports (module doc)."""
         return "stuck" if row.flat_run >= self.settings.flat_run_cycles else "inconsistent"
+
+    def _jump_ok(self, row: _Row, axis: str, stamp_ns: int, unexplained: float) -> bool:
+        """The scale's Δ² within its bound; a sample beyond it is left out (WARN) and stands in the history as its
+        linear extrapolation, so a spike is one outlier and a step that stays is a second one in a row (ERROR)."""
+        last = row.jump_last
+        if len(last) < 2:
+            last.append(unexplained)
+            return True
+        predicted = 2.0 * last[-1] - last[-2]
+        jump = unexplained - predicted
+        if abs(jump) <= row.jump_limit:
+            last[:] = [last[-1], unexplained]
+            row.jump_outlier = False
+            return True
+        last[:] = [last[-1], predicted]
+        what = (f"moved {jump * 1e6:.3g} µm off its extrapolation in one cycle (bound {row.jump_limit * 1e6:.3g} µm, "
+                f"{self.settings.jump_margin:g} × the fault-free maximum)")
+        if not row.jump_outlier:
+            row.jump_outlier = True
+            self._report(row, axis, stamp_ns, "outlier", 1, "jump", f"outlier: {what}; sample left out")
+            return False
+        row.excluded = "jump"
+        self._report(row, axis, stamp_ns, self._guess(row), 2, row.excluded,
+                     f"a second outlier in a row: {what}; left out of the estimate", 1)
+        return False
 
     def _band_ok(self, row: _Row, axis: str, stamp_ns: int, unexplained: float) -> bool:
         """|ρ| within its bound; above it the row is excluded (the cycles of its rise re-run without it)."""
