@@ -42,9 +42,9 @@ Kinds: the flat line says `stuck`; the jump, low-band and innovation tests canno
 apart, so they say `inconsistent` (`stuck` when the reading has also been flat for `flat_run_cycles`), and an
 isolated outlier `outlier`.
 An excluded row stays out for the rest of the run (a non-finite one until re-admitted). The samples of the
-cycles in which the fault was already visible (the flat run, the low band's rise, the innovation window) reached the estimator before
-the test could tell: `onset_cycles` of the event says how many, and the strategy re-runs those cycles without
-the row. It then fades its output to the estimate without it (compensator_node.fade). Model mismatch is model
+cycles in which the fault was already visible (the flat run, the low band's rise, the innovation window) reached
+the estimator before the test could tell: `onset_cycles` of the event says how many, and the strategy re-runs
+those cycles without the row. It then fades its output to the estimate without it (compensator_node.fade). Model mismatch is model
 health, not a fault: the mean of q per row over the run goes to the separate health report (`health`).
 """
 

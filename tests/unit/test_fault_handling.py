@@ -64,8 +64,11 @@ def test_a_nan_burst_on_the_scale_is_bridged_left_out_and_readmitted(config, nom
     assert row.max_contour_um <= 20.0  # stretch; measured 8.5 µm
 
 
-@pytest.mark.parametrize("case", [FaultCase("accelerometer", "x", "gain", 0.5), FaultCase("accelerometer", "x", "delay", 0.005),
-                                  FaultCase("linear_scale", "x", "drift", 0.005)], ids=lambda c: c.label)
+SPOILING = (FaultCase("accelerometer", "x", "gain", 0.5), FaultCase("accelerometer", "x", "delay", 0.005),
+            FaultCase("linear_scale", "x", "drift", 0.005))
+
+
+@pytest.mark.parametrize("case", SPOILING, ids=lambda c: c.label)
 def test_a_gain_a_delay_and_a_drift_that_spoil_the_cut_are_reported_and_the_run_degrades(  # type: ignore[no-untyped-def]
         config, nominal_um, case: FaultCase) -> None:
     row = run_case(case, ACC, config, nominal_um)

@@ -143,4 +143,5 @@ def test_the_low_band_test_excludes_a_reading_that_leaves_the_commanded_motion_a
     rows = [check(k, 1.2 * bound) for k in range(1000, 1200)]
     (event,) = monitor.events
     assert (event.signal, event.kind, event.level, event.test) == ("accelerometer", "inconsistent", 2, "low band")
-    assert rows[-1] == (0,) and monitor.excluded(0) == (False, True) and 0 < event.onset_cycles < 100  # its rise above half the bound
+    assert rows[-1] == (0,) and monitor.excluded(0) == (False, True)
+    assert 0 < event.onset_cycles < 100  # its rise above half the bound
