@@ -44,8 +44,9 @@ isolated outlier `outlier`.
 An excluded row stays out for the rest of the run (a non-finite one until re-admitted). The samples of the
 cycles in which the fault was already visible (the flat run, the low band's rise, the innovation window) reached
 the estimator before the test could tell: `onset_cycles` of the event says how many, and the strategy re-runs
-those cycles without the row. It then fades its output to the estimate without it (compensator_node.fade). Model mismatch is model
-health, not a fault: the mean of q per row over the run goes to the separate health report (`health`).
+those cycles without the row. It then fades its output to the estimate without it (compensator_node.fade). Model
+mismatch is model health, not a fault: the mean of q per row over the run goes to the separate health report
+(`health`).
 """
 
 from __future__ import annotations
