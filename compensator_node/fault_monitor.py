@@ -267,6 +267,7 @@ class FaultMonitor:
 
     def _nonfinite(self, row: _Row, axis: str, stamp_ns: int) -> bool:
         row.finite_again = 0
+        row.jump_last.clear()  # the jump test starts again from the next two finite samples
         if row.excluded:
             return False
         row.nonfinite += 1
