@@ -19,7 +19,8 @@ says which rows the update may use. Five tests:
    least `flat_run_cycles` cycles of S > 0 (one flat sample at an extremum of a reading is no stuck sensor).
    It needs no exactly repeated values: a stuck reading with noise below ρ c_k trips it as well.
 3. Jump (the scale). A carriage cannot jump: a reading whose following error scale − p* departs from its linear
-   extrapolation by more than `jump_margin` × the fault-free maximum of |Δ²(scale − p*)| per axis is left out
+   extrapolation by more than `jump_margin` × the fault-free maximum of |Δ²(scale − p*)| / (A_k + a_0) per axis
+   (A_k the envelope of the innovation test below: the setpoint's steps of a* T² set Δ² in motion) is left out
    (WARN, kind outlier) and replaced by the extrapolation; a second one in a row (a step that stays) excludes the
    row (ERROR).
 4. Low band. The part of each reading the commanded motion does not explain, in the band below the structure's
@@ -87,8 +88,9 @@ class MonitorSettings:
     flat_current_m_s2: float = 4.0  # × g; fault-free maximum 2.0 m/s² (the current follows a* without lag)
     command_lowpass_hz: float = 20.0
     moving_speed_m_s: float = 1e-3
-    # the largest fault-free |Δ²(scale − p*)| per cycle: x 12.2, y 7.8 µm
-    jump_scale_m: Axes3 = (12.2e-6, 7.8e-6, 7.8e-6)
+    # the largest fault-free |Δ²(scale − p*)| / (A + a_0) per cycle: x 0.68, y 0.61 µm per m/s² (absolute: 12.2,
+    # 7.8 µm; an absolute bound of 3 × those tripped on the corner r2 at 50 m/min, fault-free)
+    jump_scale_s2: Axes3 = (0.68e-6, 0.62e-6, 0.62e-6)
     jump_margin: float = 3.0
     band_hz: float = 5.0
     band_margin: float = 2.5
@@ -139,7 +141,7 @@ class _Row:
     saturation: float = math.inf  # |reading| at which it is flat by design (95 % of the current limit)
     inertial: float = 0.0  # the part g a* the measurement y still holds (the current's; the accelerometer's is out)
     band_rise: int = 0  # cycles since |ρ| was last below half its bound
-    jump_limit: float = 0.0  # the bound of |Δ²(scale − p*)| (0: no jump test, the second row)
+    jump_limit: float = 0.0  # the bound of |Δ²(scale − p*)| per m/s² of A + a_0 (0: no jump test, the second row)
     jump_last: list[float] = field(default_factory=list)  # the last two accepted (or extrapolated) scale − p*
     jump_outlier: bool = False
     previous: float = math.nan
@@ -181,7 +183,7 @@ class FaultMonitor:
             return SampleLowPass(BAND_ORDER, s.band_hz, period_s)
 
         self._axes = {a: _Axis((_Row(SCALE, epsilon_scale[a], s.flat_scale_m, low_pass(),
-                                     s.band_margin * s.band_scale_m[a], jump_limit=s.jump_margin * s.jump_scale_m[a]),
+                                     s.band_margin * s.band_scale_m[a], jump_limit=s.jump_margin * s.jump_scale_s2[a]),
                                 _Row(second_signal, epsilon[a], flat * g, low_pass(), s.band_margin * band[a] * g,
                                      g, saturation, g if current else 0.0)))
                       for a, (g, saturation) in axes.items()}
@@ -230,7 +232,8 @@ class FaultMonitor:
                        else tuple(y - row.inertial * a_cmd_m_s2 for y, row in zip(measurements, ax.rows)))
         return tuple(i for i, row in enumerate(ax.rows)
                      if self._row_usable(row, AXES[axis], stamp_ns, readings[i], implied[i], unexplained[i],
-                                         innovation[i], innovation_variance[i] + (row.allowance * allowance) ** 2))
+                                         innovation[i], innovation_variance[i] + (row.allowance * allowance) ** 2,
+                                         allowance))
 
     def _report(self, row: _Row, axis: str, stamp_ns: int, kind: str | None, level: int, test: str,
                 what: str, onset_cycles: int = 0) -> None:
@@ -238,7 +241,7 @@ class FaultMonitor:
                                       onset_cycles))
 
     def _row_usable(self, row: _Row, axis: str, stamp_ns: int, reading: float, implied: float, unexplained: float,
-                    nu: float, variance: float) -> bool:
+                    nu: float, variance: float, motion_m_s2: float) -> bool:
         previous, row.previous = row.previous, reading
         if not math.isfinite(reading):
             return self._nonfinite(row, axis, stamp_ns)
@@ -259,7 +262,8 @@ class FaultMonitor:
                          f"implies for {row.flat_run} cycles (CUSUM {row.cusum:.3g}); left out of the estimate",
                          row.flat_run)
             return False
-        if row.jump_limit and math.isfinite(unexplained) and not self._jump_ok(row, axis, stamp_ns, unexplained):
+        if (row.jump_limit and math.isfinite(unexplained)
+                and not self._jump_ok(row, axis, stamp_ns, unexplained, row.jump_limit * motion_m_s2)):
             return False
         if math.isfinite(unexplained) and not self._band_ok(row, axis, stamp_ns, unexplained):
             return False
@@ -290,7 +294,7 @@ class FaultMonitor:
         """The kind a test that cannot tell bias, drift, gain and delay apart reports (module doc)."""
         return "stuck" if row.flat_run >= self.settings.flat_run_cycles else "inconsistent"
 
-    def _jump_ok(self, row: _Row, axis: str, stamp_ns: int, unexplained: float) -> bool:
+    def _jump_ok(self, row: _Row, axis: str, stamp_ns: int, unexplained: float, limit: float) -> bool:
         """The scale's Δ² within its bound; a sample beyond it is left out (WARN) and stands in the history as its
         linear extrapolation, so a spike is one outlier and a step that stays is a second one in a row (ERROR)."""
         last = row.jump_last
@@ -299,13 +303,13 @@ class FaultMonitor:
             return True
         predicted = 2.0 * last[-1] - last[-2]
         jump = unexplained - predicted
-        if abs(jump) <= row.jump_limit:
+        if abs(jump) <= limit:
             last[:] = [last[-1], unexplained]
             row.jump_outlier = False
             return True
         last[:] = [last[-1], predicted]
-        what = (f"moved {jump * 1e6:.3g} µm off its extrapolation in one cycle (bound {row.jump_limit * 1e6:.3g} µm, "
-                f"{self.settings.jump_margin:g} × the fault-free maximum)")
+        what = (f"moved {jump * 1e6:.3g} µm off its extrapolation in one cycle (bound {limit * 1e6:.3g} µm, "
+                f"{self.settings.jump_margin:g} × the fault-free maximum at this acceleration)")
         if not row.jump_outlier:
             row.jump_outlier = True
             self._report(row, axis, stamp_ns, "outlier", 1, "jump", f"outlier: {what}; sample left out")
