@@ -95,10 +95,10 @@ class MonitorSettings:
     band_hz: float = 5.0
     band_margin: float = 2.5
     # the largest fault-free |ρ| per axis: scale x, y 20.9, 74.9 µm (friction +30 %); accelerometer x 0.465
-    # (mode −5 %), y 0.093 m/s² (head mass +30 %); current x 0.45 (friction −30 %), y 3.8 (head mass +20 %),
-    # z 15.9 m/s² (corner r5, damping −30 %)
+    # (mode −5 %), y 0.233 m/s² (the corner r2 at 50 m/min, nominal machine: it tripped 2.5 × the study's 0.093);
+    # current x 0.45 (friction −30 %), y 3.8 (head mass +20 %), z 15.9 m/s² (corner r5, damping −30 %)
     band_scale_m: Axes3 = (2.09e-5, 7.49e-5, 7.49e-5)
-    band_accelerometer_m_s2: Axes3 = (0.465, 0.093, 0.093)
+    band_accelerometer_m_s2: Axes3 = (0.465, 0.233, 0.233)
     band_current_m_s2: Axes3 = (0.449, 3.83, 15.9)
     envelope_s: float = 0.3
     envelope_floor_m_s2: float = 1.0  # a_0
