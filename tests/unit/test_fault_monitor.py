@@ -90,14 +90,14 @@ def test_an_isolated_outlier_is_left_out_and_a_persistent_offset_excludes_the_ro
     checks = [monitor.check(1, k, (0.0, 0.0), (float(rng.normal()) * 1e-3, float(rng.normal())), (1e-6, 1.0), 0.0, 0.0,
                             0.0) for k in range(200)]
     assert set(checks) == {(0, 1)} and monitor.events == []  # consistent innovations: nothing
-    big = 60.0 * monitor.settings.allowance_accelerometer  # beyond the χ² bound with the model-error allowance
+    big = 60.0 * monitor.settings.allowance_accelerometer[1]  # beyond the χ² bound with the model-error allowance
     assert monitor.check(1, 200, (0.0, 0.0), (0.0, big), (1e-6, 1.0), 0.0, 0.0, 0.0) == (0,)
     assert monitor.check(1, 201, (0.0, 0.0), (0.0, 0.1), (1e-6, 1.0), 0.0, 0.0, 0.0) == (0, 1)
-    assert [(e.kind, e.level) for e in monitor.events] == [("spike", 1)]
-    offset = 4.0 * monitor.settings.allowance_accelerometer  # each sample below the χ²(1) bound, 4 above χ²(5)'s
+    assert [(e.kind, e.level) for e in monitor.events] == [("outlier", 1)]
+    offset = 4.0 * monitor.settings.allowance_accelerometer[1]  # each sample below the χ²(1) bound, 4 above χ²(5)'s
     rows = [monitor.check(1, 202 + k, (0.0, 0.0), (0.0, offset), (1e-6, 1.0), 0.0, 0.0, 0.0) for k in range(6)]
     assert rows[-1] == (0,) and monitor.excluded(1) == (False, True)
-    assert [(e.kind, e.level, e.test) for e in monitor.events[1:]] == [("bias", 2, "innovation")]
+    assert [(e.kind, e.level, e.test) for e in monitor.events[1:]] == [("inconsistent", 2, "innovation")]
 
 
 def test_the_fade_removes_the_step_of_a_new_source_within_20_ms_without_a_step() -> None:
@@ -125,3 +125,23 @@ def test_the_reduced_gain_updates_only_with_the_kept_row_and_freezes_what_only_t
     full.step(np.array([1e-6, math.nan]), np.zeros(1), (0,))
     expected = system.F @ (z0 + scale_only @ (np.array([1e-6, 0.0]) - system.H @ z0))
     np.testing.assert_allclose(full.state, expected, rtol=1e-12, atol=1e-18)
+
+
+def test_the_low_band_test_excludes_a_reading_that_leaves_the_commanded_motion_and_keeps_one_that_follows() -> None:
+    config = load_config()
+    monitor = _monitor(config)
+    bound = monitor.settings.band_margin * monitor.settings.band_accelerometer_m_s2[0]
+    rng = np.random.default_rng(2)
+
+    def check(k: int, unexplained: float) -> tuple[int, ...]:
+        return monitor.check(0, k, (0.0, unexplained), (0.0, 0.0), (1.0, 1.0), 0.0, 0.0, 0.0,
+                             (0.0, unexplained))
+
+    assert all(check(k, 0.8 * bound * float(np.sin(0.3 * k)) + 1e-3 * float(rng.normal())) == (0, 1)
+               for k in range(500))  # an oscillation near the structure's modes: the low band hardly sees it
+    assert [check(k, 0.4 * bound) for k in range(500, 1000)][-1] == (0, 1) and monitor.events == []  # below it
+    rows = [check(k, 1.2 * bound) for k in range(1000, 1200)]
+    (event,) = monitor.events
+    assert (event.signal, event.kind, event.level, event.test) == ("accelerometer", "inconsistent", 2, "low band")
+    assert rows[-1] == (0,) and monitor.excluded(0) == (False, True)
+    assert 0 < event.onset_cycles < 100  # its rise above half the bound
