@@ -44,8 +44,15 @@ from pathlib import Path
 
 import numpy as np
 
+from compensator_node.fault_monitor import MonitorSettings
 from compensator_node.kalman_bank import BankAxisFilter
-from compensator_node.kalman_strategy import DEFAULT_TUNING, AxisFilter, KalmanEstimation, KalmanTuning
+from compensator_node.kalman_strategy import (
+    DEFAULT_TUNING,
+    MONITOR_SETTINGS,
+    AxisFilter,
+    KalmanEstimation,
+    KalmanTuning,
+)
 from compensator_node.model_store import load_schedule, model_dir_for, schedule_timing_path
 from compensator_node.sensor_timing import LagCorrector, load_timings
 from compensator_node.statespace import StateSpaceModel
@@ -81,12 +88,13 @@ class KalmanScheduled(KalmanEstimation):
 
     def __init__(self, config: MachineConfig, bank: dict[float, dict[int, StateSpaceModel]],
                  max_hold_cycles: int = 5, tuning: KalmanTuning = DEFAULT_TUNING, mode: str = "blend",
-                 lag_correction_s: Sequence[float] | np.ndarray = (0.0, 0.0, 0.0)) -> None:
+                 lag_correction_s: Sequence[float] | np.ndarray = (0.0, 0.0, 0.0),
+                 monitor: MonitorSettings = MONITOR_SETTINGS) -> None:
         if mode not in SCHEDULE_MODES:
             raise ValueError(f"schedule mode {mode!r} is not one of {SCHEDULE_MODES}")
         self.grid_m = tuple(sorted(bank))
         centre = bank[min(self.grid_m, key=abs)]
-        super().__init__(config, centre, max_hold_cycles, tuning)
+        super().__init__(config, centre, max_hold_cycles, tuning, monitor)
         self.mode = mode
         self._banks = {a: BankAxisFilter([AxisFilter(bank[y][a], self.signal, config, tuning)
                                                 for y in self.grid_m]) for a in self._axes}

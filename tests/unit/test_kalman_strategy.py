@@ -1,10 +1,8 @@
 """kalman_acc / kalman_current strategies: wiring of the per-axis estimators into axis + scanner commands."""
 
-import math
 
 import numpy as np
 
-from compensator_node.fault_monitor import MonitorSettings
 from compensator_node.kalman_strategy import KalmanAcc, KalmanCurrent
 from compensator_node.statespace import StateSpaceModel
 from compensator_node.strategy import SensorFrame
@@ -13,12 +11,9 @@ from compensator_node.synthetic import two_mass_drive
 from hybridpos.config import load_config
 from hybridpos.contract import GRAVITY_M_S2
 from hybridpos.pva import Pva, PvaSegment
+from tests.unit.wiring import MONITOR_OFF
 
 CONFIG = load_config()
-# The synthetic model's scale lags its input by millimetres and its current ignores a*: no machine does, so the
-# flat-line test (compensator_node.fault_monitor) would rightly call those sensors stuck. Only the estimator's
-# wiring is tested here; tests/unit/test_fault_monitor.py tests the monitor.
-NO_FLAT_TEST = MonitorSettings(flat_scale_m=math.inf, flat_accelerometer_m_s2=math.inf, flat_current_m_s2=math.inf)
 T = CONFIG.timing.control_period_s
 BASE = two_mass_drive(period_s=T).model
 STRIBECK = {"breakaway_force_n": 650.0, "kinetic_force_n": 360.2932, "stribeck_velocity_m_s": 0.1637,
@@ -68,7 +63,7 @@ def _drive(strategy, model: StateSpaceModel, cycles: int, offset_m: float, bias:
 
 def test_scanner_gets_minus_the_error_estimate_now_and_for_the_next_cycle() -> None:
     model = _model("acc")
-    strategy = KalmanAcc(CONFIG, {a: model for a in range(3)}, monitor=NO_FLAT_TEST)
+    strategy = KalmanAcc(CONFIG, {a: model for a in range(3)}, monitor=MONITOR_OFF)
     runs = _drive(strategy, model, 3000, offset_m=5e-6, bias=0.02)
     for scanner, err_now, err_next in runs[-500:]:
         np.testing.assert_allclose(-scanner.start.p, err_now, atol=1e-9)
@@ -77,7 +72,7 @@ def test_scanner_gets_minus_the_error_estimate_now_and_for_the_next_cycle() -> N
 
 def test_scanner_velocity_is_the_central_difference_of_the_estimates() -> None:
     model = _model("acc")
-    runs = _drive(KalmanAcc(CONFIG, {a: model for a in range(3)}, monitor=NO_FLAT_TEST), model, 2000, 0.0, 0.0)
+    runs = _drive(KalmanAcc(CONFIG, {a: model for a in range(3)}, monitor=MONITOR_OFF), model, 2000, 0.0, 0.0)
     (s0, *_), (s1, *_), (s2, *_) = runs[-3:]
     np.testing.assert_allclose(s1.start.v, (s2.start.p - s0.start.p) / (2 * T), rtol=1e-9, atol=1e-12)
 
@@ -85,7 +80,7 @@ def test_scanner_velocity_is_the_central_difference_of_the_estimates() -> None:
 def test_current_strategy_subtracts_the_stribeck_current() -> None:
     """The friction current changes sign with v (twice per period here); subtracted, the estimate stays exact."""
     model = _model("cur")
-    strategy = KalmanCurrent(CONFIG, {a: model for a in range(3)}, monitor=NO_FLAT_TEST)
+    strategy = KalmanCurrent(CONFIG, {a: model for a in range(3)}, monitor=MONITOR_OFF)
     runs = _drive(strategy, model, 3000, offset_m=5e-6, bias=0.3)
     for scanner, err_now, err_next in runs[-500:]:
         np.testing.assert_allclose(-scanner.start.p, err_now, atol=1e-9)

@@ -12,6 +12,7 @@ from compensator_node.synthetic import two_mass_drive
 from hybridpos.config import load_config
 from hybridpos.contract import GRAVITY_M_S2
 from hybridpos.pva import Pva, PvaSegment
+from tests.unit.wiring import MONITOR_OFF
 
 CONFIG = load_config()
 T = CONFIG.timing.control_period_s
@@ -65,17 +66,17 @@ def test_scheduled_strategies_are_known_names():
 
 def test_at_a_grid_point_the_bank_outputs_that_models_estimator_alone():
     bank = {-0.8: {a: SOFT for a in range(3)}, 0.0: {a: STIFF for a in range(3)}}
-    alone = _scanner_p0(KalmanAccScheduled(CONFIG, {-0.8: bank[-0.8]}), _frames(300, -0.8))
-    sched = _scanner_p0(KalmanAccScheduled(CONFIG, bank), _frames(300, -0.8))
+    alone = _scanner_p0(KalmanAccScheduled(CONFIG, {-0.8: bank[-0.8]}, monitor=MONITOR_OFF), _frames(300, -0.8))
+    sched = _scanner_p0(KalmanAccScheduled(CONFIG, bank, monitor=MONITOR_OFF), _frames(300, -0.8))
     assert np.abs(alone).max() > 1e-6
     np.testing.assert_allclose(sched, alone, rtol=0, atol=1e-15)
 
 
 def test_between_grid_points_the_output_is_the_blend_of_the_single_model_estimates():
     bank = {-0.8: {a: SOFT for a in range(3)}, 0.0: {a: STIFF for a in range(3)}}
-    soft = _scanner_p0(KalmanAccScheduled(CONFIG, {-0.8: bank[-0.8]}), _frames(200, -0.2))
-    stiff = _scanner_p0(KalmanAccScheduled(CONFIG, {0.0: bank[0.0]}), _frames(200, -0.2))
-    sched = _scanner_p0(KalmanAccScheduled(CONFIG, bank), _frames(200, -0.2))
+    soft = _scanner_p0(KalmanAccScheduled(CONFIG, {-0.8: bank[-0.8]}, monitor=MONITOR_OFF), _frames(200, -0.2))
+    stiff = _scanner_p0(KalmanAccScheduled(CONFIG, {0.0: bank[0.0]}, monitor=MONITOR_OFF), _frames(200, -0.2))
+    sched = _scanner_p0(KalmanAccScheduled(CONFIG, bank, monitor=MONITOR_OFF), _frames(200, -0.2))
     np.testing.assert_allclose(sched, 0.25 * soft + 0.75 * stiff, rtol=0, atol=1e-15)
 
 
@@ -90,9 +91,9 @@ def test_a_single_model_bank_is_the_fixed_strategy():
 def test_blending_is_bumpless_while_y_sweeps_and_switching_steps():
     """Y sweeping across the grid: the blended output changes per cycle no more than at a fixed y."""
     bank = {-0.8: {a: SOFT for a in range(3)}, 0.0: {a: STIFF for a in range(3)}}
-    blend = _scanner_p0(KalmanAccScheduled(CONFIG, bank), _frames(400, -0.8, 2.0))
-    switch = _scanner_p0(KalmanAccScheduled(CONFIG, bank, mode="switch"), _frames(400, -0.8, 2.0))
-    still = _scanner_p0(KalmanAccScheduled(CONFIG, bank), _frames(400, -0.4, 2.0))
+    blend = _scanner_p0(KalmanAccScheduled(CONFIG, bank, monitor=MONITOR_OFF), _frames(400, -0.8, 2.0))
+    switch = _scanner_p0(KalmanAccScheduled(CONFIG, bank, mode="switch", monitor=MONITOR_OFF), _frames(400, -0.8, 2.0))
+    still = _scanner_p0(KalmanAccScheduled(CONFIG, bank, monitor=MONITOR_OFF), _frames(400, -0.4, 2.0))
     step_blend, step_still = np.abs(np.diff(blend[100:], axis=0)).max(), np.abs(np.diff(still[100:], axis=0)).max()
     assert step_blend < 1.1 * step_still
     jump = np.abs(np.diff(switch[195:206], axis=0)).max()  # the switch at y = -0.4 (k = 200)
