@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numba
 import numpy as np
 import yaml
 
@@ -70,13 +71,10 @@ class StateSpaceModel:
 
     def simulate(self, u: np.ndarray, x0: np.ndarray | None = None) -> np.ndarray:
         """Outputs y_k for inputs u of shape (N, m), from x_0 = x0 (default 0); shape (N, p)."""
-        u = np.asarray(u, dtype=float).reshape(len(u), -1)
-        x = np.zeros(self.order) if x0 is None else np.asarray(x0, dtype=float)
-        y = np.empty((len(u), self.C.shape[0]))
-        for k in range(len(u)):
-            y[k] = self.C @ x + self.D @ u[k]
-            x = self.A @ x + self.B @ u[k]
-        return y
+        u = np.ascontiguousarray(np.asarray(u, dtype=float).reshape(len(u), -1))
+        x = np.zeros(self.order) if x0 is None else np.array(x0, dtype=float)
+        as_float = [np.ascontiguousarray(M, dtype=float) for M in (self.A, self.B, self.C, self.D)]
+        return np.asarray(_simulate(*as_float, u, x))
 
     def frequency_response(self, frequency_hz: np.ndarray) -> np.ndarray:
         """G(e^{jωT}) = C (e^{jωT} I − A)^{-1} B + D, shape (len(f), p, m)."""
@@ -221,3 +219,27 @@ def _plain(value: Any) -> Any:
     if isinstance(value, np.generic):
         return value.item()
     return value
+
+
+@numba.njit(cache=True, nogil=True)
+def _simulate(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, u: np.ndarray,
+              x: np.ndarray) -> np.ndarray:
+    """StateSpaceModel.simulate's recursion, compiled: y_k = C x_k + D u_k, x_k+1 = A x_k + B u_k (x updated)."""
+    n, m, p = A.shape[0], B.shape[1], C.shape[0]
+    y = np.empty((u.shape[0], p))
+    x_next = np.empty(n)
+    for k in range(u.shape[0]):
+        for i in range(p):
+            y[k, i] = _dot(C[i], x, n) + _dot(D[i], u[k], m)
+        for i in range(n):
+            x_next[i] = _dot(A[i], x, n) + _dot(B[i], u[k], m)
+        x[:] = x_next
+    return y
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _dot(a: np.ndarray, b: np.ndarray, count: int) -> float:
+    total = 0.0
+    for j in range(count):
+        total += a[j] * b[j]
+    return total

@@ -163,7 +163,6 @@ def identify_axis_fits(plant: PlantProtocol, config: MachineConfig, axis: int, s
         runs[name] = axis_record(rows[profile.excitation], axis, signal, stribeck, drive.motor_constant_n_a)
     ident, valid = runs["identification"], runs["validation"]
     mousehole = _mousehole_record(driver, config, axis, signal, stribeck, drive.motor_constant_n_a, at_y_m)
-    driver.move(axis, 0.0)
     moesp = identification_moesp(ident, settings)
     out = []
     for fit_settings, model_y_m in fits:
