@@ -35,7 +35,6 @@ from compensator_node.statespace import StateSpaceModel
 from compensator_node.stribeck_fit import StribeckParams, stribeck_force_n
 from compensator_node.subspace import Moesp, nrmse_fit_percent
 from hybridpos.contract import AXES, GRAVITY_M_S2
-from hybridpos.pva import PvaSegment
 
 SIGNALS = ("acc", "current")
 
@@ -84,21 +83,22 @@ class AxisIdentification:
     records: dict[str, AxisRecord] = field(default_factory=dict)  # per run (identification, validation, ...)
 
 
-def axis_record(rows: list[tuple[PvaSegment, Any]], axis: int, signal: str, stribeck: StribeckParams | None,
-             motor_constant_n_a: float) -> AxisRecord:
-    seg_p = np.array([s.start.p[axis] for s, _ in rows])
-    seg_a = np.array([s.start.a[axis] for s, _ in rows])
-    u = np.array([(s.end.a[axis], s.end.v[axis]) for s, _ in rows])
-    scale = np.array([o.scale_position_m[axis] for _, o in rows])
-    err = np.array([o.tcp_true_m[-1, axis] for _, o in rows]) - seg_p
+def axis_record(ends: np.ndarray, sensors: Any, axis: int, signal: str, stribeck: StribeckParams | None,
+                motor_constant_n_a: float) -> AxisRecord:
+    """The record of a run: per cycle k the command's end conditions `ends` (K, 6, 3) = [p, v, a at t_k;
+    p, v, a at t_k+1] of the three axes, and the sensors stamped t_k (`sensors`: arrays (K, 3) scale_position_m,
+    scale_velocity_m_s, specific_force_m_s2, drive_current_a and tcp_true_m (K, n, 3), as sim_node's PlantRun)."""
+    seg_p, seg_a = ends[:, 0, axis], ends[:, 2, axis]
+    u = np.column_stack([ends[:, 5, axis], ends[:, 4, axis]])
+    scale = sensors.scale_position_m[:, axis]
+    err = sensors.tcp_true_m[:, -1, axis] - seg_p
     if signal == "acc":
-        second = np.array([o.specific_force_m_s2[axis] for _, o in rows]) - seg_a
+        second = sensors.specific_force_m_s2[:, axis] - seg_a
         second -= GRAVITY_M_S2 if AXES[axis] == "z" else 0.0
     else:
         assert stribeck is not None
-        velocity = np.array([o.scale_velocity_m_s[axis] for _, o in rows])
-        second = (np.array([o.drive_current_a[axis] for _, o in rows])
-                  - stribeck_force_n(velocity, stribeck) / motor_constant_n_a)
+        second = (sensors.drive_current_a[:, axis]
+                  - stribeck_force_n(sensors.scale_velocity_m_s[:, axis], stribeck) / motor_constant_n_a)
     return AxisRecord(u, np.column_stack([scale - seg_p, second, err]))
 
 

@@ -73,8 +73,8 @@ class StateSpaceModel:
         """Outputs y_k for inputs u of shape (N, m), from x_0 = x0 (default 0); shape (N, p)."""
         u = np.ascontiguousarray(np.asarray(u, dtype=float).reshape(len(u), -1))
         x = np.zeros(self.order) if x0 is None else np.array(x0, dtype=float)
-        as_float = [np.ascontiguousarray(M, dtype=float) for M in (self.A, self.B, self.C, self.D)]
-        return np.asarray(_simulate(*as_float, u, x))
+        A, B, C, D = (np.ascontiguousarray(M, dtype=float) for M in (self.A, self.B, self.C, self.D))
+        return np.asarray(_simulate(A, B, C, D, u, x))
 
     def frequency_response(self, frequency_hz: np.ndarray) -> np.ndarray:
         """G(e^{jωT}) = C (e^{jωT} I − A)^{-1} B + D, shape (len(f), p, m)."""

@@ -20,7 +20,7 @@ from hybridpos import contract
 from hybridpos.config import MachineConfig
 from hybridpos.errors import RunFailed
 from hybridpos.pva import Pva, PvaSegment
-from sim_node.cycle_kernel import all_finite, run_cycle, within
+from sim_node.cycle_kernel import CURRENT, all_finite, run_cycle, within
 from sim_node.drives import CascadeDrives
 from sim_node.faults import SensorFaults, SensorReadings
 from sim_node.friction import StribeckDrop
@@ -44,6 +44,26 @@ class PlantOutput:
     drive_current_a: np.ndarray  # (3,)
     tcp_time_s: np.ndarray  # (n,) fine times relative to t_k, in (−T, 0]
     tcp_true_m: np.ndarray  # (n, 3) focal point without scanner deflection
+
+
+@dataclass(frozen=True, slots=True)
+class PlantRun:
+    """The outputs of `Plant.run`, one row per cycle k (stamped t_k+1): the fields of PlantOutput stacked."""
+
+    scale_position_m: np.ndarray  # (K, 3)
+    scale_velocity_m_s: np.ndarray  # (K, 3)
+    specific_force_m_s2: np.ndarray  # (K, 3)
+    drive_current_a: np.ndarray  # (K, 3)
+    tcp_time_s: np.ndarray  # (n,) fine times relative to the stamp, as in PlantOutput
+    tcp_true_m: np.ndarray  # (K, n, 3)
+
+    @staticmethod
+    def stacked(outputs: list[PlantOutput]) -> PlantRun:
+        def rows(name: str) -> np.ndarray:
+            return np.array([getattr(o, name) for o in outputs])
+
+        return PlantRun(rows("scale_position_m"), rows("scale_velocity_m_s"), rows("specific_force_m_s2"),
+                        rows("drive_current_a"), outputs[0].tcp_time_s, rows("tcp_true_m"))
 
 
 def _interpolation_matrix(tau_s: np.ndarray, period_s: float) -> np.ndarray:
@@ -141,25 +161,29 @@ class Plant:
             dtype=float,
         )
         if not all_finite(ends):
-            self._refuse(command, ends, ends)
+            self._refuse(command.t0_ns, ends, ends)
+        return self._sampled(command.t0_ns, ends)
+
+    def _sampled(self, t0_ns: int, ends: np.ndarray) -> np.ndarray:
+        """The interpolation of finite end conditions (6, 3), its positions checked against the travel."""
         pva: np.ndarray = self._interpolation @ ends
         if not within(pva[: self._steps], self._low_m, self._high_m):
-            self._refuse(command, ends, pva[: self._steps])
+            self._refuse(t0_ns, ends, pva[: self._steps])
         return pva
 
-    def _refuse(self, command: PvaSegment, ends: np.ndarray, p_m: np.ndarray) -> None:
+    def _refuse(self, t0_ns: int, ends: np.ndarray, p_m: np.ndarray) -> None:
         """Raise PlantFault for the first end condition that is not finite, or the first position outside."""
         if not np.isfinite(ends).all():
             row, axis = np.argwhere(~np.isfinite(ends))[0]
             name = ("start", "end")[row // 3] + " " + ("position", "velocity", "acceleration")[row % 3]
             raise PlantFault(
-                f"axis command stamped {command.t0_ns} ns: {'xyz'[axis]} {name} is "
+                f"axis command stamped {t0_ns} ns: {'xyz'[axis]} {name} is "
                 f"{ends[row, axis]} (not finite); controlled stop"
             )
         i, axis = np.argwhere((p_m < self._low_m) | (p_m > self._high_m))[0]
         lo, hi = self._bounds[axis]
         raise PlantFault(
-            f"axis command stamped {command.t0_ns} ns: {'xyz'[axis]} position "
+            f"axis command stamped {t0_ns} ns: {'xyz'[axis]} position "
             f"{p_m[i, axis]:.6g} m is outside the travel [{lo:g}, {hi:g}] m; controlled stop"
         )
 
@@ -168,14 +192,43 @@ class Plant:
         pva = self.sample(command)
         if self.config.plant_drift:
             self.follow_drift(contract.ns_to_seconds(command.t0_ns))
-        g, data = self.gantry, self.data
-        g.set_bridge_position(float(data.qpos[self._bridge_qpos]))
         n = self._steps
         tcp, acc = np.empty((n, 3)), np.empty((n, 3))
+        self._integrate(command.t0_ns, pva, acc, tcp)
+        return self._output(command.t0_ns + self.config.timing.control_period_ns, tcp, acc)
+
+    def run(self, t0_ns: int, ends: np.ndarray) -> PlantRun:
+        """K consecutive `step`s from t0_ns, the commands given by their end conditions (K, 6, 3): per cycle
+        [p, v, a at t_k; p, v, a at t_k+1] of the three axes. The same numbers as K `step` calls, without
+        per-cycle objects (for open-loop command sequences: identification runs). With drift or sensor faults
+        (per-stamp behaviour) it is those `step` calls."""
+        period_s, period_ns = self.config.timing.control_period_s, self.config.timing.control_period_ns
+        if self.config.plant_drift or self.faults:
+            return PlantRun.stacked([self.step(PvaSegment(t0_ns + k * period_ns, period_s, Pva(*e[:3]), Pva(*e[3:])))
+                                     for k, e in enumerate(ends)])
+        ends = np.asarray(ends, dtype=float)
+        count, n = len(ends), self._steps
+        if not all_finite(ends):
+            k = int(np.argwhere(~np.isfinite(ends).reshape(count, -1).all(axis=1))[0, 0])
+            self._refuse(t0_ns + k * period_ns, ends[k], ends[k])
+        qpos, qvel, g = self.data.qpos, self.data.qvel, self.gantry
+        tcp, acc = np.empty((count, n, 3)), np.empty((n, 3))
+        true, velocity = np.empty((count, 3, 3)), np.empty((count, 3))  # per cycle: position, acceleration, current
+        for k in range(count):
+            stamp_ns = t0_ns + k * period_ns
+            self._integrate(stamp_ns, self._sampled(stamp_ns, ends[k]), acc, tcp[k])
+            true[k] = qpos[g.drive_qpos], self.sensors.filter_acceleration(acc), self.drives.state[CURRENT]
+            velocity[k] = qvel[g.drive_dof]
+        position, specific_force, current = self.sensors.readings(true).transpose(1, 0, 2)
+        return PlantRun(position, velocity, specific_force, current, self._fine_time, tcp)
+
+    def _integrate(self, t0_ns: int, pva: np.ndarray, acc: np.ndarray, tcp: np.ndarray) -> None:
+        """The physics steps of the cycle from t0_ns under the sampled command (sim_node.cycle_kernel)."""
+        g, data = self.gantry, self.data
+        g.set_bridge_position(float(data.qpos[self._bridge_qpos]))
         if not run_cycle(self._model_address, self._data_address, data.qpos, data.qvel, data.ctrl,
                          data.qfrc_applied, data.sensordata, data.site_xpos, g.tcp_site, g.drive_qpos, g.drive_dof,
                          pva, self.drives.gains, self._drop.table, self.drives.state, acc, tcp):
             raise PlantFault(
-                f"plant state diverged in the period starting {command.t0_ns} ns; controlled stop"
+                f"plant state diverged in the period starting {t0_ns} ns; controlled stop"
             )
-        return self._output(command.t0_ns + self.config.timing.control_period_ns, tcp, acc)

@@ -69,7 +69,17 @@ class SensorModel:
         current_a: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(scale position, scale velocity, accelerometer, drive current) from the true values."""
-        true = np.array([position_m, self.filter_acceleration(specific_force_m_s2) + self._bias, current_a])
-        noise = self._rng.standard_normal((3, 3)) if self.noise_enabled else true
-        pos, acc, cur = _readings(true, noise, self._std, self._step, self.noise_enabled)
+        true = np.array([position_m, self.filter_acceleration(specific_force_m_s2), current_a])
+        pos, acc, cur = self.readings(true[None])[0]
         return pos, velocity_m_s.copy(), acc, cur
+
+    def readings(self, true: np.ndarray) -> np.ndarray:
+        """Per cycle (K, 3, 3): the readings of (scale position, filtered specific force, drive current); the bias,
+        noise (drawn in cycle order, as K `measure` calls do) and quantisation added."""
+        true = true.copy()
+        true[:, 1] += self._bias
+        count = len(true)
+        noise = self._rng.standard_normal((count, 3, 3)) if self.noise_enabled else true
+        rows = (count * 3, 3)
+        return _readings(true.reshape(rows), noise.reshape(rows), np.tile(self._std, count),
+                         np.tile(self._step, count), self.noise_enabled).reshape(count, 3, 3)

@@ -1,7 +1,7 @@
 """Identification runs: drive a plant with excitation commands, fit friction and one model per axis.
 
 Per axis (the other axes rest; y at `at_y_m`), on one plant instance (sim_node.plant.Plant: `initial_output()`,
-`step(PvaSegment) -> PlantOutput`); the math is compensator_node.identify's:
+`run(t0_ns, command end conditions) -> PlantRun`); the math is compensator_node.identify's:
  1. friction (signal `current` only): constant-velocity runs at ± v_i; F(v_i) = K_M (ī(+v_i) − ī(−v_i)) / 2
     (Hann-weighted mean currents over each hold after ramps of at least `friction_ramp_s`; gravity and
     offsets cancel; see `_friction_runs`), fitted with compensator_node.stribeck_fit;
@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
@@ -43,53 +44,82 @@ from compensator_node.subspace import nrmse_fit_percent
 from hybridpos.config import MachineConfig
 from hybridpos.contract import AXES
 from hybridpos.programs import mousehole_gcode
-from hybridpos.pva import Pva, PvaSegment
+from hybridpos.pva import PvaSegment
 from trajectory_node.gcode import parse_program
 from trajectory_node.planner import plan_path
 from trajectory_node.stream import setpoint_segment
 
 
 class PlantProtocol(Protocol):
-    """What the pipeline needs from sim_node.plant.Plant (outputs as sim_node.plant.PlantOutput)."""
+    """What the pipeline needs from sim_node.plant.Plant (outputs as sim_node.plant.PlantOutput and PlantRun)."""
 
     def initial_output(self) -> Any: ...
 
-    def step(self, command: PvaSegment) -> Any: ...
+    def run(self, t0_ns: int, ends: np.ndarray) -> Any: ...
+
+
+_PER_CYCLE = ("scale_position_m", "scale_velocity_m_s", "specific_force_m_s2", "drive_current_a", "tcp_true_m")
+
+
+@dataclass(frozen=True)
+class Rows:
+    """Per cycle k of a run: the stamp t_k (ns), the command's end conditions (K, 6, 3) = [p, v, a at t_k;
+    p, v, a at t_k+1] of the three axes, and the sensors stamped t_k (`sensors`: the fields of PlantRun)."""
+
+    t0_ns: np.ndarray
+    ends: np.ndarray
+    sensors: Any
+
+    def __getitem__(self, rows: slice) -> Rows:
+        return Rows(self.t0_ns[rows], self.ends[rows], _with_rows(self.sensors, lambda a: a[rows]))
+
+
+def _with_rows(sensors: Any, per_cycle: Callable[[np.ndarray], np.ndarray]) -> Any:
+    """`sensors` (a PlantRun) with `per_cycle` applied to each per-cycle field."""
+    return dataclasses.replace(sensors, **{name: per_cycle(getattr(sensors, name)) for name in _PER_CYCLE})
 
 
 class Driver:
-    """Steps one plant through command segments, keeping t_k contiguous and the last command's end."""
+    """Runs one plant through command sequences, keeping t_k contiguous and the last command's end."""
 
     def __init__(self, plant: PlantProtocol, period_s: float) -> None:
         self.plant, self.period_s = plant, period_s
         self.k = 0
-        self.last = plant.initial_output()
-        self.position_m = np.array(self.last.scale_position_m, dtype=float).round(6)
+        first = plant.initial_output()
+        self.last = _with_rows(first, lambda a: np.asarray(a)[None])  # the sensors stamped t_k, one row
+        self.position_m = np.array(first.scale_position_m, dtype=float).round(6)
 
-    def run(self, profile: AxisProfile, axis: int) -> list[tuple[PvaSegment, Any]]:
-        """(segment k, sensors at t_k) for every cycle of the profile; the plant ends at its end."""
-        out = []
-        for i in range(profile.cycles):
-            seg = profile.segment(i, axis, self.position_m)
-            seg = PvaSegment(round(self.k * self.period_s * 1e9), seg.duration_s, seg.start, seg.end)
-            out.append((seg, self.last))
-            self.last = self.plant.step(seg)
-            self.k += 1
+    def run(self, profile: AxisProfile, axis: int) -> Rows:
+        """The rows of every cycle of the profile (this axis moves, the others rest); the plant ends at its end."""
+        k = np.arange(profile.cycles)
+        ends = np.zeros((profile.cycles, 6, 3))
+        ends[:, 0], ends[:, 3] = self.position_m, self.position_m
+        for row, samples in enumerate((profile.p_m, profile.v_m_s, profile.a_m_s2)):
+            ends[:, row, axis], ends[:, row + 3, axis] = samples[k], samples[k + 1]
+        rows = self._run(ends)
         self.position_m[axis] = profile.p_m[-1]
-        return out
+        return rows
 
-    def run_path(self, segments: list[PvaSegment]) -> list[tuple[PvaSegment, Any]]:
-        """(segment k, sensors at t_k) for 3-axis command segments relative to the rest position."""
-        out = []
-        for seg in segments:
-            seg = PvaSegment(round(self.k * self.period_s * 1e9), seg.duration_s,
-                             Pva(seg.start.p + self.position_m, seg.start.v, seg.start.a),
-                             Pva(seg.end.p + self.position_m, seg.end.v, seg.end.a))
-            out.append((seg, self.last))
-            self.last = self.plant.step(seg)
-            self.k += 1
-        self.position_m = np.array(out[-1][0].end.p, dtype=float)
-        return out
+    def run_path(self, segments: list[PvaSegment]) -> Rows:
+        """The rows of 3-axis command segments relative to the rest position."""
+        ends = np.array([[s.start.p, s.start.v, s.start.a, s.end.p, s.end.v, s.end.a] for s in segments],
+                        dtype=float)
+        ends[:, 0] += self.position_m
+        ends[:, 3] += self.position_m
+        rows = self._run(ends)
+        self.position_m = np.array(ends[-1, 3], dtype=float)
+        return rows
+
+    def _run(self, ends: np.ndarray) -> Rows:
+        t0_ns = np.array([round(k * self.period_s * 1e9) for k in range(self.k, self.k + len(ends))])
+        after = self.plant.run(int(t0_ns[0]), ends)  # stamped t_k+1
+        sensors = _with_rows(after, lambda a: a)
+        sensors = dataclasses.replace(sensors, **{name: np.concatenate([getattr(self.last, name),
+                                                                        getattr(after, name)[:-1]])
+                                                  for name in _PER_CYCLE})
+        self.last = _with_rows(after, lambda a: a[-1:])
+        self.k += len(ends)
+        return Rows(t0_ns, ends, sensors)
 
     def move(self, axis: int, target_m: float, speed_m_s: float = 0.5) -> None:
         """A smooth point-to-point move of one axis (rest to rest)."""
@@ -160,7 +190,8 @@ def identify_axis_fits(plant: PlantProtocol, config: MachineConfig, axis: int, s
         profile = axis_excitation(T, start, sign * v0, sign * step, settings.rise_s, ramp, 0.3, duration,
                                   settings.dwell_s, seed)
         rows = driver.run(profile, axis)
-        runs[name] = axis_record(rows[profile.excitation], axis, signal, stribeck, drive.motor_constant_n_a)
+        ran = rows[profile.excitation]
+        runs[name] = axis_record(ran.ends, ran.sensors, axis, signal, stribeck, drive.motor_constant_n_a)
     ident, valid = runs["identification"], runs["validation"]
     mousehole = _mousehole_record(driver, config, axis, signal, stribeck, drive.motor_constant_n_a, at_y_m)
     moesp = identification_moesp(ident, settings)
@@ -200,7 +231,8 @@ def _mousehole_record(driver: Driver, config: MachineConfig, axis: int, signal: 
         return None
     for i, rest in enumerate((0.0, 0.0 if at_y_m is None else at_y_m, 0.0)):
         driver.move(i, rest)
-    return axis_record(driver.run_path(segments), axis, signal, stribeck, motor_constant_n_a)
+    rows = driver.run_path(segments)
+    return axis_record(rows.ends, rows.sensors, axis, signal, stribeck, motor_constant_n_a)
 
 
 def _mousehole_fit(record: AxisRecord, model: StateSpaceModel, burn: int) -> dict[str, float]:
@@ -235,10 +267,9 @@ def _friction_runs(driver: Driver, axis: int, low: float, high: float, motor_con
         for _ in range(pairs):
             for d, sign in enumerate((1.0, -1.0)):
                 profile = constant_velocity_run(T, driver.position_m[axis], sign * v, acceleration, hold, 0.02)
-                rows = driver.run(profile, axis)[profile.excitation]
-                w = np.hanning(len(rows) + 2)[1:-1]
-                sums[d] += (w @ np.array([o.drive_current_a[axis] for _, o in rows]),
-                            w @ np.array([o.scale_velocity_m_s[axis] for _, o in rows]), w.sum())
+                held = driver.run(profile, axis)[profile.excitation].sensors
+                w = np.hanning(len(held.drive_current_a) + 2)[1:-1]
+                sums[d] += (w @ held.drive_current_a[:, axis], w @ held.scale_velocity_m_s[:, axis], w.sum())
         current, velocity = sums[:, 0] / sums[:, 2], sums[:, 1] / sums[:, 2]
         forces.append(motor_constant_n_a * (current[0] - current[1]) / 2)
         velocities.append((velocity[0] - velocity[1]) / 2)
@@ -284,15 +315,15 @@ def identify_sensor_timing(plant: PlantProtocol, config: MachineConfig, axis: in
     profile = axis_excitation(T, start, v0, step, settings.rise_s, 0.3, 0.3, duration_s, settings.dwell_s,
                               settings.seed)
     rows = driver.run(profile, axis)[profile.excitation]
-    outputs = [o for _, o in rows]
-    sample_t = np.array([s.t0_ns * 1e-9 for s, _ in rows[2:]])
+    sensors, t_s = rows.sensors, rows.t0_ns * 1e-9
+    sample_t = t_s[2:]
     if signal == "acc":
-        fine_t = np.concatenate([s.t0_ns * 1e-9 + o.tcp_time_s for s, o in rows[1:]])
-        fine_p = np.concatenate([o.tcp_true_m[:, axis] for o in outputs[1:]])
+        fine_t = (t_s[1:, None] + sensors.tcp_time_s[None, :]).ravel()
+        fine_p = sensors.tcp_true_m[1:, :, axis].ravel()
         fine_a = np.diff(fine_p, 2) / config.timing.physics_period_s**2  # central, at fine_t[1:-1]
-        measured = np.array([o.specific_force_m_s2[axis] for o in outputs[2:]])
+        measured = sensors.specific_force_m_s2[2:, axis]
     else:  # the carriage's acceleration from its scale (central differences at the control rate)
-        fine_t = np.array([s.t0_ns * 1e-9 for s, _ in rows])
-        fine_a = np.diff([o.scale_position_m[axis] for o in outputs], 2) / T**2
-        measured = np.array([o.drive_current_a[axis] for o in outputs[2:]])
+        fine_t = t_s
+        fine_a = np.diff(sensors.scale_position_m[:, axis], 2) / T**2
+        measured = sensors.drive_current_a[2:, axis]
     return fit_sensor_timing(fine_t[1:-1], fine_a, sample_t, measured)

@@ -141,3 +141,30 @@ def test_condensed_ram_tcp_matches_three_body_ram_on_the_mousehole() -> None:
         result = engine.run(load_program(MOUSEHOLE, travel=config.travel), StrategySettings("none"), config)
         tcps.append(result.recording.tcp_true.points_m)
     assert np.abs(tcps[0] - tcps[1]).max() < 1e-6
+
+
+def _wobble(cycles: int) -> np.ndarray:
+    """End conditions (cycles, 6, 3) of a smooth x-z motion: per cycle [p, v, a at t_k; p, v, a at t_k+1]."""
+    t = 1e-3 * np.arange(cycles + 1)
+    p = np.column_stack([2e-3 * np.sin(40 * t), np.zeros_like(t), 1e-3 * np.sin(25 * t)])
+    v = np.column_stack([80e-3 * np.cos(40 * t), np.zeros_like(t), 25e-3 * np.cos(25 * t)])
+    a = np.column_stack([-3.2 * np.sin(40 * t), np.zeros_like(t), -0.625 * np.sin(25 * t)])
+    return np.stack([p[:-1], v[:-1], a[:-1], p[1:], v[1:], a[1:]], axis=1)
+
+
+@pytest.mark.parametrize("overrides", [{}, {"faults": [{"axis": "x", "signal": "linear_scale", "kind": "bias",
+                                                        "value": 1e-4, "start_s": 0.1}]}])
+def test_run_gives_the_numbers_of_as_many_steps(overrides: dict) -> None:
+    """Plant.run (open-loop command sequences) equals `step` per cycle, bit for bit, noise and faults included."""
+    config = load_config(overrides=overrides)
+    ends, stepped, ran = _wobble(300), Plant(config), Plant(config)
+    stepped.initial_output(), ran.initial_output()
+    outputs = [stepped.step(PvaSegment(k * 1_000_000, 1e-3, Pva(*e[:3]), Pva(*e[3:]))) for k, e in enumerate(ends)]
+    first, rest = ran.run(0, ends[:120]), ran.run(120_000_000, ends[120:])
+    for name in ("scale_position_m", "scale_velocity_m_s", "specific_force_m_s2", "drive_current_a", "tcp_true_m"):
+        np.testing.assert_array_equal(np.concatenate([getattr(first, name), getattr(rest, name)]),
+                                      np.array([getattr(o, name) for o in outputs]), err_msg=name)
+    bad = ends[:3].copy()
+    bad[2, 3, 0] = 1.6
+    with pytest.raises(PlantFault, match=r"stamped 2000000 ns: x position .* is outside the travel"):
+        Plant(config).run(0, bad)
