@@ -38,10 +38,16 @@ class StribeckParams:
 def stribeck_force_n(velocity_m_s: np.ndarray | float, p: StribeckParams) -> np.ndarray:
     """F(v) of Eq. (4), elementwise; F(0) = 0 (sign(0) = 0)."""
     v = np.asarray(velocity_m_s, dtype=float)
-    speed = np.abs(v)
-    magnitude = (p.kinetic_force_n + (p.breakaway_force_n - p.kinetic_force_n)
-                 * np.exp(-((speed / p.stribeck_velocity_m_s) ** p.form_factor)) + p.viscosity_n_s_m * speed)
-    return np.asarray(np.sign(v) * magnitude, dtype=float)
+    return _force(np.abs(v), np.sign(v), p.breakaway_force_n, p.kinetic_force_n, p.stribeck_velocity_m_s,
+                  p.form_factor, p.viscosity_n_s_m)
+
+
+def _force(speed: np.ndarray, sign: np.ndarray, breakaway_n: float, kinetic_n: float, stribeck_m_s: float,
+           form_factor: float, viscosity_n_s_m: float) -> np.ndarray:
+    """Eq. (4) of |v| and sign(v) given apart (the fit's cost evaluates it on fixed speeds)."""
+    magnitude = (kinetic_n + (breakaway_n - kinetic_n) * np.exp(-((speed / stribeck_m_s) ** form_factor))
+                 + viscosity_n_s_m * speed)
+    return np.asarray(sign * magnitude, dtype=float)
 
 
 def fit_stribeck(speed_m_s: np.ndarray, force_n: np.ndarray, max_force_n: float, max_speed_m_s: float,
@@ -59,8 +65,10 @@ def fit_stribeck(speed_m_s: np.ndarray, force_n: np.ndarray, max_force_n: float,
     def params(theta: np.ndarray) -> StribeckParams:
         return StribeckParams(theta[0], theta[0] * theta[1], *theta[2:])
 
-    def cost(theta: np.ndarray) -> float:
-        model = stribeck_force_n(v, params(theta))
+    speed, sign = np.abs(v), np.sign(v)
+
+    def cost(theta: np.ndarray) -> float:  # stribeck_force_n(v, params(theta)), without building the parameters
+        model = _force(speed, sign, theta[0], theta[0] * theta[1], theta[2], theta[3], theta[4])
         return float(np.sum(((model - f) / f) ** 2))
 
     bounds = [(1e-3 * max_force_n, max_force_n), (1e-3, 1.0),
