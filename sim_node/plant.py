@@ -6,7 +6,8 @@ the friction is applied (sim_node.friction; Coulomb and viscous parts are MuJoCo
 damping), and MuJoCo steps, the whole cycle in one compiled loop (sim_node.cycle_kernel). Once per control
 cycle the bridge modes are set for the Y position (c(a) = c0/Q(a), m(a) = m0/Q(a), sim_node.mjcf). The
 output holds the sensors at t_k+1 (sim_node.sensors, with the injected faults of sim_node.faults) and tcp_true
-at every physics step of (t_k, t_k+1].
+at every physics step of (t_k, t_k+1]. `run` is K such steps of an open-loop command sequence at once (the same
+numbers, no per-cycle objects: identification runs).
 """
 
 from __future__ import annotations
