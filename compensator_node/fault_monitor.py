@@ -22,7 +22,7 @@ says which rows the update may use. Five tests:
    extrapolation by more than `jump_margin` × the fault-free maximum of |Δ²(scale − p*)| / (A_k + a_0) per axis
    (A_k the envelope of the innovation test below: the setpoint's steps of a* T² set Δ² in motion) is left out
    (WARN, kind outlier) and replaced by the extrapolation; a second one in a row (a step that stays) excludes the
-   row (ERROR).
+   row (ERROR). Off by default (`jump_margin` inf) until its bound is measured off the bridge centre.
 4. Low band. The part of each reading the commanded motion does not explain, in the band below the structure's
    modes, where the machine follows its command and model mismatch is small: ρ = L(scale − p*) for the scale,
    L(specific force − a* (− g on z)) for the accelerometer, L(current − F_fit(v)/K_M − g a*) for the current
@@ -91,7 +91,10 @@ class MonitorSettings:
     # the largest fault-free |Δ²(scale − p*)| / (A + a_0) per cycle: x 0.68, y 0.61 µm per m/s² (absolute: 12.2,
     # 7.8 µm; an absolute bound of 3 × those tripped on the corner r2 at 50 m/min, fault-free)
     jump_scale_s2: Axes3 = (0.68e-6, 0.62e-6, 0.62e-6)
-    jump_margin: float = 3.0
+    # off (inf) by default: these figures come from the bridge centre only, and 3 × them tripped on the fault-free
+    # mousehole at y = ±0.8 m (x moved 70.3 µm off its extrapolation against a 27.9 µm bound: the scale excluded,
+    # kalman_acc_scheduled 54.8 µm instead of 16.3); measure it over the bridge positions before turning it on
+    jump_margin: float = math.inf
     band_hz: float = 5.0
     band_margin: float = 2.5
     # the largest fault-free |ρ| per axis: scale x, y 20.9, 74.9 µm (friction +30 %); accelerometer x 0.465
