@@ -87,6 +87,7 @@ def _freeze_during_run(tmp_path: Path, freeze_s: float | None) -> tuple[dict[str
     return outcome, bag
 
 
+@pytest.mark.slow  # 20 s: the beyond-timeout case stays in CI
 def test_a_node_frozen_below_the_lockstep_timeout_is_waited_for(tmp_path: Path) -> None:
     outcome, bag = _freeze_during_run(tmp_path, TIMEOUT_S / 3)
     assert outcome == {"ok": True}

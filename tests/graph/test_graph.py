@@ -224,7 +224,8 @@ def test_a_killed_recorder_is_reported_as_a_cut_bag_and_up_to_which_cycle(tmp_pa
     assert not run_dir.exists()
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize("sig", [pytest.param(signal.SIGINT, marks=pytest.mark.slow), signal.SIGTERM],
+                         ids=["SIGINT", "SIGTERM"])  # one handler: SIGINT in the slow tier (CI time)
 def test_a_stop_signal_to_the_launcher_stops_the_run_cleanly(tmp_path: Path, ros_log_dir: Path,
                                                              sig: signal.Signals) -> None:
     """`hybridpos run` as the user starts it: SIGTERM stops it as Ctrl-C does, with the same message, and

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
 from mcap.reader import make_reader
 
 from compensator_node.strategy import StrategySettings
@@ -24,6 +25,7 @@ def _first_receipt_ns(bag: Path, topic: str) -> int:
     raise AssertionError(f"no {topic} in {bag}")
 
 
+@pytest.mark.slow  # reads 500 000 lines first: 35 s
 def test_a_slowly_read_program_runs_past_the_first_setpoint(tmp_path: Path) -> None:
     config = load_config(overrides={"timing": {"lockstep_timeout_s": LOCKSTEP_TIMEOUT_S}})
     program = tmp_path / "slow_corner.ngc"

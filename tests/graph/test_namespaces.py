@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 from rosbags.typesys import Stores, get_typestore
 
 from compensator_node.strategy import StrategySettings
@@ -25,6 +26,7 @@ PROGRAM = PROGRAM_DIR / "corner_r5.ngc"
 STORE = get_typestore(Stores.ROS2_JAZZY)
 
 
+@pytest.mark.slow  # two graphs at once, 40 s; by-hand namespaced nodes and the live view stay in CI
 def test_two_machines_in_one_domain_do_not_hear_each_other(tmp_path: Path) -> None:
     config = load_config()
     lease = DomainLease()
