@@ -73,13 +73,16 @@ class KalmanTuning:
         """The tuning in `settings`."""
         return cls(**{f.name: getattr(settings, f.name) for f in fields(cls)})
 
+    @classmethod
+    def names(cls, signal: str) -> tuple[str, str, str]:
+        """The settings (σ_u, q_d, q_β) of the strategies on `signal` ("acc" or "current")."""
+        input_std, force_step, bias_step = (f.name for f in fields(cls) if f.name.startswith(f"kalman_{signal}_"))
+        return input_std, force_step, bias_step
+
     def noise(self, signal: str) -> tuple[float, float, float]:
         """(σ_u, q_d, q_β) of the strategies on `signal` ("acc" or "current")."""
-        if signal == "acc":
-            return (self.kalman_acc_input_std_m_s2, self.kalman_acc_force_step_std_m,
-                    self.kalman_acc_bias_step_std_m_s2)
-        return (self.kalman_current_input_std_m_s2, self.kalman_current_force_step_std_m,
-                self.kalman_current_bias_step_std_a)
+        input_std, force_step, bias_step = (getattr(self, name) for name in self.names(signal))
+        return input_std, force_step, bias_step
 
 
 DEFAULT_TUNING = KalmanTuning.of(StrategySettings())

@@ -387,6 +387,7 @@ def _case_parameters(choice: dict[str, Any], base: MachineConfig) -> dict[str, A
     generated = program.kind != "file"
     at = choice.get("at_mm", (0.0, 0.0))
     split = strategy == "frequency_split"
+    tuned = KalmanTuning.names(KALMAN_SIGNALS[strategy]) if strategy in KALMAN_SIGNALS else ()
     noise = choice.get("noise_enabled", base.sensors.noise_enabled)
     params = {
         "strategy": strategy, "program": program.label, "program_kind": program.kind,
@@ -396,8 +397,8 @@ def _case_parameters(choice: dict[str, Any], base: MachineConfig) -> dict[str, A
         "cutoff_frequency_hz": float(choice.get("cutoff_frequency_hz", StrategySettings.cutoff_frequency_hz))
         if split else None,
         "filter_order": int(choice.get("filter_order", StrategySettings.filter_order)) if split else None,
-        **{name: float(choice.get(name, getattr(StrategySettings, name)))
-           if name.startswith(f"kalman_{KALMAN_SIGNALS.get(strategy)}_") else None for name in TUNING_PARAMETERS},
+        **{name: float(choice.get(name, getattr(StrategySettings, name))) if name in tuned else None
+           for name in TUNING_PARAMETERS},
         "noise_enabled": noise, "seed": choice.get("seed", base.sensors.seed) if noise else None,
         **{name: value for name, value in choice.items() if name.startswith(CONFIG_PREFIX)},
     }
