@@ -15,9 +15,10 @@ replay sets those values on the re-run node before it publishes that cycle's inp
 the same cycle boundary.
 
 Lockstep, cycle k: publish the recorded inputs stamped t_k (with /clock when recorded), then wait until
-every output stamped t_k is back; a node that does not answer within `timeout_s` ends the replay naming
-the stamp (RunFailed, exit 1). This order suits every node: sim_node's outputs at t_k follow its inputs
-at t_k−1, scanner_node's use the scanner command of t_k−1, the others' use inputs stamped t_k.
+every output stamped t_k is back; a node that does not answer within `timeout_s` (the first cycle: at least
+startup_timeout_s, as in the graph) ends the replay naming the stamp (RunFailed, exit 1). This order suits
+every node: sim_node's outputs at t_k follow its inputs at t_k−1, scanner_node's use the scanner command of
+t_k−1, the others' use inputs stamped t_k.
 Open loop (`rate`): inputs go out at `rate` × real time without waiting; outputs are recorded as they come.
 
 The new bag holds every recorded topic as recorded, the node's outputs under /replay/..., and what the
@@ -61,6 +62,7 @@ from hybridpos.launcher import (
     ros_args,
     stop,
 )
+from hybridpos.run_failure import keep_logs
 
 REPLAY_NODE_NAME = "hybridpos_replay"
 REPLAY_DIAGNOSTICS = replace(contract.DIAGNOSTICS, name=contract.replay_name(contract.DIAGNOSTICS))
@@ -166,7 +168,6 @@ class ReplayResult:
     cycles: int
     replayed: dict[str, int]  # /replay/... topic -> messages recorded
     wall_time_s: float
-    log_path: Path
 
 
 def default_out_path(bag: Path, node: str) -> Path:
@@ -188,7 +189,26 @@ def replay(bag: str | Path, node: str, *, out_path: Path | None = None, rate: fl
     out_path = out_path or default_out_path(bag, node)
     if out_path.resolve() == bag.resolve():
         raise BadInputError(f"--out {out_path} is the bag being replayed; choose another path")
-    work = Path(tempfile.mkdtemp(prefix="hybridpos-replay-"))
+    with tempfile.TemporaryDirectory(prefix="hybridpos-replay-") as tmp:  # removed on every exit path
+        try:
+            return _replay(bag, node, plan, out_path, rate, user_ros_args, timeout_s, progress, Path(tmp))
+        except (RunFailed, BadInputError) as exc:  # its message names the node's log: keep it
+            raise type(exc)(_with_kept_logs(str(exc), Path(tmp))) from None
+
+
+def _with_kept_logs(message: str, work: Path) -> str:
+    """`message` naming the copy of `work` kept in ROS's log directory instead of `work` itself."""
+    if str(work) not in message:
+        return message
+    try:
+        return message.replace(str(work), str(keep_logs(work)))
+    except OSError as exc:
+        return f"{message}\n(the node's log could not be kept: {exc.strerror or exc})"
+
+
+def _replay(bag: Path, node: str, plan: ReplayPlan, out_path: Path, rate: float | None,
+            user_ros_args: Sequence[str], timeout_s: float | None, progress: Callable[[int, int], None] | None,
+            work: Path) -> ReplayResult:
     config = config_from_dict(parse_yaml(plan.info.attachments[CONFIG_ATTACHMENT].data.decode()),
                               f"{bag}: attached configuration")
     config_file = work / "config.yaml"
@@ -221,8 +241,7 @@ def replay(bag: str | Path, node: str, *, out_path: Path | None = None, rate: fl
         session = _Session(plan, child, writer, timeout_s, startup_s, progress)
         session.run(rate)
         wall = time.monotonic() - started
-    return ReplayResult(out_path, len(plan.stamps_ns), {name: len(s) for name, s in session.answered.items()}, wall,
-                        child.log_path)
+    return ReplayResult(out_path, len(plan.stamps_ns), {name: len(s) for name, s in session.answered.items()}, wall)
 
 
 class _Session:
@@ -294,8 +313,9 @@ class _Session:
                 data = self.plan.inputs[name].get(t_ns)
                 if data is not None:
                     pub.publish(data)
-            if rate is None or k == len(stamps) - 1:
-                self._await_answer(executor, t_ns, stamps[k - 1] if k else None)
+            if rate is None or k == len(stamps) - 1:  # the first answer may come after the node's start-up
+                self._await_answer(executor, t_ns, stamps[k - 1] if k else None,
+                                   max(self.startup_s, self.timeout_s) if k == 0 else self.timeout_s)
             if self.progress:
                 self.progress(k + 1, len(stamps))
 
@@ -315,7 +335,7 @@ class _Session:
             raise RunFailed(f"{self.plan.io.node} refused the parameters recorded at stamp {t_ns} ns: "
                             f"{'; '.join(refused)}")
 
-    def _await_answer(self, executor: object, t_ns: int, previous_ns: int | None) -> None:
+    def _await_answer(self, executor: object, t_ns: int, previous_ns: int | None, timeout_s: float) -> None:
         expected = self.plan.expected(t_ns)
 
         def missing() -> list[str]:
@@ -324,10 +344,10 @@ class _Session:
         def stopped() -> str:
             last = "no cycle" if previous_ns is None else f"stamp {previous_ns} ns"
             return (f"{self.plan.io.node} stopped answering at stamp {t_ns} ns "
-                    f"({contract.ns_to_seconds(t_ns):.6f} s): no {', '.join(missing())} within {self.timeout_s:g} s "
+                    f"({contract.ns_to_seconds(t_ns):.6f} s): no {', '.join(missing())} within {timeout_s:g} s "
                     f"(it answered up to {last}); log: {self.child.log_path}")
 
-        self._spin_until(executor, lambda: not missing(), self.timeout_s, stopped)
+        self._spin_until(executor, lambda: not missing(), timeout_s, stopped)
 
     def _spin_until(self, executor: object, done: Callable[[], bool], timeout_s: float | None,
                     why: Callable[[], str]) -> None:

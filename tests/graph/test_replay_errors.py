@@ -5,6 +5,7 @@ The bags come from the batch engine (the same topics, stamps and payloads as a R
 
 from __future__ import annotations
 
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -41,6 +42,23 @@ def copy_bag(src: Path, dst: Path, *, drop: tuple[contract.Topic, ...] = (), met
     return dst
 
 
+@pytest.fixture
+def made_folders(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> list[Path]:
+    """The temporary folders made during the test (they must be gone at its end); ROS's log directory in the
+    test's folder."""
+    made: list[Path] = []
+    make = tempfile.TemporaryDirectory
+
+    def recorded(*args, **kwargs):  # type: ignore[no-untyped-def]
+        folder = make(*args, **kwargs)
+        made.append(Path(folder.name))
+        return folder
+
+    monkeypatch.setattr(tempfile, "TemporaryDirectory", recorded)
+    monkeypatch.setenv("ROS_LOG_DIR", str(tmp_path / "ros_log"))
+    return made
+
+
 def replay_cli(bag: Path, tmp_path: Path, *extra: str) -> int:
     return cli.main(["replay", str(bag), "--node", contract.COMPENSATOR, "--out", str(tmp_path / "out.mcap"), *extra])
 
@@ -60,19 +78,24 @@ def test_a_bag_of_another_contract_version_is_refused(batch_bag: Path, tmp_path:
         capsys.readouterr().err)
 
 
-def test_a_node_that_stops_answering_ends_the_replay_with_the_stamp(batch_bag: Path, tmp_path: Path,
-                                                                    capsys) -> None:  # type: ignore[no-untyped-def]
+def test_a_node_that_stops_answering_ends_the_replay_with_the_stamp(batch_bag: Path, tmp_path: Path,  # type: ignore[no-untyped-def]
+                                                                    made_folders: list[Path], capsys) -> None:
     # the node's own last cycle is 50 ms (the user's parameter wins over the restored stop time)
     assert replay_cli(batch_bag, tmp_path, "--timeout-s", "1", "--ros-args", "-p", "stop_time_s:=0.05") == 1
     err = capsys.readouterr().err
     assert "compensator_node stopped answering at stamp 51000000 ns (0.051000 s)" in err
     assert "(it answered up to stamp 50000000 ns)" in err
+    log = Path(err.split("log: ")[1].split()[0])  # the node's log, kept in ROS's log directory
+    assert log.parent.parent == tmp_path / "ros_log" and log.name == "compensator_node.log" and log.stat().st_size
+    assert made_folders and not any(f.exists() for f in made_folders)  # the replay's own folder is gone
     info = open_bag(tmp_path / "out.mcap")  # the bag is closed, with what the node answered
     assert not info.cut and info.topics["/replay/machine/command"].count == 51
 
 
-def test_open_loop_replay_records_every_answer(batch_bag: Path, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+def test_open_loop_replay_records_every_answer(batch_bag: Path, tmp_path: Path, made_folders: list[Path],  # type: ignore[no-untyped-def]
+                                               capsys) -> None:
     assert replay_cli(batch_bag, tmp_path, "--rate", "2") == 0
+    assert made_folders and not any(f.exists() for f in made_folders)  # the replay's folder is removed
     info = open_bag(tmp_path / "out.mcap")
     cycles = info.topics[contract.SETPOINT.name].count
     assert info.metadata["replay_mode"] == "open_loop_x2"

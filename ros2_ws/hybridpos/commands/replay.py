@@ -48,7 +48,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.add_argument("--rate", type=float, help="open loop: publish at RATE x real time without waiting")
     p.add_argument("--out", type=Path, help="the new bag (default: BAG's stem + _replay_NODE.mcap)")
     p.add_argument("--timeout-s", type=float, help="wait this long for each cycle's answer (default: the "
-                   "recorded timing.lockstep_timeout_s)")
+                   "recorded timing.lockstep_timeout_s; the first cycle's at least its startup_timeout_s)")
     p.add_argument("--ros-args", nargs=argparse.REMAINDER, default=[], metavar="ARG",
                    help="ROS arguments for the node, after the restored ones (e.g. -p strategy:=none)")
     p.set_defaults(func=handle)
