@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -10,6 +11,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from compensator_node.strategy import StrategySettings
 from hybridpos import cdrread, contract, engine, rosengine
+from hybridpos import replay as replay_module
 from hybridpos.bagexport import write_bag
 from hybridpos.bagio import load_recording, open_bag
 from hybridpos.bagwriter import CONFIG_ATTACHMENT
@@ -72,7 +74,24 @@ def test_batch_bag_of_the_varied_machine_equals_the_ros_bag(ros_run: RosRun, tmp
     assert np.max(np.abs(recorded.tcp_true.points_m - nominal.tcp_true.points_m)) > 1e-6
 
 
-def test_replayed_compensator_gets_the_nominal_configuration(ros_run: RosRun, tmp_path: Path) -> None:
+class _KeptFolder:
+    """Stands in for tempfile.TemporaryDirectory: the replay's folder stays, to be read after it."""
+
+    def __init__(self, folder: Path) -> None:
+        folder.mkdir()
+        self.name = str(folder)
+
+    def __enter__(self) -> str:
+        return self.name
+
+    def __exit__(self, *exc: object) -> None:
+        return None
+
+
+def test_replayed_compensator_gets_the_nominal_configuration(ros_run: RosRun, tmp_path: Path,
+                                                             monkeypatch: pytest.MonkeyPatch) -> None:
+    kept = SimpleNamespace(TemporaryDirectory=lambda **_: _KeptFolder(tmp_path / "replay_folder"))
+    monkeypatch.setattr(replay_module, "tempfile", kept)
     result = replay(ros_run.bag_path, contract.COMPENSATOR, out_path=tmp_path / "replay.mcap")
     args = open_bag(result.out_path).metadata["replay_ros_args"].split()
     config_file = Path(next(a for a in args if a.startswith("config_file:=")).split(":=", 1)[1])
