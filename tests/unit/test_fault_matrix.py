@@ -13,6 +13,7 @@ from hybridpos.model_cache import ensure_models
 from hybridpos.run_integrity import run_integrity
 from hybridpos.study.cases import case_program
 from hybridpos.study.robustness import Variation, study_groups
+from scanner_node.scanner import STUCK_TOLERANCE_M
 
 UNUSED = {"kalman_acc": "drive_current", "kalman_current": "accelerometer"}
 HARMLESS = 2.0  # × the fault-free run's max contour error: a fault that costs less may be absorbed unreported
@@ -40,8 +41,11 @@ def test_every_fault_kind_on_every_signal_and_axis_ends_as_documented() -> None:
         signal, axis, kind = r["case"].split()[:3]
         if signal == UNUSED[r["strategy"]]:  # the strategy does not read it: nothing changes
             assert (r["outcome"], r["detected_as"], r["max_contour_um"]) == ("completed", "", r["nominal_um"]), label
-        if signal == "scanner" and axis in "xy":
+        if signal == "scanner" and (axis in "xy" or r["outcome"] == "failed"):
             assert r["outcome"] == "failed" and r["latency_ms"] <= 20.0, label
+        elif signal == "scanner":  # z: kalman_acc's command moves 0.09 µm after mid-notch, below the head's tolerance
+            assert (r["outcome"], r["reported"]) == ("completed", ""), label  # of STUCK_TOLERANCE_M: nothing to see
+            assert abs(r["max_contour_um"] - r["nominal_um"]) <= STUCK_TOLERANCE_M * 1e6, label  # and nothing lost
         if kind == "nan" and signal != UNUSED[r["strategy"]]:
             assert r["detected_as"] == f"{signal} {axis} nan" and r["latency_ms"] == 0.0, label
 

@@ -9,7 +9,7 @@ import pytest
 from hybridpos.config import load_config
 from hybridpos.errors import RunFailed
 from hybridpos.pva import Pva, PvaSegment
-from scanner_node.scanner import Scanner, ScannerFault
+from scanner_node.scanner import STUCK_TOLERANCE_M, Scanner, ScannerFault
 from sim_node.faults import SensorFaults, SensorReadings
 from sim_node.plant import Plant
 
@@ -115,6 +115,23 @@ def test_a_stuck_scanner_axis_stays_where_it_is_and_stops_the_run_naming_axis_an
                                            r"3600000 ns \(cycle stamped 4000000 ns\); controlled stop") as caught:
         _scanner_step(scanner, 3, 3e-4)
     assert (caught.value.axis, caught.value.kind, caught.value.stamp_ns) == ("x", "stuck", 4_000_000)
+
+
+def test_a_stuck_scanner_axis_asked_to_stay_within_the_tolerance_is_no_fault_and_one_step_beyond_is() -> None:
+    """The head's position-error monitor sees a stuck axis only once the command leaves where it stuck: kalman_acc's
+    scanner z moves 0.09 µm after mid-notch on the mousehole, so its stuck z is no fault and costs nothing."""
+    config = load_config(overrides={"faults": [{"signal": "scanner", "axis": "z", "kind": "stuck", "start_s": 0.0015}]})
+
+    def step(scanner: Scanner, k: int, z_m: float) -> object:
+        command = PvaSegment(k * T_NS, 1e-3, Pva(np.array([0, 0, z_m]), np.zeros(3), np.zeros(3)),
+                             Pva(np.array([0, 0, z_m]), np.zeros(3), np.zeros(3)))
+        return scanner.step(command, 1e-4 * (np.arange(1, 11) - 10), np.zeros((10, 3)))
+
+    scanner = Scanner(config)
+    for k in range(6):
+        step(scanner, k, 0.9 * STUCK_TOLERANCE_M * min(k, 3) / 3)
+    with pytest.raises(ScannerFault, match="scanner axis scan_z stuck"):
+        step(scanner, 6, 2.0 * STUCK_TOLERANCE_M)
 
 
 def test_a_non_finite_scanner_command_is_a_controlled_stop() -> None:
