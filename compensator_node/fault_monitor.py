@@ -2,7 +2,7 @@
 
 Each axis' estimator has two measurement rows: 0 the linear scale, 1 the accelerometer (kalman_acc) or the drive
 current (kalman_current). `FaultMonitor.check` tests both rows every cycle, before the estimator's update, and
-says which rows the update may use. Five tests:
+says which rows the update may use. Six tests:
 
 1. Non-finite. A NaN/inf reading is left out of the update (bridged by the prediction; WARN, kind nan) for at
    most `max_hold_cycles` cycles; then the row is excluded (ERROR, kind nan) until it has been finite for
@@ -39,9 +39,21 @@ says which rows the update may use. Five tests:
    (ERROR). ε per kind of row and axis (`MonitorSettings`) is the largest |ν| / (A + a_0) measured on fault-free
    runs of the robustness study's machines, so a fault is flagged only beyond the worst model mismatch seen;
    smaller ones are absorbed by the filter's disturbance and bias states.
-Kinds: the flat line says `stuck`; the jump, low-band and innovation tests cannot tell bias, drift, gain and delay
-apart, so they say `inconsistent` (`stuck` when the reading has also been flat for `flat_run_cycles`), and an
-isolated outlier `outlier`.
+6. Response (the drive current). The drive's current answers a change of the commanded acceleration in the same
+   cycle (its feedforward): regressing the current's second difference Δ²i on that of the command, g Δ²a*, with
+   forgetting λ = exp(−T / `response_window_s`),
+       N_k = λ N_k−1 + Δ²i_k Δ²a*_k,   D_k = λ D_k−1 + (Δ²a*_k)²,   h = N / (g D),
+   over the samples the innovation test accepted and below 95 % of the current limit, gives the same-cycle
+   response h: 0.44…0.89 fault-free, 0 for a current late by a cycle or more (its answer comes τ later). Tested
+   while D ≥ `response_step_m_s2`² (a step of the commanded jerk, not a rapid's or an arc's slow change); h below
+   `response_min` excludes the row (ERROR, kind delay; the window's cycles re-run without it). A late
+   current is otherwise hard to tell from model mismatch: its residual −τ di/dt looks like the lag the fixed
+   models miss off the bridge centre (the innovation lags the commanded rate by up to 25 ms there, fault-free).
+   The accelerometer has no such test: the head's acceleration answers the command through the structure, not in
+   the same cycle (fault-free h ≈ 0).
+Kinds: the flat line says `stuck`, the response test `delay`; the jump, low-band and innovation tests cannot tell
+bias, drift, gain and delay apart, so they say `inconsistent` (`stuck` when the reading has also been flat for
+`flat_run_cycles`), and an isolated outlier `outlier`.
 An excluded row stays out for the rest of the run (a non-finite one until re-admitted). The samples of the
 cycles in which the fault was already visible (the flat run, the low band's rise, the innovation window) reached
 the estimator before the test could tell: `onset_cycles` of the event says how many, and the strategy re-runs
@@ -115,6 +127,11 @@ class MonitorSettings:
     allowance_accelerometer: Axes3 = (0.06, 3.0, 0.17)
     allowance_current_a: Axes3 = (4.2, 3.0, 52.0)
     readmit_cycles: int = 20
+    response_window_s: float = 0.05
+    response_step_m_s2: float = 0.5  # Δ²a* per cycle: a cutting jerk step is 2, a rapid's 0.2
+    # the least fault-free h (D at its least) over the robustness study and the mousehole and r18 corner at
+    # 50 m/min at y = 0, ±0.8 m: x 0.32 (the mousehole at 0.614 s), y 0.38; a current 2 ms late gives h ≈ 0
+    response_min: float = 0.16
 
 
 @dataclass(frozen=True)
@@ -147,6 +164,9 @@ class _Row:
     jump_limit: float = 0.0  # the bound of |Δ²(scale − p*)| per m/s² of A + a_0 (0: no jump test, the second row)
     jump_last: list[float] = field(default_factory=list)  # the last two accepted (or extrapolated) scale − p*
     jump_outlier: bool = False
+    response: bool = False  # the response test applies (the drive current)
+    response_sums: tuple[float, float] = (0.0, 0.0)  # (N, D)
+    history: tuple[float, float] = (math.nan, math.nan)  # the readings of the last two cycles
     previous: float = math.nan
     cusum: float = 0.0
     flat_run: int = 0
@@ -163,6 +183,7 @@ class _Row:
 class _Axis:
     rows: tuple[_Row, _Row]
     a_filtered: float = math.nan  # a*_f
+    a_commands: tuple[float, float] = (math.nan, math.nan)  # a* of the last two cycles
     p_previous: float = math.nan
     envelope: float = 0.0  # A
 
@@ -188,12 +209,14 @@ class FaultMonitor:
         self._axes = {a: _Axis((_Row(SCALE, epsilon_scale[a], s.flat_scale_m, low_pass(),
                                      s.band_margin * s.band_scale_m[a], jump_limit=s.jump_margin * s.jump_scale_s2[a]),
                                 _Row(second_signal, epsilon[a], flat * g, low_pass(), s.band_margin * band[a] * g,
-                                     g, saturation, g if current else 0.0)))
+                                     g, saturation, g if current else 0.0, response=current)))
                       for a, (g, saturation) in axes.items()}
         self._lowpass = math.exp(-2.0 * math.pi * s.command_lowpass_hz * period_s)
         self._envelope_decay = math.exp(-period_s / s.envelope_s)
         self._q_bound = float(chi2.isf(s.false_alarm_probability, 1))
         self._t_bound = float(chi2.isf(s.false_alarm_probability, s.window_cycles))
+        self._response_decay = math.exp(-period_s / s.response_window_s)
+        self._response_cycles = round(s.response_window_s / period_s)
         self.events: list[FaultEvent] = []
 
     def onset_cycles(self, axis: int, stamp_ns: int) -> int:
@@ -224,6 +247,8 @@ class FaultMonitor:
         ax.a_filtered = (a_cmd_m_s2 if math.isnan(a_previous)
                          else self._lowpass * a_previous + (1.0 - self._lowpass) * a_cmd_m_s2)
         ax.p_previous = p_cmd_m
+        (a1, a2), ax.a_commands = ax.a_commands, (a_cmd_m_s2, ax.a_commands[0])
+        command_step = a_cmd_m_s2 - 2.0 * a1 + a2  # Δ²a* (nan for the first two cycles)
         ax.envelope = max(abs(a_cmd_m_s2), ax.envelope * self._envelope_decay)
         second = ax.rows[1]
         counted = (speed_m_s > s.moving_speed_m_s and not math.isnan(a_previous)
@@ -236,7 +261,7 @@ class FaultMonitor:
         return tuple(i for i, row in enumerate(ax.rows)
                      if self._row_usable(row, AXES[axis], stamp_ns, readings[i], implied[i], unexplained[i],
                                          innovation[i], innovation_variance[i] + (row.allowance * allowance) ** 2,
-                                         allowance))
+                                         allowance, command_step))
 
     def _report(self, row: _Row, axis: str, stamp_ns: int, kind: str | None, level: int, test: str,
                 what: str, onset_cycles: int = 0) -> None:
@@ -244,8 +269,9 @@ class FaultMonitor:
                                       onset_cycles))
 
     def _row_usable(self, row: _Row, axis: str, stamp_ns: int, reading: float, implied: float, unexplained: float,
-                    nu: float, variance: float, motion_m_s2: float) -> bool:
+                    nu: float, variance: float, motion_m_s2: float, command_step: float) -> bool:
         previous, row.previous = row.previous, reading
+        history, row.history = row.history, (reading, row.history[0])
         if not math.isfinite(reading):
             return self._nonfinite(row, axis, stamp_ns)
         if row.excluded:
@@ -270,7 +296,8 @@ class FaultMonitor:
             return False
         if math.isfinite(unexplained) and not self._band_ok(row, axis, stamp_ns, unexplained):
             return False
-        return self._innovation_ok(row, axis, stamp_ns, nu, variance)
+        return (self._innovation_ok(row, axis, stamp_ns, nu, variance)
+                and (not row.response or self._response_ok(row, axis, stamp_ns, reading, history, command_step)))
 
     def _nonfinite(self, row: _Row, axis: str, stamp_ns: int) -> bool:
         row.finite_again = 0
@@ -368,3 +395,25 @@ class FaultMonitor:
                          "included); left out of the estimate", len(window) - 1)
             return False
         return True
+
+    def _response_ok(self, row: _Row, axis: str, stamp_ns: int, reading: float, history: tuple[float, float],
+                     command_step: float) -> bool:
+        """The same-cycle response h of the current to the command at or above its bound while D is large enough
+        to tell; below it the row is excluded."""
+        reading_step = reading - 2.0 * history[0] + history[1]
+        if (not math.isfinite(reading_step + command_step)
+                or max(abs(reading), abs(history[0]), abs(history[1])) >= row.saturation):
+            return True
+        decay = self._response_decay
+        num, den = row.response_sums
+        row.response_sums = num, den = (decay * num + reading_step * command_step,
+                                        decay * den + command_step * command_step)
+        s = self.settings
+        if den < s.response_step_m_s2 ** 2 or num >= s.response_min * row.gain * den:
+            return True
+        row.excluded = "response"
+        kind = "stuck" if row.flat_run >= s.flat_run_cycles else "delay"
+        self._report(row, axis, stamp_ns, kind, 2, row.excluded,
+                     f"late: answers a step of the commanded acceleration with {num / (row.gain * den):.2g} of it in "
+                     f"the same cycle (bound {s.response_min:g}); left out of the estimate", self._response_cycles)
+        return False

@@ -2,8 +2,9 @@
 machines (the robustness study's variations, a mode ramp during the cut included) reports no fault, with the fixed
 and the adaptive kalman_acc; a stuck accelerometer degrades within the target (fixed and adaptive), a NaN burst on
 the scale is bridged, left out and re-admitted, a drive current spike stays within 2x of kalman_current's nominal,
-a stuck scanner axis stops the run with everything up to the stop in the bag. The full matrix, the noise-off
-targets and the whole variation study are in the slow tier (test_fault_matrix.py).
+a late drive current is reported as a delay, a stuck scanner axis stops the run with everything up to the stop in
+the bag. The full matrix, the noise-off targets, the whole variation study and the off-centre programs are in the
+slow tier (test_fault_matrix.py).
 
 The models are the cache's (identified first when it lacks them, as `hybridpos run` does)."""
 
@@ -78,14 +79,28 @@ def test_a_gain_a_delay_and_a_drift_that_spoil_the_cut_are_reported_and_the_run_
     # drift 293 µm after 87 ms
 
 
-def test_a_drive_current_spike_stays_within_twice_the_nominal_of_kalman_current(config) -> None:  # type: ignore[no-untyped-def]
-    current = StrategySettings("kalman_current")
+CURRENT = StrategySettings("kalman_current")
+
+
+@pytest.fixture(scope="module")
+def current_nominal_um(config) -> float:  # type: ignore[no-untyped-def]
     ensure_models(config, "kalman_current")
-    nominal = run_case(None, current, config)
+    nominal = run_case(None, CURRENT, config)
     assert (nominal.outcome, nominal.reported) == ("completed", "")
-    row = run_case(FaultCase("drive_current", "x", "spike", 50.0), current, config, nominal.max_contour_um)
+    return nominal.max_contour_um  # measured 43.7 µm
+
+
+def test_a_drive_current_spike_stays_within_twice_the_nominal_of_kalman_current(config, current_nominal_um) -> None:  # type: ignore[no-untyped-def]
+    row = run_case(FaultCase("drive_current", "x", "spike", 50.0), CURRENT, config, current_nominal_um)
     assert (row.exit_code, row.run_complete, row.nothing_lost) == (0, True, True)
-    assert row.max_contour_um <= 2.0 * nominal.max_contour_um  # required
+    assert row.max_contour_um <= 2.0 * current_nominal_um  # required
+
+
+def test_a_late_drive_current_is_reported_as_a_delay_and_the_run_degrades(config, current_nominal_um) -> None:  # type: ignore[no-untyped-def]
+    row = run_case(FaultCase("drive_current", "x", "delay", 0.005), CURRENT, config, current_nominal_um)
+    assert (row.exit_code, row.outcome, row.run_complete, row.nothing_lost) == (0, "degraded", True, True)
+    assert row.detected_as == "drive_current x delay" and row.latency_s <= 0.07  # measured 64 ms: the next jerk step
+    assert row.max_contour_um <= 200.0  # measured 151 µm (444 µm unreported before the response test)
 
 
 def test_a_stuck_scanner_axis_fails_the_run_with_every_cycle_up_to_the_stop_in_the_bag(config, nominal_um) -> None:  # type: ignore[no-untyped-def]

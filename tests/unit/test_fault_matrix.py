@@ -17,9 +17,6 @@ from scanner_node.scanner import STUCK_TOLERANCE_M
 
 UNUSED = {"kalman_acc": "drive_current", "kalman_current": "accelerometer"}
 HARMLESS = 2.0  # × the fault-free run's max contour error: a fault that costs less may be absorbed unreported
-# harmful and not reported, measured (the known limit, issue 13): neither the low band nor the innovation separates a
-# 5 ms late drive current from the robustness study's model mismatch
-UNREPORTED = {("kalman_current", "drive_current x delay 0.005")}
 
 
 @pytest.mark.slow
@@ -34,9 +31,7 @@ def test_every_fault_kind_on_every_signal_and_axis_ends_as_documented() -> None:
         if r["outcome"] == "degraded":
             assert "ERROR" in r["reported"], label  # degraded only after a fault left out (maybe another row's)
         harmful = r["max_contour_um"] is not None and r["max_contour_um"] > HARMLESS * r["nominal_um"]
-        if (r["strategy"], r["case"]) in UNREPORTED:
-            assert harmful and not r["detected_as"], label  # still the known limit (else: take it off the list)
-        elif harmful:
+        if harmful:
             assert r["detected_as"], f"{label}: {r['max_contour_um']:.0f} µm and not reported"
         signal, axis, kind = r["case"].split()[:3]
         if signal == UNUSED[r["strategy"]]:  # the strategy does not read it: nothing changes

@@ -1,6 +1,6 @@
 """The fault monitor (compensator_node.fault_monitor) on its own: flat line on real plant readings (noise off, the
 accelerometer quantised to 20 bits), standstill, non-finite bridging and re-admission, the innovation test, the
-fade and the reduced-measurement gain."""
+fade, the reduced-measurement gain and the drive current's response test."""
 
 from __future__ import annotations
 
@@ -145,3 +145,26 @@ def test_the_low_band_test_excludes_a_reading_that_leaves_the_commanded_motion_a
     assert (event.signal, event.kind, event.level, event.test) == ("accelerometer", "inconsistent", 2, "low band")
     assert rows[-1] == (0,) and monitor.excluded(0) == (False, True)
     assert 0 < event.onset_cycles < 100  # its rise above half the bound
+
+
+@pytest.mark.parametrize(("late_cycles", "jerk_m_s3", "detected"), [(0, 2000.0, False), (2, 2000.0, True),
+                                                                    (2, 200.0, False)],
+                         ids=["on time", "2 ms late", "2 ms late, a rapid's jerk: not tested"])
+def test_the_response_test_finds_a_drive_current_that_answers_the_command_late(late_cycles: int, jerk_m_s3: float,
+                                                                                 detected: bool) -> None:
+    """A current that follows g a* in the same cycle passes; one late by two cycles is a delay at the first step
+    of the commanded jerk (a* ramps to ±5 m/s² and back); a rapid's jerk steps are too small to tell."""
+    config = load_config()
+    monitor = _monitor(config, "drive_current")
+    g = second_row_scales(config, "current")[0][0]
+    rng = np.random.default_rng(3)
+    step = jerk_m_s3 * 1e-3  # Δa* per cycle
+    steps = np.repeat(step * np.array([1, 0, -1, -1, 0, 1]), round(5.0 / step))  # ramps of 5 m/s², holds
+    a = np.concatenate([np.zeros(50), np.cumsum(np.tile(steps, 3))])
+    current = g * np.concatenate([np.zeros(late_cycles), a])[: len(a)] + 0.05 * rng.normal(size=len(a))
+    for k, (a_k, i_k) in enumerate(zip(a, current)):
+        monitor.check(0, k * 1_000_000, (0.0, float(i_k)), (0.0, 0.0), (1.0, 1.0), 0.0, float(a_k), 0.0)
+    assert [(e.signal, e.kind, e.level, e.test) for e in monitor.events] == (
+        [("drive_current", "delay", 2, "response")] if detected else [])
+    if detected:
+        assert monitor.events[0].stamp_ns <= 52 * 1_000_000  # at the first step of the jerk
