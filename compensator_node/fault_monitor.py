@@ -22,7 +22,7 @@ says which rows the update may use. Six tests:
    extrapolation by more than `jump_margin` × the fault-free maximum of |Δ²(scale − p*)| / (A_k + a_0) per axis
    (A_k the envelope of the innovation test below: the setpoint's steps of a* T² set Δ² in motion) is left out
    (WARN, kind outlier) and replaced by the extrapolation; a second one in a row (a step that stays) excludes the
-   row (ERROR). Off by default (`jump_margin` inf) until its bound is measured off the bridge centre.
+   row (ERROR). On y and z only: off the bridge centre x's Δ² grows 4.4 × (see `jump_scale_s2`).
 4. Low band. The part of each reading the commanded motion does not explain, in the band below the structure's
    modes, where the machine follows its command and model mismatch is small: ρ = L(scale − p*) for the scale,
    L(specific force − a* (− g on z)) for the accelerometer, L(current − F_fit(v)/K_M − g a*) for the current
@@ -100,13 +100,13 @@ class MonitorSettings:
     flat_current_m_s2: float = 4.0  # × g; fault-free maximum 2.0 m/s² (the current follows a* without lag)
     command_lowpass_hz: float = 20.0
     moving_speed_m_s: float = 1e-3
-    # the largest fault-free |Δ²(scale − p*)| / (A + a_0) per cycle: x 0.68, y 0.61 µm per m/s² (absolute: 12.2,
-    # 7.8 µm; an absolute bound of 3 × those tripped on the corner r2 at 50 m/min, fault-free)
-    jump_scale_s2: Axes3 = (0.68e-6, 0.62e-6, 0.62e-6)
-    # off (inf) by default: these figures come from the bridge centre only, and 3 × them tripped on the fault-free
-    # mousehole at y = ±0.8 m (x moved 70.3 µm off its extrapolation against a 27.9 µm bound: the scale excluded,
-    # kalman_acc_scheduled 54.8 µm instead of 16.3); measure it over the bridge positions before turning it on
-    jump_margin: float = math.inf
+    # the largest fault-free |Δ²(scale − p*)| / (A + a_0) per cycle over the robustness study and the mousehole and
+    # r18 corner at 50 m/min at y = 0, ±0.8 m: y 0.61 (friction +30 %; 0.55 off-centre), z 0.04 µm per m/s². x: 0.68
+    # at the centre but 2.99 at y = ±0.8 m (41 µm on the mousehole, 64 µm on the corner; not tied to steps of a*),
+    # and 3 × that lets a 100 µm spike mid-notch through (bound 102 µm) into the extrapolation, whose next sample
+    # then excludes the scale (kalman_acc 73 µm, 9.1 µm with the innovation test bridging it): no jump test on x
+    jump_scale_s2: Axes3 = (math.inf, 0.62e-6, 0.62e-6)
+    jump_margin: float = 3.0
     band_hz: float = 5.0
     band_margin: float = 2.5
     # the largest fault-free |ρ| per axis: scale x, y 20.9, 74.9 µm (friction +30 %); accelerometer x 0.465
@@ -161,7 +161,7 @@ class _Row:
     saturation: float = math.inf  # |reading| at which it is flat by design (95 % of the current limit)
     inertial: float = 0.0  # the part g a* the measurement y still holds (the current's; the accelerometer's is out)
     band_rise: int = 0  # cycles since |ρ| was last below half its bound
-    jump_limit: float = 0.0  # the bound of |Δ²(scale − p*)| per m/s² of A + a_0 (0: no jump test, the second row)
+    jump_limit: float = math.inf  # the bound of |Δ²(scale − p*)| per m/s² of A + a_0 (inf: no jump test)
     jump_last: list[float] = field(default_factory=list)  # the last two accepted (or extrapolated) scale − p*
     jump_outlier: bool = False
     response: bool = False  # the response test applies (the drive current)
@@ -291,7 +291,7 @@ class FaultMonitor:
                          f"implies for {row.flat_run} cycles (CUSUM {row.cusum:.3g}); left out of the estimate",
                          row.flat_run)
             return False
-        if (row.jump_limit and math.isfinite(unexplained)
+        if (math.isfinite(row.jump_limit + unexplained)
                 and not self._jump_ok(row, axis, stamp_ns, unexplained, row.jump_limit * motion_m_s2)):
             return False
         if math.isfinite(unexplained) and not self._band_ok(row, axis, stamp_ns, unexplained):

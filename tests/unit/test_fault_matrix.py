@@ -1,5 +1,6 @@
 """Slow tier of the faults: the full fault matrix, the targets with noise on and off, and no fault on any fault-free
-run of the variation study (models from the cache, identified first when it lacks them)."""
+run of the variation study or of the off-centre programs (models from the cache, identified first when it lacks
+them)."""
 
 from __future__ import annotations
 
@@ -8,6 +9,8 @@ import pytest
 from compensator_node.strategy import StrategySettings
 from hybridpos import engine
 from hybridpos.bench.accuracy_faults import accuracy_rows_faults, fault_matrix_rows
+from hybridpos.bench.accuracy_scheduled import CASES, ROW_Y_M
+from hybridpos.bench.accuracy_scheduled import case_program as placed_program
 from hybridpos.config import load_config
 from hybridpos.model_cache import ensure_models
 from hybridpos.run_integrity import run_integrity
@@ -72,3 +75,23 @@ def test_no_fault_is_reported_on_any_fault_free_run_of_the_variation_study(strat
                 reported.append((case.key, machine.sensors.noise_enabled, integrity.outcome,
                                  [f"{f.signal} {f.axis} {f.kind}" for f in integrity.faults]))
     assert reported == []
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("strategy", ["kalman_acc", "kalman_acc_scheduled", "kalman_current",
+                                      "kalman_current_scheduled"])
+def test_no_fault_is_reported_on_the_fault_free_off_centre_programs(strategy: str) -> None:
+    """The mousehole at 21 m/min and the r18 corner at 50 m/min at y = ±0.8 m (`bench accuracy` scheduled): off the
+    bridge centre the machine differs most from the fixed models (there the scale jump test once tripped)."""
+    config = load_config()
+    ensure_models(config, strategy)
+    reported = []
+    for case in CASES:
+        for y_m in ROW_Y_M:
+            program = placed_program(case, y_m, config)
+            integrity = run_integrity(engine.run(program, StrategySettings(strategy), config).recording)
+            if integrity.faults or integrity.outcome != "completed":
+                faults = [f"{f.signal} {f.axis} {f.kind}" for f in integrity.faults]
+                reported.append((case, y_m, integrity.outcome, faults))
+    assert reported == []
+

@@ -1,6 +1,6 @@
 """The fault monitor (compensator_node.fault_monitor) on its own: flat line on real plant readings (noise off, the
 accelerometer quantised to 20 bits), standstill, non-finite bridging and re-admission, the innovation test, the
-fade, the reduced-measurement gain and the drive current's response test."""
+fade, the reduced-measurement gain, the y scale's jump test and the drive current's response test."""
 
 from __future__ import annotations
 
@@ -168,3 +168,20 @@ def test_the_response_test_finds_a_drive_current_that_answers_the_command_late(l
         [("drive_current", "delay", 2, "response")] if detected else [])
     if detected:
         assert monitor.events[0].stamp_ns <= 52 * 1_000_000  # at the first step of the jerk
+
+
+def test_the_jump_test_bridges_a_spike_and_excludes_a_step_of_the_y_scale_and_leaves_x_to_the_other_tests() -> None:
+    """y: a 50 µm spike is one outlier left out, a 50 µm step that stays a second one in a row; x has no jump test
+    (off the bridge centre its fault-free Δ² is 4.4 × the centre's)."""
+    config = load_config()
+
+    def run(axis: int, offsets: dict[int, float]) -> list[tuple[str, int, str]]:
+        monitor = _monitor(config)
+        for k in range(300):
+            error = 2e-6 * math.sin(0.01 * k) + offsets.get(k, offsets.get(-1, 0.0) if k > 200 else 0.0)
+            monitor.check(axis, k, (error, 0.0), (0.0, 0.0), (1.0, 1.0), 0.0, 0.0, 0.0, (error, 0.0))
+        return [(e.kind or "", e.level, e.test) for e in monitor.events]
+
+    assert run(1, {200: 50e-6}) == [("outlier", 1, "jump")]
+    assert run(1, {-1: 50e-6}) == [("outlier", 1, "jump"), ("inconsistent", 2, "jump")]
+    assert run(0, {200: 50e-6}) == run(0, {-1: 50e-6}) == []
