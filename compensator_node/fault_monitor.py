@@ -271,7 +271,9 @@ class FaultMonitor:
     def _row_usable(self, row: _Row, axis: str, stamp_ns: int, reading: float, implied: float, unexplained: float,
                     nu: float, variance: float, motion_m_s2: float, command_step: float) -> bool:
         previous, row.previous = row.previous, reading
-        history, row.history = row.history, (reading, row.history[0])
+        history = row.history
+        if row.response:
+            row.history = (reading, history[0])
         if not math.isfinite(reading):
             return self._nonfinite(row, axis, stamp_ns)
         if row.excluded:
