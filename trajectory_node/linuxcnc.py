@@ -258,9 +258,10 @@ _RS274_STATE = frozenset((b"START_SPINDLE_CLOCKWISE", b"START_SPINDLE_COUNTERCLO
                           b"SET_SPINDLE_SPEED", b"USE_LENGTH_UNITS", b"SET_MOTION_CONTROL_MODE"))
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class Rs274State:
-    """The state rs274's motion calls run under, as its calls before them set it."""
+    """The state rs274's motion calls run under, as its calls before them set it. Not to be changed once made
+    (`after` makes the next one; not frozen, as gcode.Move)."""
 
     laser_on: bool | None  # None: no spindle call yet
     power: float | None
@@ -269,18 +270,21 @@ class Rs274State:
     refused: str = ""  # a canonical call we cannot follow (the program's error)
 
     def after(self, name: bytes, first: bytes, second: bytes) -> Rs274State:
-        """The state after the call `name(first, second, ...)` (one of _RS274_STATE)."""
+        """The state after the call `name(first, second, ...)` (one of _RS274_STATE). Made with the constructor:
+        dataclasses.replace costs 4 µs, and a sheet of parts switches the spindle twice per part."""
+        laser_on, power, tolerance_m, unit_m = self.laser_on, self.power, self.blend_tolerance_m, self.unit_m
         if name.startswith(b"START_SPINDLE"):
-            return dataclasses.replace(self, laser_on=True)
-        if name == b"STOP_SPINDLE_TURNING":
-            return dataclasses.replace(self, laser_on=False if self.laser_on is not None else None)
-        if name == b"SET_SPINDLE_SPEED":  # (spindle, speed)
-            return dataclasses.replace(self, power=float(second))
-        if name == b"USE_LENGTH_UNITS":
-            return dataclasses.replace(self, unit_m=INCH_M if b"INCHES" in first else MM_M)
-        # SET_MOTION_CONTROL_MODE(CANON_CONTINUOUS, 0.010000) or (CANON_EXACT_PATH)
-        tol = float(second) if second and first == b"CANON_CONTINUOUS" else 0.0
-        return dataclasses.replace(self, blend_tolerance_m=tol * self.unit_m if tol > 0.0 else None)
+            laser_on = True
+        elif name == b"STOP_SPINDLE_TURNING":
+            laser_on = False if laser_on is not None else None
+        elif name == b"SET_SPINDLE_SPEED":  # (spindle, speed)
+            power = float(second)
+        elif name == b"USE_LENGTH_UNITS":
+            unit_m = INCH_M if b"INCHES" in first else MM_M
+        else:  # SET_MOTION_CONTROL_MODE(CANON_CONTINUOUS, 0.010000) or (CANON_EXACT_PATH)
+            tol = float(second) if second and first == b"CANON_CONTINUOUS" else 0.0
+            tolerance_m = tol * unit_m if tol > 0.0 else None
+        return Rs274State(laser_on, power, tolerance_m, unit_m, self.refused)
 
 
 _NO_OFFSET = (0.0, 0.0, 0.0)
