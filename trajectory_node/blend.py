@@ -42,7 +42,10 @@ def blended_segments(moves: Iterable[tuple[Move, bool]]) -> Iterator[tuple[Segme
                     and prev.laser_on == move.laser_on and isinstance(prev.segment, Line)
                     and isinstance(move.segment, Line) and not dwell_before):
                 fillet = _fillet(prev.segment, move.segment, prev.blend_tolerance_m)
-            yield from _move_segments(prev, i - 1, trim_start, fillet)
+            if fillet is None and not trim_start:  # nothing blended at either end: the move as it is
+                yield prev.segment, i - 1
+            else:
+                yield from _move_segments(prev, i - 1, trim_start, fillet)
             trim_start = fillet[1] if fillet is not None else 0.0
         prev = move
     if prev is not None:

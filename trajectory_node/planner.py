@@ -184,16 +184,18 @@ class _Planner:
         runs = profile.plan_runs(c["limit"], c["length"], c["s0"], c["chain_start"], c["accel"], c["jerk"],
                                  start_m_s=self.start_speed, end_m_s=end_speed)
         dwells: dict[int, Dwell] = {}
-        dwell_before_run = []
-        for first in runs.first.tolist():
-            attached = self.seg_dwells.pop(seg0 + first, [])
-            dwells.update(attached)
-            dwell_before_run.append([(idx, d.duration_s) for idx, d in attached])
+        dwells_before_run: dict[int, list[tuple[int, float]]] = {}
+        for g in sorted(g for g in self.seg_dwells if seg0 <= g < seg0 + cut):  # dwells start runs
+            k = int(np.searchsorted(runs.first, g - seg0))
+            if k < len(runs.first) and runs.first[k] == g - seg0:
+                attached = self.seg_dwells.pop(g)
+                dwells.update(attached)
+                dwells_before_run[k] = [(idx, d.duration_s) for idx, d in attached]
         at_end = None
         if final:
             dwells.update(self.pending_dwells)
             at_end = [(idx, d.duration_s) for idx, d in self.pending_dwells]
-        rows, t_end = profile.phase_rows(runs, dwell_before_run, self.t_end_s, at_end)
+        rows, t_end = profile.phase_rows(runs, dwells_before_run, self.t_end_s, at_end)
         self.t_end_s = t_end
         reductions = self._feed_reductions(runs, c)
         if self.held is not None:

@@ -121,11 +121,12 @@ def _ramp_times(dv: np.ndarray, a: np.ndarray, j: np.ndarray) -> tuple[np.ndarra
     return np.where(full, a / j, np.sqrt(dv / j)), np.where(full, dv / a - a / j, 0.0)
 
 
-def phase_rows(runs: Runs, dwell_before_run: list[list[tuple[int, float]]], start_s: float = 0.0,
+def phase_rows(runs: Runs, dwells_before_run: dict[int, list[tuple[int, float]]], start_s: float = 0.0,
                dwell_at_end: list[tuple[int, float]] | None = None) -> tuple[np.ndarray, float]:
     """The runs' phase rows in time order from `start_s`, and the time they end. Dwells are (dwell index,
-    duration) rests. With `dwell_at_end` (the path's last runs) also the dwells at the end and the row at rest
-    ever after; the time returned is then the path's duration."""
+    duration) rests, before the runs they are keyed by (in run order). With `dwell_at_end` (the path's last
+    runs) also the dwells at the end and the row at rest ever after; the time returned is then the path's
+    duration."""
     b_in, b_out, u, a, j = runs.b_in_m_s, runs.b_out_m_s, runs.plateau_m_s, runs.accel_m_s2, runs.jerk_m_s3
     tj_up, ta_up = _ramp_times(u - b_in, a, j)
     tj_dn, ta_dn = _ramp_times(u - b_out, a, j)
@@ -145,7 +146,9 @@ def phase_rows(runs: Runs, dwell_before_run: list[list[tuple[int, float]]], star
             v_k, a_k = u.copy(), np.zeros_like(u)
         elif slot == 3:  # the down-ramp starts D_down before the run's end
             s_k = runs.s0_m + runs.length_m - d_dn
-    pre = np.array([sum(d for _, d in dw) for dw in dwell_before_run])
+    pre = np.zeros(len(u))
+    for k, dwells in dwells_before_run.items():
+        pre[k] = sum(d for _, d in dwells)
     run_total = pre + dur.sum(axis=1)
     end_of_run = np.cumsum(np.concatenate(([start_s], run_total)))[1:]  # running sum: the same in stretches
     motion_t0 = end_of_run - run_total + pre
@@ -159,7 +162,7 @@ def phase_rows(runs: Runs, dwell_before_run: list[list[tuple[int, float]]], star
     rows = np.column_stack(cols)
     keys = key[keep]
     extra, extra_keys = [], []
-    for k, dwells in enumerate(dwell_before_run):
+    for k, dwells in dwells_before_run.items():
         t = motion_t0[k] - pre[k]
         for idx, dwell_s in dwells:
             extra.append((t, runs.s0_m[k], 0.0, 0.0, 0.0, runs.first[k], runs.first[k], idx))

@@ -14,6 +14,7 @@ with the normal coordinate at the start.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from itertools import chain
 
 import numpy as np
 
@@ -68,7 +69,7 @@ class SegmentTable:
     def join(cls, tables: Sequence[SegmentTable], start: int = 0, stop: int | None = None) -> SegmentTable:
         """Segments start..stop of consecutive tables as one table (the same numbers); at least one segment."""
         out = cls.__new__(cls)
-        out.segments = tuple(seg for t in tables for seg in t.segments)[start:stop]
+        out.segments = tuple(chain.from_iterable(t.segments for t in tables))[start:stop]
         for name in _ARRAYS:
             setattr(out, name, np.concatenate([getattr(t, name) for t in tables])[start:stop])
         out.s_end_m = float(out.s0[-1] + out.length[-1])
