@@ -14,9 +14,10 @@ import numpy as np
 PLANE_AXES: dict[int, tuple[int, int, int]] = {17: (0, 1, 2), 18: (2, 0, 1), 19: (1, 2, 0)}
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Line:
-    """Straight move from `start` to `end` (3-vectors, m)."""
+    """Straight move from `start` to `end` (3-vectors, m). Segments are not to be changed once made (not frozen:
+    a frozen dataclass costs 4 times as much to make, and a long program makes one per move)."""
 
     start: np.ndarray
     end: np.ndarray
@@ -59,14 +60,14 @@ class Line:
         return np.hypot(rel[..., 0] - u * ab[0], rel[..., 1] - u * ab[1]), u * self.length
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Arc:
     """Circular arc in plane `plane` (17, 18, 19), optionally helical along the plane normal.
 
     `center` is a 3-vector whose normal component is ignored; the arc starts at angle `start_angle_rad`
     (measured in the plane from its first axis toward its second), turns by `sweep_rad` (positive =
     counter-clockwise seen from +normal, i.e. G3 in G17) and moves along the normal from `normal_start_m`
-    to `normal_end_m`.
+    to `normal_end_m`. Not to be changed once made (as Line).
     """
 
     center: np.ndarray
