@@ -4,12 +4,13 @@ Two processes of the unpacked LinuxCNC (trajectory_node.linuxcnc_tree) read the 
 - LinuxCNC's `gcode` module in linuxcnc_worker.py: every STRAIGHT_TRAVERSE, STRAIGHT_FEED and ARC_FEED as
   doubles with its program line, SET_FEED_RATE, SELECT_PLANE, DWELL, the modal codes, and the error (code and
   line) where the interpreter stops;
-- the standalone `rs274`: the same canonical calls in execution order, printed with 4 decimals. It is read for
-  what the module does not report: the spindle calls (M3/M4 = laser on, M5 = off, DESIGN §5; with cutter
-  compensation the interpreter holds a move back, so only the call order tells which moves an M5 follows),
-  S, and the path-control tolerance of G64 P. Its coordinates must match the module's to its 4 decimals, move
-  by move, or the two streams are out of step (an internal error, never silently).
-Both are read line by line as they are written (bounded memory, the interpreters run while we build moves).
+- the standalone `rs274`, started and followed by the worker: the same canonical calls in execution order,
+  printed with 4 decimals. It is read for what the module does not report: the spindle calls (M3/M4 = laser
+  on, M5 = off, DESIGN §5; with cutter compensation the interpreter holds a move back, so only the call order
+  tells which moves an M5 follows), S, and the path-control tolerance of G64 P. Its coordinates must match the
+  module's to its 4 decimals, move by move, or the two are out of step (an error, never silently).
+The worker's records are read line by line as they are written (bounded memory, the interpreters run while we
+build moves).
 Arcs become circles through both ends (gcode.circle_arc); zero-length moves are dropped with a note; G43
 tool-length offsets are accepted and noted as having no effect (canonical moves carry no tool length);
 moves of axes other than X Y Z, and arcs outside the XY/XZ/YZ planes, are refused. Errors read
@@ -18,14 +19,11 @@ moves of axes other than X Y Z, and arcs outside the XY/XZ/YZ planes, are refuse
 
 from __future__ import annotations
 
-import dataclasses
 import math
-import os
-import re
 import shutil
 import subprocess
 import tempfile
-from collections.abc import Generator, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -36,7 +34,6 @@ from hybridpos.errors import ProgramError
 from hybridpos.geometry import PLANE_AXES, Line, Segment
 from trajectory_node.gcode import (
     INCH_M,
-    MM_M,
     ZERO_LENGTH_M,
     Dwell,
     Move,
@@ -53,8 +50,9 @@ WORKER = Path(__file__).with_name("linuxcnc_worker.py")
 _PLANES = {1: 17, 2: 19, 3: 18}  # CANON_PLANE XY, YZ, XZ
 _ENDED = (1, 2, 3)  # INTERP_EXIT (M2/M30), INTERP_EXECUTE_FINISH, INTERP_ENDFILE
 _NO_END = "File ended with no percent sign or program end"
-RS274_TOLERANCE = 6e-5  # rs274 prints %.4f: half a unit of the last digit, plus float noise
-RS274_CHUNK_BYTES = 1 << 20
+_OUT_OF_STEP = ("rs274 and LinuxCNC's gcode module give different moves here (tool changes and other "
+                "machine-specific steps differ between them): the LinuxCNC front end cannot follow this program; try "
+                "--interpreter builtin")
 
 
 @dataclass(slots=True)
@@ -69,7 +67,6 @@ class CanonMove:
     turn: int = 0  # arcs: > 0 counter-clockwise, < 0 clockwise, |turn| − 1 extra full turns
     feed_m_s: float = 0.0  # the programmed F in force (0: none)
     path_mode: int = 610  # 610 G61, 611 G61.1, 640 G64
-    printed_m: tuple[float, float] = (0.0, 0.0)  # the first two numbers of the canonical call (what rs274 prints)
 
 
 @dataclass
@@ -98,7 +95,8 @@ class LinuxCnc:
         self.tool_table.write_text(tool_table_text(kerf_widths_m))
         self.env = self.tree.environment(self.dir)
         self._worker = subprocess.Popen(
-            [str(SYSTEM_PYTHON), "-P", "-s", str(WORKER), str(self.tool_table), str(self.dir / "worker.var"), "G21"],
+            [str(SYSTEM_PYTHON), "-P", "-s", str(WORKER), str(self.tool_table), str(self.dir / "worker.var"), "G21",
+             str(self.tree.rs274)],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=self.env,
             cwd=self.dir, bufsize=1 << 16)
 
@@ -120,36 +118,44 @@ class LinuxCnc:
                 self._worker.wait()
         shutil.rmtree(self.dir, ignore_errors=True)
 
-    def records(self, path: Path) -> Iterator[list[str]]:
-        """The worker's records for one program, split into words, up to and including its `E` record."""
+    def records(self, path: Path, follow_rs274: bool = False) -> Iterator[list[str]]:
+        """The worker's records for one program, split into words, up to and including its `E` record; with
+        `follow_rs274`, rs274's S and K records among them (see linuxcnc_worker.py)."""
         assert self._worker.stdin is not None and self._worker.stdout is not None
-        self._worker.stdin.write(f"{Path(path).resolve()}\n")
+        self._worker.stdin.write(f"{'rs274' if follow_rs274 else ''}\t{Path(path).resolve()}\n")
         self._worker.stdin.flush()
         for text in self._worker.stdout:
-            words = text.split(" ", 3) if text[0] == "E" else text.split()
+            tag = text[0]
+            words = text.split(" ", 3) if tag == "E" else text[:-1].split(" ", 1) if tag == "K" else text.split()
             yield words
             if words[0] == "E":
                 return
         raise ProgramError(f"{path}:0:0: LinuxCNC's interpreter crashed on this program (exit "
                            f"{self._worker.wait()}); try it with `--interpreter builtin`")
 
-    def events(self, path: Path) -> Iterator[CanonMove | tuple[str, int, object]]:
+    def events(self, path: Path, follow_rs274: bool = False) -> Iterator[CanonMove | tuple[str, int, object]]:
         """LinuxCNC's canonical moves of the program file `path` as they come, with ("dwell", line, seconds),
-        ("note", line, text) and, last if the interpreter stopped at an error, ("error", line, message)."""
+        ("note", line, text) and, last if the interpreter stopped at an error, ("error", line, message). With
+        `follow_rs274`, also ("state", 0, (laser on or None, S or None, G64 P in m or None)) before the moves it
+        applies to, and, last, ("stop", line, message) if rs274 parts ways with the module at a move."""
         path_mode, plane, feed = 610, 17, 0.0
         axes = PLANE_AXES[plane]
         error: tuple[str, int, object] | None = None
+        stop: str | None = None  # rs274 does not give the next move (K)
         place = _Placement()
-        for w in self.records(path):  # read to the end (the E record), even after an error
+        for w in self.records(path, follow_rs274):  # read to the end (the E record), even after an error
             tag = w[0]
             if error is not None and tag != "E":
                 continue
             if (tag == "F" or tag == "A") and feed == 0.0:  # the module starts with F1 where LinuxCNC has F0
                 error = ("error", int(w[1]), "Cannot do a feed move (G1, G2, G3) with zero feed rate")
             elif tag == "F" or tag == "T":
+                if stop is not None:
+                    error = ("stop", int(w[1]), stop)
+                    continue
                 raw = [float(w[2]) * INCH_M, float(w[3]) * INCH_M, float(w[4]) * INCH_M]
                 yield CanonMove("traverse" if tag == "T" else "feed", int(w[1]), place.point(raw), plane,
-                                feed_m_s=feed, path_mode=path_mode, printed_m=(raw[0], raw[1]))
+                                feed_m_s=feed, path_mode=path_mode)
             elif tag == "A":
                 end3, centre3 = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
                 end3[axes[0]], end3[axes[1]], end3[axes[2]] = (float(w[n]) * INCH_M for n in (2, 3, 7))
@@ -157,9 +163,18 @@ class LinuxCnc:
                 if place.rotation_deg and plane != 17:
                     error = ("error", int(w[1]), "arcs outside G17 under an XY rotation (G10 L2 R) are not supported")
                     continue
+                if stop is not None:
+                    error = ("stop", int(w[1]), stop)
+                    continue
                 centre = place.point(centre3)
                 yield CanonMove("arc", int(w[1]), place.point(end3), plane, (centre[axes[0]], centre[axes[1]]),
-                                int(w[6]), feed, path_mode, (end3[axes[0]], end3[axes[1]]))
+                                int(w[6]), feed, path_mode)
+            elif tag == "S":
+                laser, power, tolerance = w[1:4]
+                yield ("state", 0, (None if laser == "-" else laser == "1", None if power == "-" else float(power),
+                                    None if tolerance == "-" else float(tolerance)))
+            elif tag == "K":
+                stop = f"{w[1]} (at or after this line)" if len(w) > 1 and w[1] else _OUT_OF_STEP
             elif tag == "G" or tag == "Q":
                 offset = (float(w[1]) * INCH_M, float(w[2]) * INCH_M, float(w[3]) * INCH_M)
                 if tag == "G":
@@ -210,82 +225,6 @@ class LinuxCnc:
                 canon.error = (event[1], str(event[2]))
         return canon
 
-    def rs274_moves(self, path: Path) -> Generator[tuple[float, float, Rs274State], None, None]:
-        """The standalone rs274's motion calls as (first, second number printed, the state it runs under: spindle,
-        S, G64 P, units); a call we cannot follow comes as (nan, nan, a state naming it in `refused`), last.
-        The output is read in chunks and its calls picked out by one regular expression per chunk."""
-        home = Path(tempfile.mkdtemp(prefix="rs274-", dir=self.dir))
-        env = self.tree.environment(home)
-        proc = subprocess.Popen([str(self.tree.rs274), "-t", str(self.tool_table), "-v", str(home / "rs274.var"),
-                                 "-g", str(Path(path).resolve())], stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                                stderr=subprocess.DEVNULL, env=env, cwd=home, bufsize=0)
-        assert proc.stdout is not None
-        state = Rs274State(None, None, None, MM_M)
-        carry = b""
-        try:
-            while True:
-                chunk = os.read(proc.stdout.fileno(), RS274_CHUNK_BYTES)
-                text = carry + chunk if chunk else carry + b"\n"
-                cut = text.rfind(b"\n") + 1
-                text, carry = text[:cut], text[cut:]
-                for name, first, second in _RS274_CALL.findall(text):  # "   12 N..... NAME(first, second, ..."
-                    if name in _RS274_MOTIONS:
-                        yield float(first), float(second), state
-                    elif name in _RS274_STATE:
-                        state = state.after(name, first, second)
-                    elif name in _RS274_REFUSED:
-                        yield math.nan, math.nan, dataclasses.replace(state, refused=_RS274_REFUSED[name])
-                        return
-                if not chunk:
-                    return
-        finally:
-            proc.stdout.close()
-            if proc.poll() is None:
-                proc.kill()
-            proc.wait()
-            shutil.rmtree(home, ignore_errors=True)
-
-
-_RS274_CALL = re.compile(rb"^ *\d+ N\S* +([A-Z_0-9]+)\(([^,)\n]*)(?:, ([^,)\n]*))?", re.MULTILINE)
-_RS274_MOTIONS = frozenset((b"STRAIGHT_TRAVERSE", b"STRAIGHT_FEED", b"ARC_FEED"))
-_RS274_REFUSED = {
-    b"NURBS_FEED": "splines (G5, G5.1, G5.2) are not supported: LinuxCNC's gcode module gives them as line segments",
-    b"START_SPEED_FEED_SYNCH": "spindle-synchronized motion (G33, G33.1, G76) is not supported on a laser",
-    b"RIGID_TAP": "rigid tapping (G33.1) is not supported on a laser",
-    b"STRAIGHT_PROBE": "probing (G38.x) is not supported",
-}
-_RS274_STATE = frozenset((b"START_SPINDLE_CLOCKWISE", b"START_SPINDLE_COUNTERCLOCKWISE", b"STOP_SPINDLE_TURNING",
-                          b"SET_SPINDLE_SPEED", b"USE_LENGTH_UNITS", b"SET_MOTION_CONTROL_MODE"))
-
-
-@dataclass(slots=True)
-class Rs274State:
-    """The state rs274's motion calls run under, as its calls before them set it. Not to be changed once made
-    (`after` makes the next one; not frozen, as gcode.Move)."""
-
-    laser_on: bool | None  # None: no spindle call yet
-    power: float | None
-    blend_tolerance_m: float | None
-    unit_m: float  # the program's length unit
-    refused: str = ""  # a canonical call we cannot follow (the program's error)
-
-    def after(self, name: bytes, first: bytes, second: bytes) -> Rs274State:
-        """The state after the call `name(first, second, ...)` (one of _RS274_STATE). Made with the constructor:
-        dataclasses.replace costs 4 µs, and a sheet of parts switches the spindle twice per part."""
-        laser_on, power, tolerance_m, unit_m = self.laser_on, self.power, self.blend_tolerance_m, self.unit_m
-        if name.startswith(b"START_SPINDLE"):
-            laser_on = True
-        elif name == b"STOP_SPINDLE_TURNING":
-            laser_on = False if laser_on is not None else None
-        elif name == b"SET_SPINDLE_SPEED":  # (spindle, speed)
-            power = float(second)
-        elif name == b"USE_LENGTH_UNITS":
-            unit_m = INCH_M if b"INCHES" in first else MM_M
-        else:  # SET_MOTION_CONTROL_MODE(CANON_CONTINUOUS, 0.010000) or (CANON_EXACT_PATH)
-            tol = float(second) if second and first == b"CANON_CONTINUOUS" else 0.0
-            tolerance_m = tol * unit_m if tol > 0.0 else None
-        return Rs274State(laser_on, power, tolerance_m, unit_m, self.refused)
-
 
 _NO_OFFSET = (0.0, 0.0, 0.0)
 
@@ -313,13 +252,6 @@ def canon_segment(start: list[float], move: CanonMove) -> Segment:
     if move.kind != "arc":
         return Line(np.array(start), np.array(move.end_m))
     return circle_arc(start, list(move.end_m), move.centre_m[0], move.centre_m[1], move.plane, move.turn)
-
-
-def _same_move(first: float, second: float, unit_m: float, move: CanonMove) -> bool:
-    """Whether rs274's printed move (4 decimals, program units) is the module's `move`: the first two numbers
-    rs274 prints, before work offsets: the end in the plane's first and second axis (a line's x and y)."""
-    return (abs(first - move.printed_m[0] / unit_m) <= RS274_TOLERANCE * max(1.0, abs(first))
-            and abs(second - move.printed_m[1] / unit_m) <= RS274_TOLERANCE * max(1.0, abs(second)))
 
 
 @dataclass
@@ -355,44 +287,38 @@ def read_items(path: str | Path, name: str, reading: Reading, *, kerf_widths_m: 
     path = Path(path)
     check_readable(path)
     with LinuxCnc(kerf_widths_m, tree) as lc:
-        rs274 = lc.rs274_moves(path)  # started first: both interpreters run while the moves are built
-        try:
-            yield from _items(lc.events(path), rs274, name, reading, travel, rapid_velocity_m_s, every_feed_move_cuts)
-        finally:
-            rs274.close()
+        yield from _items(lc.events(path, follow_rs274=True), name, reading, travel, rapid_velocity_m_s,
+                          every_feed_move_cuts)
 
 
-def _items(events: Iterator[CanonMove | tuple[str, int, object]],
-           rs274: Iterator[tuple[float, float, Rs274State]], name: str, reading: Reading, travel: Travel | None,
-           rapid_velocity_m_s: float, every_feed_move_cuts: bool) -> Iterator[Move | Dwell]:
+def _items(events: Iterator[CanonMove | tuple[str, int, object]], name: str, reading: Reading,
+           travel: Travel | None, rapid_velocity_m_s: float, every_feed_move_cuts: bool) -> Iterator[Move | Dwell]:
     bounds = travel.bounds() if travel is not None else None
     laser_on = False
+    spindle: bool | None = None  # rs274's state for the next move: spindle (None: no call yet), S, G64 P
+    power: float | None = None
+    blend_tolerance_m: float | None = None
     n_moves, last_line = 0, 1
     position = [0.0, 0.0, 0.0]
     for move in events:
         if type(move) is not CanonMove:
             kind, line, value = move  # type: ignore[misc]
-            if kind == "error":
+            if kind == "state":
+                spindle, power, blend_tolerance_m = value  # type: ignore[misc]
+            elif kind == "error":
                 reading.errors.append(ProgramError(f"{name}:{line or last_line}:1: {value} (LinuxCNC)"))
                 return
-            if kind == "note":
+            elif kind == "stop":
+                reading.errors.append(ProgramError(f"{name}:{line}:1: {value}"))
+                return
+            elif kind == "note":
                 reading.notes.append(f"{name}:{line}:1: {value}")
             elif float(value) > 0.0:  # type: ignore[arg-type]
                 yield Dwell(n_moves, float(value), line, laser_on)  # type: ignore[arg-type]
             continue
-        first, second, state = next(rs274, (math.nan, math.nan, None))
-        if state is not None and state.refused:
-            reading.errors.append(ProgramError(f"{name}:{move.line}:1: {state.refused} (at or after this line)"))
-            return
-        if state is None or not _same_move(first, second, state.unit_m, move):
-            reading.errors.append(ProgramError(
-                f"{name}:{move.line}:1: rs274 and LinuxCNC's gcode module give different moves here (tool changes "
-                "and other machine-specific steps differ between them): the LinuxCNC front end cannot follow this "
-                "program; try --interpreter builtin"))
-            return
-        if state.laser_on is not None:
+        if spindle is not None:
             reading.saw_laser = True
-        laser_on = bool(state.laser_on)
+        laser_on = bool(spindle)
         rapid = move.kind == "traverse"
         end = list(move.end_m)
         if move.kind != "arc" and math.dist(position, end) < ZERO_LENGTH_M:
@@ -405,7 +331,7 @@ def _items(events: Iterator[CanonMove | tuple[str, int, object]],
             return
         yield Move(segment, rapid, rapid_velocity_m_s if rapid else move.feed_m_s,
                    laser_on or (every_feed_move_cuts and not rapid), move.line, move.path_mode == 611,
-                   state.blend_tolerance_m if move.path_mode == 640 else None, state.power)
+                   blend_tolerance_m if move.path_mode == 640 else None, power)
         n_moves += 1
         last_line = move.line
         position = end

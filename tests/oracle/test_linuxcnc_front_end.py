@@ -16,7 +16,8 @@ from hybridpos.cli import main
 from hybridpos.config import PROGRAM_DIR, load_config
 from hybridpos.geometry import Arc, Line
 from trajectory_node.gcode import Dwell, Move, check_file, parse_program, program_items, program_reader
-from trajectory_node.linuxcnc import interpret
+from trajectory_node.linuxcnc import Reading, interpret, read_items
+from trajectory_node.linuxcnc_tree import LinuxCncTree
 from trajectory_node.planner import plan_sections
 
 CONFIG = load_config()
@@ -28,7 +29,7 @@ KERF_M5 = ("G21 G90 F1000\nG0 X-5 Y-5\nS500 M3\nG41 D1\nG1 X0 Y0\nG1 X10 Y0\nM5\
 
 
 @pytest.fixture(autouse=True)
-def _tree(linuxcnc_tree: object) -> None:
+def _tree(linuxcnc_tree: LinuxCncTree) -> None:
     """The tier's LinuxCNC (skipped with the reason when it is not available)."""
 
 
@@ -121,6 +122,31 @@ def test_check_reads_what_our_parser_refuses(capsys: pytest.CaptureFixture[str],
     assert main(["check", str(path), "--interpreter", "linuxcnc", "--notes"]) == 0
     out = capsys.readouterr().out
     assert "ok (linuxcnc interpreter)" in out and "moves             3" in out and "G43 tool-length offset" in out
+
+
+def test_moves_rs274_does_not_give_stop_the_read_at_that_move(tmp_path: Path,
+                                                                 linuxcnc_tree: LinuxCncTree) -> None:
+    """The worker follows rs274 move by move: where rs274 prints another move than the module gives (here an rs274
+    whose X2 reads X2.5), the read stops at that move's line with the out-of-step error, before its own checks."""
+    fake = tmp_path / "rs274"
+    fake.write_text(f"#!/bin/sh\n'{linuxcnc_tree.rs274}' \"$@\" | sed -e 's/FEED(2.0000/FEED(2.5000/'\n")
+    fake.chmod(0o755)
+
+    class Rewritten(LinuxCncTree):
+        @property
+        def rs274(self) -> Path:
+            return fake
+
+    tree = Rewritten(linuxcnc_tree.root)
+    for text, n_moves in (("G21 F100\nG1 X1\nG1 X2\nG1 X3\nM2\n", 1), ("G21 F100\nG1 X1\nG1 X2 Y5000\nM2\n", 1),
+                          ("G21 F100\nG1 X1\nG1 X1.5\nM2\n", 2)):
+        reading = Reading([], [])
+        items = list(read_items(_write(tmp_path, text), "p.ngc", reading, travel=CONFIG.travel, tree=tree))
+        assert len(items) == n_moves
+        assert [str(e) for e in reading.errors] == ([] if n_moves == 2 else [
+            "p.ngc:3:1: rs274 and LinuxCNC's gcode module give different moves here (tool changes and other "
+            "machine-specific steps differ between them): the LinuxCNC front end cannot follow this program; try "
+            "--interpreter builtin"])
 
 
 def test_a_read_stopped_early_ends_both_processes(tmp_path: Path) -> None:
