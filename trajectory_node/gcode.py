@@ -155,7 +155,10 @@ _AXIS_INDEX = {"X": 0, "Y": 1, "Z": 2}
 _OFFSETS = "IJK"
 _MODAL_LETTERS = frozenset("FSTNPRIJKXYZD")
 
-_TOKEN = re.compile(r"[ \t]*(?:([A-Za-z])[ \t]*([-+]?(?:\d+\.?\d*|\.\d+))|(\S))", re.ASCII)
+_NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)"
+_TOKEN = re.compile(rf"[ \t]*(?:([A-Za-z])[ \t]*({_NUMBER})|(\S))", re.ASCII)
+_WORD = rf"[A-DF-NP-Z]{_NUMBER}"  # not E (X1E9: an exponent) nor O (O-word syntax)
+_PLAIN = re.compile(rf"{_WORD}(?: {_WORD})*", re.ASCII)  # words one space apart, upper case: as CAM writes them
 _NONFINITE = re.compile(r"[ \t]*[-+]?(?:inf|nan)", re.IGNORECASE)
 
 
@@ -198,6 +201,12 @@ def _tokenize(text: str) -> list[tuple[str, str, int]]:
     written = text
     if text.isascii():  # upper-casing keeps the columns
         text = text.upper()
+        if _PLAIN.fullmatch(text):  # the common line, read by splitting (the words the loop below finds)
+            col = 1
+            for word in text.split(" "):
+                words.append((word[0], word[1:], col))
+                col += len(word) + 1
+            return words
     word_end = -1
     for m in _TOKEN.finditer(text):
         letter, number, bad = m.groups()
@@ -266,6 +275,7 @@ class _Parser:
         self.kerf_widths_m = kerf_widths_m
         self.comp = Compensator(self.release)
         self.tool_m = [0.0, 0.0, 0.0]  # where the last released move ends (with kerf compensation, not position_m)
+        self.tool_array: np.ndarray | None = None  # tool_m as the end array of the line released last (else None)
         self.bounds = travel.bounds() if travel is not None else None
         self.rapid_velocity_m_s = rapid_velocity_m_s
         self.state = _State([0.0, 0.0, 0.0])
@@ -289,15 +299,18 @@ class _Parser:
         for lineno, raw in enumerate(lines, start=1):
             if lineno == 1 and raw.startswith(BOM):  # a UTF-8 byte-order mark, as some editors write it
                 raw = raw[1:]
+            stripped = raw.strip()
             if self.state.ended:
-                if raw.strip():
+                if stripped:
                     self.note(lineno, 1, "lines after the program end are ignored")
                     break
                 continue
-            if raw.strip() == "%":
+            if stripped == "%":
                 if percent_seen:
                     self.state.ended = True
                 percent_seen = True
+                continue
+            if not stripped:
                 continue
             try:
                 text = raw
@@ -305,8 +318,8 @@ class _Parser:
                     text, unclosed = _strip_comments(text)
                     if unclosed is not None:
                         raise _BlockError(unclosed, "unclosed comment: '(' without ')' on this line")
-                if not text.strip():
-                    continue
+                    if not text.strip():
+                        continue
                 self.block(_tokenize(text), lineno)
             except _BlockError as exc:
                 self.errors.append(ProgramError(f"{self.where(exc.line or lineno, exc.col)}: {exc.message}"))
@@ -502,11 +515,12 @@ class _Parser:
                 self.note(line, motion_col, "zero-length move dropped")
                 st.position_m = end
                 return
-            segment = Line(np.array(start), np.array(end))
+            segment = self.line_to(end)
         self.check_travel(segment, start, end, values, motion_col)
         self.emit(Move(segment, rapid, feed_m_s, laser_on, line, st.exact_stop, st.blend_tolerance_m, st.power))
         st.position_m = end
         self.tool_m = end
+        self.tool_array = segment.end if isinstance(segment, Line) else None
 
     def emit(self, move: Move) -> None:
         self.out.append(move)
@@ -527,12 +541,18 @@ class _Parser:
             if math.dist(start, end) < ZERO_LENGTH_M:
                 self.note(move.line, col, "zero-length move dropped")
                 return
-            segment = Line(np.array(start), np.array(end))
+            segment = self.line_to(end)
         outside = segment_outside_travel(segment, start, end, self.bounds)
         if outside is not None:
             raise _BlockError(col, f"{outside[2]} (kerf-compensated path)", move.line)
         self.emit(dataclasses.replace(move, segment=segment))
         self.tool_m = end
+        self.tool_array = segment.end if isinstance(segment, Line) else None
+
+    def line_to(self, end: list[float]) -> Line:
+        """The line from where the last released move ends to `end`; a line after a line starts with the end array
+        of that line (not to be changed, as every segment)."""
+        return Line(self.tool_array if self.tool_array is not None else np.array(self.tool_m), np.array(end))
 
     def cutter(self, code: tuple[int, str, int], values: dict[str, tuple[float, int]]) -> None:
         """G40 (off), G41/G42 D n (left/right, half of the kerf table's width n), G41.1/G42.1 D width."""

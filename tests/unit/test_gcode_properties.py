@@ -8,12 +8,14 @@ import math
 import os
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from hybridpos.config import load_config
 from hybridpos.errors import ProgramError
 from hybridpos.geometry import end_point, start_point
+from trajectory_node import gcode
 from trajectory_node.gcode import check_program, parse_program
 from trajectory_node.planner import plan_path
 
@@ -25,6 +27,23 @@ WORDS = ["G0", "G1", "G2", "G3", "G4", "G17", "G18", "G19", "G20", "G21", "G90",
 gcodeish = st.lists(st.one_of(st.sampled_from(WORDS), st.integers(-2000, 2000).map(str),
                               st.floats(-1e4, 1e4, allow_nan=False).map(lambda v: f"{v:.3f}")),
                     max_size=40).map("".join)
+
+
+@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.tuples(st.sampled_from("GMXYZIJKRFPSNTDEOAgmxyzijeo"),
+                          st.sampled_from(["1", "-2.5", "+.5", "10.", "007", "1e5", "1.5.", "", "-"])).map("".join),
+                min_size=1, max_size=12).map(" ".join))
+def test_the_split_read_of_plain_lines_gives_the_words_of_the_general_read(text: str) -> None:
+    """A line of upper-case words one space apart is split (the fast path); with a leading space the general loop
+    reads it: the same words one column later, or the same error."""
+    try:
+        words = gcode._tokenize(text)
+    except gcode._BlockError as exc:
+        with pytest.raises(gcode._BlockError) as general:
+            gcode._tokenize(" " + text)
+        assert (general.value.col, general.value.message) == (exc.col + 1, exc.message)
+        return
+    assert [(letter, number, col + 1) for letter, number, col in words] == gcode._tokenize(" " + text)
 
 
 @settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
