@@ -95,8 +95,9 @@ class _Planner:
         if not self.batch:
             return
         segments = [seg for seg, _ in self.batch]
-        move_idx = np.array([m for _, m in self.batch])
-        moves = [self.moves[m] for m in move_idx.tolist()]
+        move_list = [m for _, m in self.batch]
+        move_idx = np.array(move_list)
+        moves = [self.moves[m] for m in move_list]
         self.batch = []
         table = SegmentTable(segments, self.s_end_m)
         lim = self.limits
@@ -121,11 +122,12 @@ class _Planner:
         b = np.flatnonzero(before)
         angle = 2.0 * np.arcsin(np.clip(np.linalg.norm(ends - tan_start[b], axis=1) / 2.0, 0.0, 1.0))
         starts_move[b] = move_idx[b] != prev_move
-        has_dwell = np.array([m in self.dwells_of_move for m in move_idx.tolist()])
+        has_dwell = np.array([m in self.dwells_of_move for m in move_list]) if self.dwells_of_move else \
+            np.zeros(n, dtype=bool)
         chain_start[b] = prev_rapid | rapid[b] | (angle > TANGENT_TOLERANCE_RAD) | (starts_move[b] & has_dwell[b])
         for n_local in np.flatnonzero(starts_move & has_dwell).tolist():
             self.seg_dwells[self.n_segments + n_local] = self.dwells_of_move.pop(int(move_idx[n_local]))
-        for m in [m for m in self.moves if m < move_idx[-1]]:
+        for m in [m for m in self.moves if m < move_list[-1]]:
             del self.moves[m]
         columns = {
             "length": table.length, "limit": limit, "chain_start": chain_start,

@@ -18,7 +18,7 @@ from itertools import chain
 
 import numpy as np
 
-from hybridpos.geometry import PLANE_AXES, Arc, Segment
+from hybridpos.geometry import PLANE_AXES, Arc, Line, Segment
 
 _ARRAYS = ("c", "e1", "e2", "d", "r", "phi0", "omega", "length", "s0", "curvature_magnitude")
 
@@ -32,23 +32,31 @@ class SegmentTable:
         self.segments = tuple(segments)
         self.c, self.e1, self.e2, self.d = (np.zeros((n, 3)) for _ in range(4))
         self.r, self.phi0, self.omega, self.length = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
-        arcs = [i for i, seg in enumerate(segments) if isinstance(seg, Arc)]
-        lines = np.setdiff1d(np.arange(n), arcs)
-        if len(lines):
-            start = np.array([segments[i].start for i in lines])
-            delta = np.array([segments[i].end for i in lines]) - start
+        lines: list[int] = []
+        arcs: list[int] = []
+        line_segments: list[Line] = []
+        arc_segments: list[Arc] = []
+        for i, seg in enumerate(segments):
+            if isinstance(seg, Arc):
+                arcs.append(i)
+                arc_segments.append(seg)
+            else:
+                lines.append(i)
+                line_segments.append(seg)
+        if lines:
+            start = np.concatenate([seg.start for seg in line_segments]).reshape(-1, 3)
+            delta = np.concatenate([seg.end for seg in line_segments]).reshape(-1, 3) - start
             self.length[lines] = np.linalg.norm(delta, axis=1)
             self.c[lines] = start
             self.d[lines] = delta / self.length[lines, None]
         if arcs:
-            arc_segments = [seg for seg in (segments[i] for i in arcs) if isinstance(seg, Arc)]
             params = np.array([(seg.radius_m, seg.start_angle_rad, seg.sweep_rad, seg.normal_start_m,
                                 seg.normal_end_m, *PLANE_AXES[seg.plane]) for seg in arc_segments])
             r, phi0, sweep, n0, n1 = params[:, :5].T
             i, j, k = params[:, 5:].astype(int).T
             rows = np.arange(len(arcs))
             length = np.hypot(np.abs(sweep) * r, n1 - n0)
-            c = np.array([seg.center for seg in arc_segments], dtype=np.float64)
+            c = np.concatenate([seg.center for seg in arc_segments]).reshape(-1, 3).astype(np.float64, copy=False)
             c[rows, k] = n0
             e1, e2, d = np.zeros((len(arcs), 3)), np.zeros((len(arcs), 3)), np.zeros((len(arcs), 3))
             e1[rows, i], e2[rows, j], d[rows, k] = 1.0, 1.0, (n1 - n0) / length
