@@ -284,7 +284,7 @@ class _Parser:
         self.notes: list[str] = []
         self.errors: list[ProgramError] = []
         self.saw_laser_code = False
-        self.code_cache: dict[tuple[str, str], tuple[str, int | None]] = {}
+        self.code_cache: dict[tuple[str, str], tuple[str, int, str, str | None]] = {}  # (group, key, name, note)
 
     def where(self, line: int, col: int) -> str:
         return f"{self.name}:{line}:{col}"
@@ -409,22 +409,24 @@ class _Parser:
 
     def code(self, letter: str, number: str, col: int, groups: dict[str, tuple[int, str, int]],
              line: int) -> None:
-        cached = self.code_cache.get((letter, number))
-        if cached is None:
-            cached = self.code_cache[(letter, number)] = (_code_name(letter, number), _code_key(number))
-        name, key = cached
-        table, refused = (_G, _G_REFUSED) if letter == "G" else (_M, _M_REFUSED)
-        if key in refused:
-            raise _BlockError(col, f"{name} is not supported: {refused[key]}")
-        if key not in table:
-            raise _BlockError(col, f"unknown code {name}")
-        group, action = table[key]
+        entry = self.code_cache.get((letter, number))
+        if entry is None:  # first seen: looked up once (a code we refuse or do not know is not kept)
+            name, key = _code_name(letter, number), _code_key(number)
+            table, refused = (_G, _G_REFUSED) if letter == "G" else (_M, _M_REFUSED)
+            if key in refused:
+                raise _BlockError(col, f"{name} is not supported: {refused[key]}")
+            if key not in table:
+                raise _BlockError(col, f"unknown code {name}")
+            group, action = table[key]
+            entry = (group, key, name, action[6:] if action.startswith("note: ") else None)
+            self.code_cache[(letter, number)] = entry
+        group, key, name, note = entry
         if group in groups:
             raise _BlockError(col, f"{name} and {groups[group][1]} are in the same modal group ({group}); "
                               "give only one per block")
         groups[group] = (key, name, col)
-        if action.startswith("note: "):
-            self.note(line, col, f"{name} ignored: {action[6:]}")
+        if note is not None:
+            self.note(line, col, f"{name} ignored: {note}")
 
     def dwell(self, values: dict[str, tuple[float, int]], col: int, line: int) -> None:
         if "P" not in values:
