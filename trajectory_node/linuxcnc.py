@@ -247,10 +247,11 @@ class _Placement:
         return x + self.g5x[0], y + self.g5x[1], z + self.g5x[2]
 
 
-def canon_segment(start: list[float], move: CanonMove) -> Segment:
-    """Our geometry of one canonical move starting at `start` (m)."""
+def canon_segment(start: list[float], move: CanonMove, start_array: np.ndarray | None = None) -> Segment:
+    """Our geometry of one canonical move starting at `start` (m); a line starts with `start_array` if one is given
+    (the end array of the line before, equal to `start`)."""
     if move.kind != "arc":
-        return Line(np.array(start), np.array(move.end_m))
+        return Line(np.array(start) if start_array is None else start_array, np.array(move.end_m))
     return circle_arc(start, list(move.end_m), move.centre_m[0], move.centre_m[1], move.plane, move.turn)
 
 
@@ -300,6 +301,7 @@ def _items(events: Iterator[CanonMove | tuple[str, int, object]], name: str, rea
     blend_tolerance_m: float | None = None
     n_moves, last_line = 0, 1
     position = [0.0, 0.0, 0.0]
+    start_array = None  # position as the end array of the line given last (else None)
     for move in events:
         if type(move) is not CanonMove:
             kind, line, value = move  # type: ignore[misc]
@@ -324,7 +326,7 @@ def _items(events: Iterator[CanonMove | tuple[str, int, object]], name: str, rea
         if move.kind != "arc" and math.dist(position, end) < ZERO_LENGTH_M:
             reading.notes.append(f"{name}:{move.line}:1: zero-length move dropped")
             continue
-        segment = canon_segment(position, move)
+        segment = canon_segment(position, move, start_array)
         outside = segment_outside_travel(segment, position, end, bounds)
         if outside is not None:
             reading.errors.append(ProgramError(f"{name}:{move.line}:1: {outside[2]}"))
@@ -335,5 +337,6 @@ def _items(events: Iterator[CanonMove | tuple[str, int, object]], name: str, rea
         n_moves += 1
         last_line = move.line
         position = end
+        start_array = segment.end if isinstance(segment, Line) else None
     if not n_moves:
         reading.errors.append(ProgramError(f"{name}:1:1: program without motion: LinuxCNC's interpreter gave no move"))
