@@ -4,9 +4,9 @@ as one text line, doubles written with repr (exact). Standard library only; not 
 
     python3.11 linuxcnc_worker.py TOOL_TABLE VAR_FILE UNIT_CODE RS274      (then one request per stdin line)
 
-A request is a program path, or `rs274<TAB>path`: then the standalone RS274 (the same interpreter, its canonical
-calls printed with 4 decimals) reads the program beside the module, in its own HOME, and is followed move by
-move for what the module does not report: the spindle calls (M3/M4 = laser on, M5 = off; with cutter
+A request is `<TAB>path` (the module alone) or `rs274<TAB>path`: then the standalone RS274 (the same interpreter,
+its canonical calls printed with 4 decimals) reads the program beside the module, in its own HOME, and is followed
+move by move for what the module does not report: the spindle calls (M3/M4 = laser on, M5 = off; with cutter
 compensation the interpreter holds a move back, so only the call order tells which moves an M5 follows), S, and
 the path-control tolerance of G64 P. Its coordinates must match the module's to its 4 decimals, move by move, or
 the two are out of step.
