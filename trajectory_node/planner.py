@@ -95,8 +95,9 @@ class _Planner:
         if not self.batch:
             return
         segments = [seg for seg, _ in self.batch]
-        move_idx = np.array([m for _, m in self.batch])
-        moves = [self.moves[m] for m in move_idx.tolist()]
+        move_list = [m for _, m in self.batch]
+        move_idx = np.array(move_list)
+        moves = [self.moves[m] for m in move_list]
         self.batch = []
         table = SegmentTable(segments, self.s_end_m)
         lim = self.limits
@@ -121,11 +122,12 @@ class _Planner:
         b = np.flatnonzero(before)
         angle = 2.0 * np.arcsin(np.clip(np.linalg.norm(ends - tan_start[b], axis=1) / 2.0, 0.0, 1.0))
         starts_move[b] = move_idx[b] != prev_move
-        has_dwell = np.array([m in self.dwells_of_move for m in move_idx.tolist()])
+        has_dwell = np.array([m in self.dwells_of_move for m in move_list]) if self.dwells_of_move else \
+            np.zeros(n, dtype=bool)
         chain_start[b] = prev_rapid | rapid[b] | (angle > TANGENT_TOLERANCE_RAD) | (starts_move[b] & has_dwell[b])
         for n_local in np.flatnonzero(starts_move & has_dwell).tolist():
             self.seg_dwells[self.n_segments + n_local] = self.dwells_of_move.pop(int(move_idx[n_local]))
-        for m in [m for m in self.moves if m < move_idx[-1]]:
+        for m in [m for m in self.moves if m < move_list[-1]]:
             del self.moves[m]
         columns = {
             "length": table.length, "limit": limit, "chain_start": chain_start,
@@ -184,16 +186,18 @@ class _Planner:
         runs = profile.plan_runs(c["limit"], c["length"], c["s0"], c["chain_start"], c["accel"], c["jerk"],
                                  start_m_s=self.start_speed, end_m_s=end_speed)
         dwells: dict[int, Dwell] = {}
-        dwell_before_run = []
-        for first in runs.first.tolist():
-            attached = self.seg_dwells.pop(seg0 + first, [])
-            dwells.update(attached)
-            dwell_before_run.append([(idx, d.duration_s) for idx, d in attached])
+        dwells_before_run: dict[int, list[tuple[int, float]]] = {}
+        for g in sorted(g for g in self.seg_dwells if seg0 <= g < seg0 + cut):  # dwells start runs
+            k = int(np.searchsorted(runs.first, g - seg0))
+            if k < len(runs.first) and runs.first[k] == g - seg0:
+                attached = self.seg_dwells.pop(g)
+                dwells.update(attached)
+                dwells_before_run[k] = [(idx, d.duration_s) for idx, d in attached]
         at_end = None
         if final:
             dwells.update(self.pending_dwells)
             at_end = [(idx, d.duration_s) for idx, d in self.pending_dwells]
-        rows, t_end = profile.phase_rows(runs, dwell_before_run, self.t_end_s, at_end)
+        rows, t_end = profile.phase_rows(runs, dwells_before_run, self.t_end_s, at_end)
         self.t_end_s = t_end
         reductions = self._feed_reductions(runs, c)
         if self.held is not None:
