@@ -23,6 +23,7 @@ from typing import Any
 RING = 4
 WARMUP_STEPS = 200
 KICK_PERIOD_S = 0.1
+STOP_WAIT_S = 5.0  # then a ring process that has not ended on SIGTERM is killed
 
 
 def _ring_process(index: int, duration_s: float) -> None:
@@ -90,8 +91,12 @@ def bench_chain(duration_s: float = 3.0, timeout_s: float = 60.0) -> dict[str, A
     finally:
         for p in procs[1:]:
             p.terminate()
-        for p in procs[1:]:
-            p.wait(timeout=10)
+        for p in procs:
+            try:
+                p.wait(timeout=STOP_WAIT_S)
+            except subprocess.TimeoutExpired:  # seen once: a ring process hung in its shutdown after SIGTERM
+                p.kill()
+                p.wait()
         lease.release()
     if procs[0].returncode != 0 or not out.strip():
         raise RuntimeError(f"chain reference process 0 exited with code {procs[0].returncode}")
