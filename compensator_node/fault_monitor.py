@@ -44,7 +44,7 @@ says which rows the update may use. Six tests:
    forgetting λ = exp(−T / `response_window_s`),
        N_k = λ N_k−1 + Δ²i_k Δ²a*_k,   D_k = λ D_k−1 + (Δ²a*_k)²,   h = N / (g D),
    over the samples the innovation test accepted and below 95 % of the current limit, gives the same-cycle
-   response h: 0.44…0.89 fault-free, 0 for a current late by a cycle or more (its answer comes τ later). Tested
+   response h: 0.32…0.89 fault-free, 0 for a current late by a cycle or more (its answer comes τ later). Tested
    while D ≥ `response_step_m_s2`² (a step of the commanded jerk, not a rapid's or an arc's slow change); h below
    `response_min` excludes the row (ERROR, kind delay; the window's cycles re-run without it). A late
    current is otherwise hard to tell from model mismatch: its residual −τ di/dt looks like the lag the fixed
@@ -82,7 +82,7 @@ Axes3 = tuple[float, float, float]
 
 @dataclass(frozen=True)
 class MonitorSettings:
-    """Thresholds of the four tests (module docstring). Measured figures: fault-free runs of `hybridpos study
+    """Thresholds of the six tests (module docstring). Measured figures: fault-free runs of `hybridpos study
     robustness` (mousehole and corner r5 at 21 m/min; first mode ±1…5 %, Z slide mass +10…30 %, bridge damping
     ±30/50 %, friction ±30 %, the mode ramp; and the nominal machine with sensor noise off, the accelerometer
     quantised to 20 bits), kalman_acc and kalman_current, per axis; z stands still in those programs, so where its
@@ -166,8 +166,8 @@ class _Row:
     jump_outlier: bool = False
     response: bool = False  # the response test applies (the drive current)
     response_sums: tuple[float, float] = (0.0, 0.0)  # (N, D)
-    history: tuple[float, float] = (math.nan, math.nan)  # the readings of the last two cycles
-    previous: float = math.nan
+    previous: float = math.nan  # the reading of the last cycle
+    earlier: float = math.nan  # the reading before it (kept for the response test only)
     cusum: float = 0.0
     flat_run: int = 0
     q_window: deque[float] = field(default_factory=deque)
@@ -271,9 +271,9 @@ class FaultMonitor:
     def _row_usable(self, row: _Row, axis: str, stamp_ns: int, reading: float, implied: float, unexplained: float,
                     nu: float, variance: float, motion_m_s2: float, command_step: float) -> bool:
         previous, row.previous = row.previous, reading
-        history = row.history
+        earlier = row.earlier
         if row.response:
-            row.history = (reading, history[0])
+            row.earlier = previous
         if not math.isfinite(reading):
             return self._nonfinite(row, axis, stamp_ns)
         if row.excluded:
@@ -299,7 +299,8 @@ class FaultMonitor:
         if math.isfinite(unexplained) and not self._band_ok(row, axis, stamp_ns, unexplained):
             return False
         return (self._innovation_ok(row, axis, stamp_ns, nu, variance)
-                and (not row.response or self._response_ok(row, axis, stamp_ns, reading, history, command_step)))
+                and (not row.response
+                     or self._response_ok(row, axis, stamp_ns, reading, previous, earlier, command_step)))
 
     def _nonfinite(self, row: _Row, axis: str, stamp_ns: int) -> bool:
         row.finite_again = 0
@@ -322,9 +323,10 @@ class FaultMonitor:
         row.flat_run = row.flat_run + 1 if row.cusum > 0.0 else 0
         return row.flat_run >= s.flat_run_cycles and row.cusum >= row.flat_limit > 0.0
 
-    def _guess(self, row: _Row) -> str:
-        """The kind a test that cannot tell bias, drift, gain and delay apart reports (module doc)."""
-        return "stuck" if row.flat_run >= self.settings.flat_run_cycles else "inconsistent"
+    def _guess(self, row: _Row, kind: str = "inconsistent") -> str:
+        """The kind a test reports (module doc): `stuck` when the reading has also been flat, else `kind` (a test
+        that cannot tell bias, drift, gain and delay apart: inconsistent)."""
+        return "stuck" if row.flat_run >= self.settings.flat_run_cycles else kind
 
     def _jump_ok(self, row: _Row, axis: str, stamp_ns: int, unexplained: float, limit: float) -> bool:
         """The scale's Δ² within its bound; a sample beyond it is left out (WARN) and stands in the history as its
@@ -398,13 +400,13 @@ class FaultMonitor:
             return False
         return True
 
-    def _response_ok(self, row: _Row, axis: str, stamp_ns: int, reading: float, history: tuple[float, float],
+    def _response_ok(self, row: _Row, axis: str, stamp_ns: int, reading: float, previous: float, earlier: float,
                      command_step: float) -> bool:
         """The same-cycle response h of the current to the command at or above its bound while D is large enough
         to tell; below it the row is excluded."""
-        reading_step = reading - 2.0 * history[0] + history[1]
+        reading_step = reading - 2.0 * previous + earlier
         if (not math.isfinite(reading_step + command_step)
-                or max(abs(reading), abs(history[0]), abs(history[1])) >= row.saturation):
+                or max(abs(reading), abs(previous), abs(earlier)) >= row.saturation):
             return True
         decay = self._response_decay
         num, den = row.response_sums
@@ -414,8 +416,7 @@ class FaultMonitor:
         if den < s.response_step_m_s2 ** 2 or num >= s.response_min * row.gain * den:
             return True
         row.excluded = "response"
-        kind = "stuck" if row.flat_run >= s.flat_run_cycles else "delay"
-        self._report(row, axis, stamp_ns, kind, 2, row.excluded,
+        self._report(row, axis, stamp_ns, self._guess(row, "delay"), 2, row.excluded,
                      f"late: answers a step of the commanded acceleration with {num / (row.gain * den):.2g} of it in "
                      f"the same cycle (bound {s.response_min:g}); left out of the estimate", self._response_cycles)
         return False
