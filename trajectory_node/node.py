@@ -4,8 +4,9 @@ At start it reads and plans the whole program once (its errors end the node with
 then it reads and plans it again as the setpoints go out, holding only the sections around the clock (bounded
 memory on a long program; the consumers give the first setpoint `startup_timeout_s`).
 
-On /clock stamped t_c it publishes /trajectory/setpoint for every cycle up to t_c + `lead_cycles`·T (the path
-is known ahead, so the setpoint never sits on the lockstep's critical path), /trajectory/status whenever the
+On /clock stamped t_c it publishes /trajectory/setpoint for every cycle up to t_c + (N − 1 + `lead_cycles`)·T,
+N = `clock_every_cycles` (the sim runs N cycles before its next /clock; the path is known ahead, so the setpoint
+never sits on the lockstep's critical path), /trajectory/status whenever the
 program line, move, laser state or completion changes, and /trajectory/path once (latched) for viewing.
 """
 
@@ -45,8 +46,8 @@ class TrajectoryNode(ContractNode):
         self._status = self.contract_publisher(contract.STATUS)
         self._path_pub = self.contract_publisher(contract.PATH)
         self._setpoint_writer = PvaWriter(contract.AXES, self.frame_id)
-        self._clock: StampQueue[None] = StampQueue(
-            contract.CLOCK.name, self.period_ns * self.config.timing.clock_every_cycles)
+        self.clock_every_cycles = self.config.timing.clock_every_cycles
+        self._clock: StampQueue[None] = StampQueue(contract.CLOCK.name, self.period_ns * self.clock_every_cycles)
         self.next_k = 0
         self._last_status: PathStatus | None = None
         self.subscribe(contract.CLOCK, self._on_clock, raw=True)  # no callback runs before the constructor returns
@@ -74,10 +75,12 @@ class TrajectoryNode(ContractNode):
     def _on_clock(self, data: bytes) -> None:
         stamp_ns = stamp_of(data)
         k = contract.cycle_of(stamp_ns, self.period_ns)
-        if k % self.config.timing.clock_every_cycles == 0:  # the run's last clock may lie off that grid
+        if k % self.clock_every_cycles == 0:  # the run's last clock may lie off that grid
             self._clock.put(stamp_ns, None)  # contiguity check
             self._clock.pop(stamp_ns)
-        horizon = k + self.lead_cycles if self.last_cycle is None else min(k + self.lead_cycles, self.last_cycle)
+        horizon = k + self.clock_every_cycles - 1 + self.lead_cycles
+        if self.last_cycle is not None:
+            horizon = min(horizon, self.last_cycle)
         while self.next_k <= horizon:
             self._publish_setpoint(self.next_k)
             self.next_k += 1

@@ -102,3 +102,35 @@ def test_without_a_stop_time_the_setpoints_keep_lead_cycles_ahead(ros_context: o
     assert sorted(stamps) == [k * period_ns for k in range(STEPPED + LEAD)]
     node.destroy_node()
     peer.destroy_node()
+
+
+def test_with_a_clock_every_n_cycles_the_setpoints_cover_the_cycles_until_the_next_clock(ros_context: object,
+                                                                                          tmp_path: Path) -> None:
+    """timing.clock_every_cycles N: the sim runs N cycles between two /clock messages, so after /clock t_k the
+    setpoints reach t_k+N-1+lead (with only lead_cycles the lockstep waited for a setpoint that was never sent)."""
+    every = 10
+    config = load_config()
+    config_file = tmp_path / "config.yaml"
+    config_file.write_text(config.model_copy(update={
+        "timing": config.timing.model_copy(update={"clock_every_cycles": every})}).to_yaml())
+    program_file = tmp_path / "corner.ngc"
+    program_file.write_text(corner_gcode(5.0, leg_mm=10.0))
+    node = TrajectoryNode(context=ros_context, parameter_overrides=[
+        Parameter("program_file", value=str(program_file)), Parameter("lead_cycles", value=LEAD),
+        Parameter("config_file", value=str(config_file))])
+    peer = Node("peer", context=ros_context)
+    clock = peer.create_publisher(topic_class(contract.CLOCK), contract.CLOCK.name, qos_profile(contract.CLOCK.qos))
+    stamps: set[int] = set()
+    consumers = consumer_peers(ros_context, (contract.SETPOINT,), lambda _, m: stamps.add(from_time(m.header.stamp)))
+    executor = SingleThreadedExecutor(context=ros_context)
+    for n in (node, peer, *consumers):
+        executor.add_node(n)
+    spin_until(executor, lambda: clock.get_subscription_count() >= 1 and node.outputs_matched)
+    period_ns = node.period_ns
+    for k in (0, every, 2 * every):
+        clock.publish(Clock(clock=to_time(k * period_ns)))
+        spin_until(executor, lambda k=k: len(stamps) == k + every + LEAD)
+        assert node.next_k == k + every + LEAD
+    assert sorted(stamps) == [k * period_ns for k in range(3 * every + LEAD)]
+    node.destroy_node()
+    peer.destroy_node()
