@@ -193,7 +193,8 @@ def replay(bag: str | Path, node: str, *, out_path: Path | None = None, rate: fl
         try:
             return _replay(bag, node, plan, out_path, rate, user_ros_args, timeout_s, progress, Path(tmp))
         except (RunFailed, BadInputError) as exc:  # its message names the node's log: keep it
-            raise type(exc)(_with_kept_logs(str(exc), Path(tmp))) from None
+            exc.args = (_with_kept_logs(str(exc), Path(tmp)), *exc.args[1:])  # the same error, its attributes kept
+            raise
 
 
 def _with_kept_logs(message: str, work: Path) -> str:

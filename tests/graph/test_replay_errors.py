@@ -12,6 +12,7 @@ import pytest
 
 from compensator_node.strategy import StrategySettings
 from hybridpos import cli, contract, engine
+from hybridpos import replay as replay_module
 from hybridpos.bagexport import write_bag
 from hybridpos.bagio import open_bag
 from hybridpos.bagwriter import BagWriter
@@ -90,6 +91,27 @@ def test_a_node_that_stops_answering_ends_the_replay_with_the_stamp(batch_bag: P
     assert made_folders and not any(f.exists() for f in made_folders)  # the replay's own folder is gone
     info = open_bag(tmp_path / "out.mcap")  # the bag is closed, with what the node answered
     assert not info.cut and info.topics["/replay/machine/command"].count == 51
+
+
+def test_a_failure_naming_the_work_folder_keeps_its_class_and_attributes(batch_bag: Path, tmp_path: Path,
+                                                                         made_folders: list[Path],
+                                                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    """The message is changed to name the kept copy of the node's log; the error stays the one raised (a
+    StoppedRun takes the result beside its message)."""
+    result = object()
+
+    def stopped(*args: object) -> None:
+        work = args[-1]
+        (work / "compensator_node.log").write_text("the node's last words\n")  # type: ignore[operator]
+        raise engine.StoppedRun(f"stopped; log: {work}/compensator_node.log", result)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(replay_module, "_replay", stopped)
+    with pytest.raises(engine.StoppedRun) as raised:
+        replay_module.replay(batch_bag, contract.COMPENSATOR, out_path=tmp_path / "out.mcap")
+    assert raised.value.result is result
+    log = Path(str(raised.value).split("log: ")[1])
+    assert log.parent.parent == tmp_path / "ros_log" and log.read_text() == "the node's last words\n"
+    assert made_folders and not any(f.exists() for f in made_folders)
 
 
 def test_open_loop_replay_records_every_answer(batch_bag: Path, tmp_path: Path, made_folders: list[Path],  # type: ignore[no-untyped-def]
