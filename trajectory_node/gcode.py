@@ -519,14 +519,15 @@ class _Parser:
                 return
             segment = self.line_to(end)
         self.check_travel(segment, start, end, values, motion_col)
-        self.emit(Move(segment, rapid, feed_m_s, laser_on, line, st.exact_stop, st.blend_tolerance_m, st.power))
+        self.emit(Move(segment, rapid, feed_m_s, laser_on, line, st.exact_stop, st.blend_tolerance_m, st.power), end)
         st.position_m = end
-        self.tool_m = end
-        self.tool_array = segment.end if isinstance(segment, Line) else None
 
-    def emit(self, move: Move) -> None:
+    def emit(self, move: Move, end: list[float]) -> None:
+        """Release `move`, which ends at `end`: the next released move starts there."""
         self.out.append(move)
         self.n_moves += 1
+        self.tool_m = end
+        self.tool_array = move.segment.end if isinstance(move.segment, Line) else None
 
     def release(self, q: Queued) -> None:
         """A compensated move (or a dwell) that kerf compensation has let go: made into the program's."""
@@ -547,9 +548,7 @@ class _Parser:
         outside = segment_outside_travel(segment, start, end, self.bounds)
         if outside is not None:
             raise _BlockError(col, f"{outside[2]} (kerf-compensated path)", move.line)
-        self.emit(dataclasses.replace(move, segment=segment))
-        self.tool_m = end
-        self.tool_array = segment.end if isinstance(segment, Line) else None
+        self.emit(dataclasses.replace(move, segment=segment), end)
 
     def line_to(self, end: list[float]) -> Line:
         """The line from where the last released move ends to `end`; a line after a line starts with the end array
