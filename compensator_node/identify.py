@@ -7,7 +7,7 @@ Signals per cycle k (command segment k covers [t_k, t_k+1]; sensors stamped t_k)
       u_k = (a*(t_k+1), v*(t_k+1))                          commanded acceleration and velocity, end of
                                                             segment k
       y_lin = scale − p*(t_k);  y_acc = specific force − a*(t_k) (− g on z);
-      y_cur = current − F_fit(v_scale)/K_M;  y_err = tcp_true(t_k) − p*(t_k)
+      y_cur = current − F_fit(v_scale)/K_M (stribeck_fit.friction_current_a);  y_err = tcp_true(t_k) − p*(t_k)
     (PVA in error coordinates: the loop is translation invariant, so position enters through the outputs'
     reference; velocity is an input because the error has a part ∝ v* (a lag; the drives sampling the
     command at the start of each physics step is one candidate, not verified): on the x axis of the reference
@@ -32,7 +32,7 @@ import numpy as np
 from compensator_node.model_store import INPUT_NAMES, OUTPUT_NAMES
 from compensator_node.pem import pem_refine
 from compensator_node.statespace import StateSpaceModel
-from compensator_node.stribeck_fit import StribeckParams, stribeck_force_n
+from compensator_node.stribeck_fit import StribeckParams, friction_current_a
 from compensator_node.subspace import Moesp, nrmse_fit_percent
 from hybridpos.contract import AXES, GRAVITY_M_S2
 
@@ -84,7 +84,7 @@ class AxisIdentification:
 
 
 def axis_record(ends: np.ndarray, sensors: Any, axis: int, signal: str, stribeck: StribeckParams | None,
-                motor_constant_n_a: float) -> AxisRecord:
+                motor_constant_n_a: float, standstill_m_s: float) -> AxisRecord:
     """The record of a run: per cycle k the command's end conditions `ends` (K, 6, 3) = [p, v, a at t_k;
     p, v, a at t_k+1] of the three axes, and the sensors stamped t_k (`sensors`: arrays (K, 3) scale_position_m,
     scale_velocity_m_s, specific_force_m_s2, drive_current_a and tcp_true_m (K, n, 3), as sim_node's PlantRun)."""
@@ -97,8 +97,8 @@ def axis_record(ends: np.ndarray, sensors: Any, axis: int, signal: str, stribeck
         second -= GRAVITY_M_S2 if AXES[axis] == "z" else 0.0
     else:
         assert stribeck is not None
-        second = (sensors.drive_current_a[:, axis]
-                  - stribeck_force_n(sensors.scale_velocity_m_s[:, axis], stribeck) / motor_constant_n_a)
+        second = sensors.drive_current_a[:, axis] - friction_current_a(
+            sensors.scale_velocity_m_s[:, axis], stribeck, motor_constant_n_a, standstill_m_s)
     return AxisRecord(u, np.column_stack([scale - seg_p, second, err]))
 
 

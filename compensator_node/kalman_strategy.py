@@ -3,7 +3,8 @@
 One steady-state Kalman estimator per axis (compensator_node.kalman) on the identified model of
 compensator_node.identify (inputs u_k = (a*, v*)(t_k+1); outputs in error coordinates, means removed):
   measurements y_lin = scale − p*(t_k) and either y_acc = specific force − a*(t_k) (− g on z) or
-  y_cur = current − F_fit(v_scale)/K_M (the fitted Stribeck current), each minus its identified mean;
+  y_cur = current − F_fit(v_scale)/K_M (the fitted Stribeck current, zero below one scale count per cycle:
+  stribeck_fit.friction_current_a), each minus its identified mean;
   disturbances: a quasi-static force as d metres moving carriage and TCP together (columns on y_lin, y_err),
   and a bias β on the second measurement;
   noise: R from the configured sensor noise (scale: σ² + q²/12; accelerometer: density² / (2T);
@@ -35,7 +36,7 @@ from compensator_node.fault_monitor import FaultEvent, FaultMonitor, MonitorSett
 from compensator_node.kalman import AugmentedSystem, NoiseModel, SteadyStateEstimator, augment
 from compensator_node.statespace import StateSpaceModel
 from compensator_node.strategy import SensorFrame, StrategySettings
-from compensator_node.stribeck_fit import StribeckParams, stribeck_force_n
+from compensator_node.stribeck_fit import StribeckParams, friction_current_a, standstill_speed_m_s
 from hybridpos import contract
 from hybridpos.config import MachineConfig
 from hybridpos.pva import Pva, PvaSegment
@@ -165,6 +166,7 @@ class KalmanEstimation:
         self._stribeck = {a: (StribeckParams(**models[a].metadata["stribeck"]),
                               float(models[a].metadata["motor_constant_n_a"]))
                           for a in self._axes if self.signal == "current"}
+        self._standstill_m_s = standstill_speed_m_s(config.sensors.scale_resolution_m, self.period_s)
         scales = second_row_scales(config, self.signal)
         self.monitor = FaultMonitor(SECOND_SIGNAL[self.signal], {a: scales[a] for a in self._axes}, self.period_s,
                                     max_hold_cycles, monitor)
@@ -207,7 +209,7 @@ class KalmanEstimation:
         v = float(sensors.scale_velocity_m_s[axis])
         if not np.isfinite(v) or self._excluded[axis][0]:
             v = float(setpoint.start.v[axis])
-        friction_a = float(stribeck_force_n(v, params)) / km
+        friction_a = float(friction_current_a(v, params, km, self._standstill_m_s))
         return np.array([scale, sensors.drive_current_a[axis]]), np.array([setpoint.start.p[axis], friction_a])
 
     def _rerun(self, axis: int, cycles: int, excluded: tuple[bool, bool]) -> None:

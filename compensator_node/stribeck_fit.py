@@ -10,6 +10,15 @@ runs over F_k = r F_S with 0 < r <= 1 (the Stribeck effect is a drop): with F_k 
 noise-free data on 0.003 … 0.83 m/s drew the search (seed 1, population sizes 10 … 30) into F_k at that bound,
 δ = 3, σ = 0 (a cubic rise in place of the drop, parameters off by up to 900 %); with r, seeds 0, 1, 2 and
 population sizes 10 … 30 all recover Table 2 exactly.
+
+The friction current of the Kalman strategies and of identification (`friction_current_a`) takes a speed below
+one scale count per cycle as standstill, where Eq. (4) says nothing: the guide then holds the carriage with
+whatever force balances it (below F_S), and sign(v) of a velocity at the solver's round-off (~1e-19 m/s on a z
+axis at rest) put ±F_S / K_M into the current's residual. kalman_current, batch engine, reference plant, noise on:
+focus |z error| on the mousehole / corner r5 / r18 at 50 m/min 44.75 / 62.85 / 19.03 µm with sign(v), 0.14 µm
+with the standstill; contour 43.72 / 89.04 / 91.87 → 43.72 / 83.04 / 94.72 µm (a standstill of 10 × that speed:
+46.25 / 94.16 / 100.80 µm). The identified models are bit-identical either way (no identification sample moves
+that slowly).
 """
 
 from __future__ import annotations
@@ -40,6 +49,18 @@ def stribeck_force_n(velocity_m_s: np.ndarray | float, p: StribeckParams) -> np.
     v = np.asarray(velocity_m_s, dtype=float)
     return _force(np.abs(v), np.sign(v), p.breakaway_force_n, p.kinetic_force_n, p.stribeck_velocity_m_s,
                   p.form_factor, p.viscosity_n_s_m)
+
+
+def standstill_speed_m_s(scale_resolution_m: float, control_period_s: float) -> float:
+    """The speed of one scale count per cycle: below it a measured velocity tells no motion (module doc)."""
+    return scale_resolution_m / control_period_s
+
+
+def friction_current_a(velocity_m_s: np.ndarray | float, p: StribeckParams, motor_constant_n_a: float,
+                       standstill_m_s: float) -> np.ndarray:
+    """F(v) / K_M of Eq. (4), zero where |v| < `standstill_m_s` (module doc), elementwise."""
+    v = np.asarray(velocity_m_s, dtype=float)
+    return np.where(np.abs(v) < standstill_m_s, 0.0, stribeck_force_n(v, p)) / motor_constant_n_a
 
 
 def _force(speed: np.ndarray, sign: np.ndarray, breakaway_n: float, kinetic_n: float, stribeck_m_s: float,

@@ -39,7 +39,7 @@ from compensator_node.identify import (
 )
 from compensator_node.sensor_timing import SensorTiming, fit_sensor_timing
 from compensator_node.statespace import StateSpaceModel
-from compensator_node.stribeck_fit import StribeckParams, fit_stribeck
+from compensator_node.stribeck_fit import StribeckParams, fit_stribeck, standstill_speed_m_s
 from compensator_node.subspace import nrmse_fit_percent
 from hybridpos.config import MachineConfig
 from hybridpos.contract import AXES
@@ -162,6 +162,7 @@ def identify_axis_fits(plant: PlantProtocol, config: MachineConfig, axis: int, s
     if signal not in SIGNALS:
         raise ValueError(f"signal {signal!r} is not one of {SIGNALS}")
     T = config.timing.control_period_s
+    standstill = standstill_speed_m_s(config.sensors.scale_resolution_m, T)
     drive = config.plant.drives.axes()[axis]
     mass_kg = config.plant.axis_masses_kg()[axis]
     friction_cap_n = max(f.static_n for f in config.plant.friction.axes())
@@ -191,7 +192,8 @@ def identify_axis_fits(plant: PlantProtocol, config: MachineConfig, axis: int, s
                                   settings.dwell_s, seed)
         rows = driver.run(profile, axis)
         ran = rows[profile.excitation]
-        runs[name] = axis_record(ran.ends, ran.sensors, axis, signal, stribeck, drive.motor_constant_n_a)
+        runs[name] = axis_record(ran.ends, ran.sensors, axis, signal, stribeck, drive.motor_constant_n_a,
+                                 standstill)
     ident, valid = runs["identification"], runs["validation"]
     mousehole = _mousehole_record(driver, config, axis, signal, stribeck, drive.motor_constant_n_a, at_y_m)
     moesp = identification_moesp(ident, settings)
@@ -232,7 +234,8 @@ def _mousehole_record(driver: Driver, config: MachineConfig, axis: int, signal: 
     for i, rest in enumerate((0.0, 0.0 if at_y_m is None else at_y_m, 0.0)):
         driver.move(i, rest)
     rows = driver.run_path(segments)
-    return axis_record(rows.ends, rows.sensors, axis, signal, stribeck, motor_constant_n_a)
+    return axis_record(rows.ends, rows.sensors, axis, signal, stribeck, motor_constant_n_a,
+                       standstill_speed_m_s(config.sensors.scale_resolution_m, T))
 
 
 def _mousehole_fit(record: AxisRecord, model: StateSpaceModel, burn: int) -> dict[str, float]:

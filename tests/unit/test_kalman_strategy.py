@@ -6,7 +6,7 @@ import numpy as np
 from compensator_node.kalman_strategy import KalmanAcc, KalmanCurrent
 from compensator_node.statespace import StateSpaceModel
 from compensator_node.strategy import SensorFrame
-from compensator_node.stribeck_fit import StribeckParams, stribeck_force_n
+from compensator_node.stribeck_fit import StribeckParams, friction_current_a, standstill_speed_m_s
 from compensator_node.synthetic import two_mass_drive
 from hybridpos.config import load_config
 from hybridpos.contract import GRAVITY_M_S2
@@ -41,7 +41,9 @@ def _drive(strategy, model: StateSpaceModel, cycles: int, offset_m: float, bias:
     """True system = the model (in deviations from its means), with a constant displacement offset on lin/err and
     a bias on the second output.
 
-    The drive current carries the friction current F(v)/K_M of the scale velocity on top of the second output."""
+    The drive current carries the friction current F(v)/K_M of the scale velocity (zero at standstill, as
+    compensator_node.stribeck_fit defines it) on top of the second output."""
+    standstill = standstill_speed_m_s(CONFIG.sensors.scale_resolution_m, T)
     x = np.zeros((3, model.order))
     out = []
     for k in range(cycles):
@@ -50,7 +52,7 @@ def _drive(strategy, model: StateSpaceModel, cycles: int, offset_m: float, bias:
         scale = sp.start.p + y[:, 0] + offset_m
         second = y[:, 1] + bias
         sf = sp.start.a + second + np.array([0.0, 0.0, GRAVITY_M_S2])
-        current = second + stribeck_force_n(sp.start.v, StribeckParams(**STRIBECK)) / 250.0
+        current = second + friction_current_a(sp.start.v, StribeckParams(**STRIBECK), 250.0, standstill)
         frame = SensorFrame(k * 1_000_000, scale, sp.start.v, sf, current)
         axes, scanner = strategy.step(sp, frame)
         assert axes is sp
