@@ -1,13 +1,21 @@
 """`hybridpos bench accuracy` rows: the paper's cases, scored on the batch engine, feed-reduced cases refused;
 (slow) every row of every table within its required bound."""
 
+from types import SimpleNamespace
 from typing import Any
 
 import pytest
 
 from compensator_node.strategy import StrategySettings
 from hybridpos.bench.accuracy import bench_accuracy
-from hybridpos.bench.accuracy_paper import AccuracyCase, _program_text, accuracy_rows, paper_cases, render_accuracy
+from hybridpos.bench.accuracy_paper import (
+    AccuracyCase,
+    _program_text,
+    _row,
+    accuracy_rows,
+    paper_cases,
+    render_accuracy,
+)
 from hybridpos.bench.bounds import bound_failures, bound_rows
 from hybridpos.programs import shipped_programs
 
@@ -61,6 +69,24 @@ def test_render_prints_every_row_with_both_figures_and_the_notes(rows: list[dict
     assert lines[0].split()[:2] == ["case", "strategy"] and "uncomp. µm" in lines[0]
     assert f"{rows[0]['ours_um']:.1f}" in lines[2] and "pass" in lines[2]
     assert "row 4 (corner r2 at 50 m/min, none): not the paper's case, feed reduced" in text
+
+
+def _score(contour_um: float, focus_um: float) -> Any:
+    """What a row reads of a Score."""
+    return SimpleNamespace(contour=SimpleNamespace(max_m=contour_um * UM), focus=SimpleNamespace(max_m=focus_um * UM),
+                           scanner=SimpleNamespace(saturation_time_s=0.0))
+
+
+def test_a_compensation_that_moves_the_focus_where_the_machine_does_not_fails_its_row() -> None:
+    """kalman_current once scored 43.7 µm of contour (a pass) with the focus 44.75 µm off on the mousehole."""
+    case = AccuracyCase("mousehole", "mousehole.ngc", StrategySettings("kalman_current"), "190 µm", "<= 190 µm",
+                        190 * UM, 50 * UM)
+    moved = _row(case, _score(43.7, 44.75), _score(2469.2, 0.0), [])
+    assert moved["result"] == "FAIL" and moved["met_required"] is False and moved["focus_um"] == pytest.approx(44.75)
+    assert "moves the focus 44.8 µm off, the machine alone 0.0 µm" in moved["note"]
+    assert moved["measured"] == "43.7 µm, focus 44.8 µm (machine alone 0.0 µm)"
+    kept = _row(case, _score(43.7, 0.14), _score(2469.2, 0.0), [])
+    assert kept["result"] == "pass (stretch)" and kept["note"] == "" and kept["measured"] == "43.7 µm"
 
 
 @pytest.fixture(scope="module")

@@ -5,6 +5,10 @@ Every case runs through hybridpos.engine.run on the reference plant with the ide
 maximum XY contour error of /tcp/actual over the cutting time (DESIGN §9). Beside each row stands the same
 program run with strategy `none` (the uncompensated structure). A case whose planned path reduces the
 programmed feed anywhere (`PlannedPath.feed_reductions`) is not the paper's case: it is not scored and fails.
+The focus error (max |z| of the TCP off the programmed height, `focus µm`) is judged too: a bounded row whose
+compensation moves the focus more than `FOCUS_ALLOWANCE_M` beyond the uncompensated run's fails. z stands still in
+these programs, and kalman_current used to move the focus 44.75 µm on the mousehole with a 43.7 µm contour that
+passed (compensator_node.stribeck_fit: the standstill).
 
 Required and stretch limits are the project's accuracy targets; `none` is the calibration row (2.5 mm ± 20 %), and the
 second-order frequency split is reported without a limit (its ≈ 28 mm lag exceeds the ±20 mm field).
@@ -28,6 +32,7 @@ from trajectory_node.gcode import Program, parse_program
 from trajectory_node.planner import plan_path
 
 UM = 1e-6
+FOCUS_ALLOWANCE_M = 1e-6  # the scanner's own position-error tolerance (scanner_node.scanner.STUCK_TOLERANCE_M)
 
 
 @dataclass(frozen=True)
@@ -101,31 +106,40 @@ def _run(program: Program, settings: StrategySettings, config: MachineConfig) ->
     return score_recording(result.recording)
 
 
-def _row(case: AccuracyCase, score: Score | None, uncompensated_m: float | None, reductions: list[str]
+def _row(case: AccuracyCase, score: Score | None, uncompensated: Score | None, reductions: list[str]
          ) -> dict[str, Any]:
     row: dict[str, Any] = {"case": case.case, "strategy": _label(case.strategy), "paper": case.paper,
                            "label": f"{case.case}, {_label(case.strategy)}", "measured": "not run",
                            "required": case.required, "stretch": case.stretch,
                            "required_um": None if case.required_m is None else case.required_m / UM,
                            "stretch_um": None if case.stretch_m is None else case.stretch_m / UM,
-                           "ours_um": None, "uncompensated_um": None if uncompensated_m is None
-                           else uncompensated_m / UM, "scanner_saturation_s": None, "note": ""}
+                           "ours_um": None, "uncompensated_um": None if uncompensated is None
+                           else uncompensated.contour.max_m / UM, "focus_um": None, "scanner_saturation_s": None,
+                           "note": ""}
     if reductions:
         row.update(result="FAIL", met_required=False, met_stretch=False, measured="not run (feed reduced)",
                    note="not the paper's case, feed reduced: " + "; ".join(reductions))
         return row
-    assert score is not None
-    ours = score.contour.max_m
-    row.update(ours_um=ours / UM, measured=f"{ours / UM:.1f} µm", scanner_saturation_s=score.scanner.saturation_time_s)
+    assert score is not None and uncompensated is not None
+    ours, focus = score.contour.max_m, score.focus.max_m
+    row.update(ours_um=ours / UM, measured=f"{ours / UM:.1f} µm", focus_um=focus / UM,
+               scanner_saturation_s=score.scanner.saturation_time_s)
+    focus_added = focus > uncompensated.focus.max_m + FOCUS_ALLOWANCE_M
     if case.required_m is None:
         row.update(result="reported", met_required=None, met_stretch=None)
     else:
-        met = ours <= case.required_m and (case.lower_m is None or ours >= case.lower_m)
+        met = ours <= case.required_m and (case.lower_m is None or ours >= case.lower_m) and not focus_added
         stretch = met and case.stretch_m is not None and ours <= case.stretch_m
         row.update(result="pass (stretch)" if stretch else ("pass" if met else "FAIL"), met_required=met,
                    met_stretch=stretch if case.stretch_m is not None else None)
+    notes = []
+    if focus_added:
+        row["measured"] += f", focus {focus / UM:.1f} µm (machine alone {uncompensated.focus.max_m / UM:.1f} µm)"
+        notes.append(f"the compensation moves the focus {focus / UM:.1f} µm off, the machine alone "
+                     f"{uncompensated.focus.max_m / UM:.1f} µm (allowed: {FOCUS_ALLOWANCE_M / UM:g} µm more)")
     if score.scanner.saturation_time_s > 0:
-        row["note"] = f"scanner field saturated for {score.scanner.saturation_time_s * 1e3:.0f} ms"
+        notes.append(f"scanner field saturated for {score.scanner.saturation_time_s * 1e3:.0f} ms")
+    row["note"] = "; ".join(notes)
     return row
 
 
@@ -137,14 +151,14 @@ def accuracy_rows(config: MachineConfig | None = None, cases: tuple[AccuracyCase
     """
     config = accuracy_config() if config is None else config
     cases = paper_cases() if cases is None else cases
-    uncompensated: dict[str, float] = {}
+    uncompensated: dict[str, Score] = {}
     rows = []
     for case in cases:
         program = parse_program(_program_text(case.program), case.program, travel=config.travel)
         reductions = [r.describe() for r in plan_path(program, config.path_limits).feed_reductions]
         if case.program not in uncompensated and not reductions:
             progress(f"{case.program}: none")
-            uncompensated[case.program] = _run(program, StrategySettings("none"), config).contour.max_m
+            uncompensated[case.program] = _run(program, StrategySettings("none"), config)
         score = None
         if not reductions:
             progress(f"{case.program}: {_label(case.strategy)}")
@@ -160,11 +174,11 @@ def _um(value: float | None) -> str:
 
 def render_accuracy(rows: list[dict[str, Any]]) -> str:
     """The rows as a fixed-width text table (µm), notes below it."""
-    head = ("case", "strategy", "paper", "required", "stretch", "ours µm", "uncomp. µm", "result")
+    head = ("case", "strategy", "paper", "required", "stretch", "ours µm", "uncomp. µm", "focus µm", "result")
     body = [(r["case"], r["strategy"], r["paper"], r["required"], r["stretch"], _um(r["ours_um"]),
-             _um(r["uncompensated_um"]), r["result"]) for r in rows]
+             _um(r["uncompensated_um"]), _um(r["focus_um"]), r["result"]) for r in rows]
     widths = [max(len(str(line[i])) for line in (head, *body)) for i in range(len(head))]
-    right = {5, 6}
+    right = {5, 6, 7}
 
     def line(cells: tuple[str, ...]) -> str:
         return "  ".join(c.rjust(w) if i in right else c.ljust(w) for i, (c, w) in enumerate(zip(cells, widths)))
