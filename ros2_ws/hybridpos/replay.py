@@ -239,18 +239,19 @@ def _replay(bag: Path, node: str, plan: ReplayPlan, out_path: Path, rate: float 
                 writer.write(t.name, data, int(receive_ns))
         child = Child(node, argv, work / f"{node}.log")
         started = time.monotonic()
-        session = _Session(plan, child, writer, timeout_s, startup_s, progress)
+        session = _Session(plan, child, writer, timeout_s, startup_s, progress, config.timing.control_period_ns)
         session.run(rate)
         wall = time.monotonic() - started
-    return ReplayResult(out_path, len(plan.stamps_ns), {name: len(s) for name, s in session.answered.items()}, wall)
+    return ReplayResult(out_path, session.cycles(len(plan.stamps_ns)),
+                        {name: len(s) for name, s in session.answered.items()}, wall)
 
 
 class _Session:
     """One replay's ROS side: a private domain, the re-run node's process and the replay's own node."""
 
     def __init__(self, plan: ReplayPlan, child: Child, writer: BagWriter, timeout_s: float, startup_s: float,
-                 progress: Callable[[int, int], None] | None) -> None:
-        self.plan, self.child, self.writer = plan, child, writer
+                 progress: Callable[[int, int], None] | None, period_ns: int) -> None:
+        self.plan, self.child, self.writer, self.period_ns = plan, child, writer, period_ns
         self.timeout_s, self.startup_s, self.progress = timeout_s, startup_s, progress
         self.answered: dict[str, set[int]] = {t.name: set() for t in plan.io.replayed}
 
@@ -318,7 +319,13 @@ class _Session:
                 self._await_answer(executor, t_ns, stamps[k - 1] if k else None,
                                    max(self.startup_s, self.timeout_s) if k == 0 else self.timeout_s)
             if self.progress:
-                self.progress(k + 1, len(stamps))
+                self.progress(self.cycles(k + 1), self.cycles(len(stamps)))
+
+    def cycles(self, inputs: int) -> int:
+        """The control cycles the first `inputs` input stamps cover (trajectory_node's inputs are /clock, one
+        every `clock_every_cycles`; every other node's come once per cycle)."""
+        stamps = self.plan.stamps_ns
+        return int(stamps[inputs - 1] - stamps[0]) // self.period_ns + 1
 
     def _set_parameters(self, executor: object, t_ns: int) -> None:
         """Set the live parameters recorded at t_k on the re-run node (it applies them at its next cycle)."""

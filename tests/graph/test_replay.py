@@ -107,3 +107,21 @@ def test_batch_bag_equals_the_ros_bag_of_the_same_run(ros_bag: Path, tmp_path: P
             np.testing.assert_array_equal(getattr(getattr(a, field), part), getattr(getattr(b, field), part))
     assert a.extra["status"] == b.extra["status"]
     np.testing.assert_array_equal(a.extra["path_m"], b.extra["path_m"])
+
+
+def test_replayed_trajectory_with_a_clock_every_3_cycles_gives_every_setpoint_bit_for_bit(config,  # type: ignore[no-untyped-def]
+                                                                                          tmp_path: Path) -> None:
+    """trajectory_node's inputs are /clock, one every `clock_every_cycles`: it still answers every cycle, and the
+    replay counts cycles, not clocks."""
+    every = config.model_copy(update={"timing": config.timing.model_copy(update={"clock_every_cycles": 3})})
+    bag = tmp_path / "clock3.mcap"
+    write_bag(engine.run(PROGRAM, StrategySettings(STRATEGY), every).recording, bag, program_file=PROGRAM,
+              config=every)
+    info = open_bag(bag)
+    cycles = info.topics[contract.SETPOINT.name].count
+    assert info.topics[contract.CLOCK.name].count == (cycles + 2) // 3 + (1 if (cycles - 1) % 3 else 0)
+    result = replay(bag, contract.TRAJECTORY, out_path=tmp_path / "replayed.mcap")
+    assert result.cycles == cycles and result.replayed == {contract.replay_name(contract.SETPOINT): cycles}
+    assert_bit_identical(commands(bag, contract.SETPOINT, contract.AXES),
+                         commands(result.out_path, contract.SETPOINT, contract.AXES,
+                                  contract.replay_name(contract.SETPOINT)))

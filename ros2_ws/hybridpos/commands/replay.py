@@ -22,8 +22,11 @@ def handle(args: argparse.Namespace) -> int:
     mode = "lockstep" if args.rate is None else f"open loop at {args.rate:g}x real time"
     print(f"replaying {args.bag} into {args.node} ({mode}) -> {out}")
 
-    def progress(k: int, cycles: int) -> None:
-        if k % 1000 == 0 or k == cycles:
+    shown = [0]
+
+    def progress(k: int, cycles: int) -> None:  # every 1000 cycles (trajectory_node's steps may skip some)
+        if k // 1000 > shown[0] // 1000 or k == cycles:
+            shown[0] = k
             print(f"  cycle {k}/{cycles}", file=sys.stderr, flush=True)
 
     result = replay(args.bag, args.node, out_path=out, rate=args.rate, user_ros_args=args.ros_args,
