@@ -19,7 +19,9 @@ complete chunk). The run's closing status (sim_node's last-cycle status, hybridp
 waited for at most CLOSING_WAIT_S after the last per-cycle message (/diagnostics is not per cycle), and before
 closing a bag with an end stamp it writes the run's outcome (hybridpos.outcome: from the /diagnostics it
 recorded and whether the end stamp was reached) into the bag's metadata. With --no-write it only watches for
-the end stamp. `--executor events` (default) uses rclpy's
+the end stamp. `--outcome-out FILE` writes that outcome as JSON ({"outcome", "message"}) there too, with or
+without a bag: a run without one still says whether it finished clean, degraded (a fault left out, a realtime
+run behind the wall clock) or failed. `--executor events` (default) uses rclpy's
 EventsExecutor: it records 1000 cycles/s at about a third of a core; `--executor single` (the
 SingleThreadedExecutor fallback) needs about 0.55 core for 500 cycles/s.
 """
@@ -28,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import sys
 import time
 from collections.abc import Callable
@@ -180,6 +183,8 @@ def parse_args(argv: list[str]) -> tuple[argparse.Namespace, dict[str, tuple[byt
                         help="the G-code program to attach (default: the graph's trajectory_node program_file)")
     parser.add_argument("--attach", action="append", default=[], metavar="NAME=FILE", help="attach a file")
     parser.add_argument("--metadata", action="append", default=[], metavar="KEY=VALUE", help="metadata entry")
+    parser.add_argument("--outcome-out", type=Path, metavar="FILE",
+                        help="write the run's outcome there as JSON (needs --end-stamp-ns)")
     which = parser.add_mutually_exclusive_group()
     which.add_argument("--all", action="store_true", help="also every other topic of the graph, as it appears")
     which.add_argument("--topics", nargs="+", metavar="NAME", help="exactly these topics (remapped ones too)")
@@ -276,13 +281,18 @@ def main(argv: list[str] | None = None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        outcome = None  # a run with an end: did it get there?
+        if node is not None and args.end_stamp_ns > 0 and failed is None:
+            outcome = run_outcome(node.statuses, node.finished.done())
+        if outcome is not None and args.outcome_out is not None:
+            args.outcome_out.write_text(json.dumps({"outcome": outcome[0], "message": outcome[1]}))
         if writer is not None and failed is not None:
             writer.abandon()
         elif writer is not None:
             try:
-                if node is not None and args.end_stamp_ns > 0:  # a run with an end: did it get there?
-                    outcome, why = run_outcome(node.statuses, node.finished.done())
-                    writer.add_metadata({OUTCOME_KEY: outcome, **({OUTCOME_MESSAGE_KEY: why} if why else {})})
+                if outcome is not None:
+                    writer.add_metadata({OUTCOME_KEY: outcome[0],
+                                         **({OUTCOME_MESSAGE_KEY: outcome[1]} if outcome[1] else {})})
                 writer.close()
             except OSError as exc:  # the last chunk or the summary could not be written
                 failed = WriteFailed("closing the bag", exc)

@@ -9,6 +9,7 @@ hybridpos.run_failure).
 
 from __future__ import annotations
 
+import json
 import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -33,6 +34,7 @@ class RosRun:
     cycles: int
     simulated_time_s: float
     launch: LaunchResult
+    outcome: tuple[str, str] | None = None  # (outcome, message) as the recorder saw the run (hybridpos.outcome)
 
 
 def write_node_configs(config: MachineConfig, directory: Path) -> dict[str, Path]:
@@ -110,7 +112,9 @@ def run_ros(program_path: str | Path, settings: StrategySettings, config: Machin
         if user_ros_args:
             for key in settings_metadata(settings):
                 metadata.pop(key, None)
-        recorder = ["--end-stamp-ns", str(contract.stamp_ns(plan.k_last, config.timing.control_period_ns))]
+        outcome_file = run_dir / "outcome.json"
+        recorder = ["--end-stamp-ns", str(contract.stamp_ns(plan.k_last, config.timing.control_period_ns)),
+                    "--outcome-out", str(outcome_file)]
         if bag_path is None:
             recorder.append("--no-write")
         else:
@@ -127,4 +131,6 @@ def run_ros(program_path: str | Path, settings: StrategySettings, config: Machin
         extra = {node: [*ns, *user_ros_args, *(node_args or {}).get(node, [])] for node in contract.NODES}
         launch = Graph(plan.params, recorder, run_dir / "logs", bag_path, live_view_args=viewer, node_args=extra,
                        helpers=helpers).run(timeout_s, domain_id)
-    return RosRun(bag_path, plan.k_last + 1, stop_time_s, launch)
+        outcome = json.loads(outcome_file.read_text()) if outcome_file.is_file() else None
+    return RosRun(bag_path, plan.k_last + 1, stop_time_s, launch,
+                  None if outcome is None else (outcome["outcome"], outcome["message"]))

@@ -17,6 +17,7 @@ from hybridpos import contract, engine
 from hybridpos.bagio import load_recording, open_bag, stamp_gaps
 from hybridpos.config import PROGRAM_DIR, load_config
 from hybridpos.errors import RunFailed
+from hybridpos.model_cache import ensure_models
 from hybridpos.rosengine import run_ros
 from hybridpos.scoring import score_recording
 from tests.graph.test_graph import _child_pids
@@ -155,3 +156,14 @@ def test_a_topic_arriving_cycles_late_stops_the_lockstep_naming_topic_and_stamp(
     info = open_bag(bag)
     assert not info.cut and info.metadata["outcome"] == "failed"
     assert info.topics[contract.ACCELEROMETER.name].count == 0  # held back by the relay
+
+
+def test_a_run_without_a_bag_still_reports_its_outcome() -> None:
+    """No bag, no score: the recorder's outcome says the run finished degraded (a stuck accelerometer left out),
+    as the bag's metadata would."""
+    config = load_config(overrides={"faults": [{"signal": "accelerometer", "axis": "x", "kind": "stuck",
+                                                "start_s": 0.55}]})
+    ensure_models(config, "kalman_acc")
+    run = run_ros(MOUSEHOLE, StrategySettings("kalman_acc"), config, bag_path=None)
+    assert run.outcome is not None and run.outcome[0] == "degraded"
+    assert run.outcome[1].startswith("accelerometer x stuck detected at 5")

@@ -152,7 +152,9 @@ def handle(args: argparse.Namespace) -> int:
         raise
     print(f"ROS graph: {run.cycles} cycles ({run.simulated_time_s:.3f} s simulated) in "
           f"{run.launch.wall_time_s:.2f} s wall, including start-up")
-    if bag is None:
+    if bag is None:  # no score: the outcome the recorder saw says whether the run was clean
+        if run.outcome is not None:
+            print(f"outcome {run.outcome[0]}" + (f": {run.outcome[1]}" if run.outcome[1] else ""))
         return 0
     print(f"bag: {bag}")
     _print_score(load_recording(bag), bag, args.json, complete=True)
