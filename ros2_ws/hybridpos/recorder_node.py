@@ -285,7 +285,11 @@ def main(argv: list[str] | None = None) -> int:
         if node is not None and args.end_stamp_ns > 0 and failed is None:
             outcome = run_outcome(node.statuses, node.finished.done())
         if outcome is not None and args.outcome_out is not None:
-            args.outcome_out.write_text(json.dumps({"outcome": outcome[0], "message": outcome[1]}))
+            try:
+                args.outcome_out.write_text(json.dumps({"outcome": outcome[0], "message": outcome[1]}))
+            except OSError as exc:  # the bag still closes
+                print(f"{NODE_NAME}: warning: cannot write {args.outcome_out} ({exc.strerror or exc})",
+                      file=sys.stderr, flush=True)
         if writer is not None and failed is not None:
             writer.abandon()
         elif writer is not None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import resource
 import signal
@@ -96,13 +97,15 @@ def test_recorder_records_every_message_and_exits_at_the_end_stamp(graph: Publis
     program.write_text("G1 X0.01 F1200\n")
     bag = tmp_path / "run.mcap"
     proc = start(ros_context, "--out", str(bag), "--end-stamp-ns", str(END_NS), "--attach", f"program={program}",
-                 "--metadata", "strategy=none", "--metadata", "cutoff_frequency_hz=3.0", cwd=tmp_path)
+                 "--metadata", "strategy=none", "--metadata", "cutoff_frequency_hz=3.0",
+                 "--outcome-out", "/proc/outcome.json", cwd=tmp_path)  # unwritable: the bag closes all the same
     graph.wait_for_recorder()
     messages = bag_synth.cycles(CYCLES - 1, first=1)
     before_ns = time.time_ns()
     graph.publish(messages)
     rc, out = finish(proc)
     assert rc == 0, out
+    assert "hybridpos_recorder: warning: cannot write /proc/outcome.json" in out
     info = open_bag(bag)
     assert not info.cut
     for topic in c.TOPICS:  # after the warm-up: raw bytes, in order, none missing (DDS pads to 4 bytes)
@@ -136,7 +139,8 @@ def test_a_signal_closes_the_bag_and_exits_zero(graph: Publisher, ros_context: o
 
 
 def test_no_write_only_watches_for_the_end_stamp(graph: Publisher, ros_context: object, tmp_path: Path) -> None:
-    proc = start(ros_context, "--no-write", "--end-stamp-ns", str(END_NS), cwd=tmp_path)
+    outcome = tmp_path / "outcome.json"
+    proc = start(ros_context, "--no-write", "--end-stamp-ns", str(END_NS), "--outcome-out", str(outcome), cwd=tmp_path)
     graph.wait_for_recorder()
     messages = bag_synth.cycles(CYCLES - 1, first=1)
     graph.publish([m for m in messages if m[0] != c.TCP_ERROR.name])  # one per-cycle topic lags behind
@@ -145,7 +149,8 @@ def test_no_write_only_watches_for_the_end_stamp(graph: Publisher, ros_context: 
     graph.publish([m for m in messages if m[0] == c.TCP_ERROR.name])
     rc, out = finish(proc)
     assert rc == 0, out
-    assert os.listdir(tmp_path) == []
+    assert os.listdir(tmp_path) == ["outcome.json"]  # no bag; the outcome, for a run without one
+    assert json.loads(outcome.read_text()) == {"outcome": "completed", "message": ""}
 
 
 @pytest.mark.parametrize(("args", "message"), [
