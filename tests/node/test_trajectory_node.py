@@ -80,12 +80,13 @@ def test_setpoints_lead_the_clock_by_lead_cycles_and_statuses_follow_the_program
     peer.destroy_node()
 
 
-def test_without_a_stop_time_the_setpoints_keep_lead_cycles_ahead(ros_context: object, tmp_path: Path) -> None:
-    """stop_time_s 0 (run until stopped): the same lead, with no last cycle to clip it."""
+def _stamped_setpoints(ros_context: object, tmp_path: Path, *extra: Parameter):  # type: ignore[no-untyped-def]
+    """trajectory_node on a corner program (no stop time) with LEAD and `extra`, a /clock publisher, and the
+    stamps of the setpoints it sent, matched and ready to spin: (node, peer, clock, executor, stamps)."""
     program_file = tmp_path / "corner.ngc"
     program_file.write_text(corner_gcode(5.0, leg_mm=10.0))
     node = TrajectoryNode(context=ros_context, parameter_overrides=[
-        Parameter("program_file", value=str(program_file)), Parameter("lead_cycles", value=LEAD)])
+        Parameter("program_file", value=str(program_file)), Parameter("lead_cycles", value=LEAD), *extra])
     peer = Node("peer", context=ros_context)
     clock = peer.create_publisher(topic_class(contract.CLOCK), contract.CLOCK.name, qos_profile(contract.CLOCK.qos))
     stamps: set[int] = set()
@@ -94,6 +95,12 @@ def test_without_a_stop_time_the_setpoints_keep_lead_cycles_ahead(ros_context: o
     for n in (node, peer, *consumers):
         executor.add_node(n)
     spin_until(executor, lambda: clock.get_subscription_count() >= 1 and node.outputs_matched)
+    return node, peer, clock, executor, stamps
+
+
+def test_without_a_stop_time_the_setpoints_keep_lead_cycles_ahead(ros_context: object, tmp_path: Path) -> None:
+    """stop_time_s 0 (run until stopped): the same lead, with no last cycle to clip it."""
+    node, peer, clock, executor, stamps = _stamped_setpoints(ros_context, tmp_path)
     period_ns = node.period_ns
     for k in range(STEPPED):
         clock.publish(Clock(clock=to_time(k * period_ns)))
@@ -113,19 +120,8 @@ def test_with_a_clock_every_n_cycles_the_setpoints_cover_the_cycles_until_the_ne
     config_file = tmp_path / "config.yaml"
     config_file.write_text(config.model_copy(update={
         "timing": config.timing.model_copy(update={"clock_every_cycles": every})}).to_yaml())
-    program_file = tmp_path / "corner.ngc"
-    program_file.write_text(corner_gcode(5.0, leg_mm=10.0))
-    node = TrajectoryNode(context=ros_context, parameter_overrides=[
-        Parameter("program_file", value=str(program_file)), Parameter("lead_cycles", value=LEAD),
-        Parameter("config_file", value=str(config_file))])
-    peer = Node("peer", context=ros_context)
-    clock = peer.create_publisher(topic_class(contract.CLOCK), contract.CLOCK.name, qos_profile(contract.CLOCK.qos))
-    stamps: set[int] = set()
-    consumers = consumer_peers(ros_context, (contract.SETPOINT,), lambda _, m: stamps.add(from_time(m.header.stamp)))
-    executor = SingleThreadedExecutor(context=ros_context)
-    for n in (node, peer, *consumers):
-        executor.add_node(n)
-    spin_until(executor, lambda: clock.get_subscription_count() >= 1 and node.outputs_matched)
+    node, peer, clock, executor, stamps = _stamped_setpoints(ros_context, tmp_path,
+                                                             Parameter("config_file", value=str(config_file)))
     period_ns = node.period_ns
     for k in (0, every, 2 * every):
         clock.publish(Clock(clock=to_time(k * period_ns)))
