@@ -195,7 +195,8 @@ def identify_axis_fits(plant: PlantProtocol, config: MachineConfig, axis: int, s
         runs[name] = axis_record(ran.ends, ran.sensors, axis, signal, stribeck, drive.motor_constant_n_a,
                                  standstill)
     ident, valid = runs["identification"], runs["validation"]
-    mousehole = _mousehole_record(driver, config, axis, signal, stribeck, drive.motor_constant_n_a, at_y_m)
+    mousehole = _mousehole_record(driver, config, axis, signal, stribeck, drive.motor_constant_n_a, standstill,
+                                  at_y_m)
     moesp = identification_moesp(ident, settings)
     out = []
     for fit_settings, model_y_m in fits:
@@ -222,7 +223,7 @@ def identify_axis_fits(plant: PlantProtocol, config: MachineConfig, axis: int, s
 
 
 def _mousehole_record(driver: Driver, config: MachineConfig, axis: int, signal: str, stribeck: StribeckParams | None,
-                      motor_constant_n_a: float, at_y_m: float | None) -> AxisRecord | None:
+                      motor_constant_n_a: float, standstill_m_s: float, at_y_m: float | None) -> AxisRecord | None:
     """The record of the mousehole at 21 m/min (module doc, step 4) driven on the plant; None for an axis it
     leaves."""
     T, period_ns = config.timing.control_period_s, config.timing.control_period_ns
@@ -234,8 +235,7 @@ def _mousehole_record(driver: Driver, config: MachineConfig, axis: int, signal: 
     for i, rest in enumerate((0.0, 0.0 if at_y_m is None else at_y_m, 0.0)):
         driver.move(i, rest)
     rows = driver.run_path(segments)
-    return axis_record(rows.ends, rows.sensors, axis, signal, stribeck, motor_constant_n_a,
-                       standstill_speed_m_s(config.sensors.scale_resolution_m, T))
+    return axis_record(rows.ends, rows.sensors, axis, signal, stribeck, motor_constant_n_a, standstill_m_s)
 
 
 def _mousehole_fit(record: AxisRecord, model: StateSpaceModel, burn: int) -> dict[str, float]:

@@ -22,13 +22,13 @@ def test_mousehole_fit_scores_every_output_of_x_and_leaves_z_out() -> None:
 
     config = load_config()
     driver = Driver(Plant(config), config.timing.control_period_s)
-    record = _mousehole_record(driver, config, 0, "acc", None, 250.0, None)
+    record = _mousehole_record(driver, config, 0, "acc", None, 250.0, 0.0, None)
     assert record is not None
     fits = _mousehole_fit(record, _silent_model("acc"), 40)
     assert fits == pytest.approx({"lin": 0.0, "acc": 0.0, "err": 0.0}, abs=0.05)  # means removed before burn-in
     assert record.u.shape == (len(record.y), 2) and record.y.shape[1] == 3
     assert driver.position_m[0] == pytest.approx(0.08, abs=1e-9)  # the plant ran the mousehole to its end
-    assert _mousehole_record(driver, config, 2, "acc", None, 80.0, None) is None
+    assert _mousehole_record(driver, config, 2, "acc", None, 80.0, 0.0, None) is None
 
 
 def _drive_model(scale: float = 1.0) -> StateSpaceModel:
